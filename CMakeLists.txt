@@ -34,6 +34,7 @@ find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(SQLite3 REQUIRED)
 find_package(Catch2 2.13 REQUIRED)  # the SDK's unit-test harness is part of the SDK
 
 include(VantageWarnings)

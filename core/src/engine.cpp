@@ -75,18 +75,165 @@ struct Engine::Impl {
   std::vector<std::string> notices;
   std::map<std::string, RelationInfo> info;
   std::map<int, std::function<void(const FactChange&)>> subscribers;
+  struct QuerySubscription {
+    Query query;
+    std::string model;
+    std::function<void(const AnswerChange&)> callback;
+    std::map<std::string, std::vector<QueryAnswer>> answers;  // per model, as last announced
+  };
+  std::map<int, QuerySubscription> query_subscribers;
+  std::map<int, std::function<void(const FactUpdate&)>> update_subscribers;
   int next_subscriber = 1;
 
+  std::unique_ptr<Journal> journal;
+  EngineOptions::Resume resume = EngineOptions::Resume::Continue;
+  std::uint64_t recovered_updates = 0;  // updates the journal held at start
+  bool reconcile_pending = false;       // the models are restored, not yet matched to the scene
+  std::uint64_t update_count = 0;
+  std::string tag;
+  double last_time = 0.0;
+
   void configure(const Deployment& d, EngineOptions& options);
-  std::vector<FactChange> publish(std::vector<FactChange> changes) {
-    for (const auto& c : changes)
-      for (const auto& [id, cb] : subscribers) cb(c);
-    return changes;
-  }
+  void openJournal(const EngineOptions& options);
+  // Applies what the relations stated as one knowledge-base update: journaled, then
+  // published. While replaying a recovered journal, leaves the restored models alone.
+  std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time);
+  void publish(const FactUpdate& update);
+  void notifyQueries(const std::vector<FactChange>& changes, double time);
+  std::vector<core::BaseChange> evaluateOnDemand(const Query& query, const std::string& model, double time);
 };
 
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->configure(deployment, options);
+  impl_->openJournal(options);
+}
+
+void Engine::Impl::openJournal(const EngineOptions& options) {
+  resume = options.resume;
+  if (options.journal_path.empty()) return;
+  journal = std::make_unique<Journal>(options.journal_path, options.journal_sync);
+  recovered_updates = journal->lastUpdate();
+  if (recovered_updates > 0) {
+    kb->restore(journal->changes());
+    reconcile_pending = true;
+    if (resume == EngineOptions::Resume::Continue) update_count = recovered_updates;
+    last_time = journal->updates().back().time;
+  }
+}
+
+std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time) {
+  const std::uint64_t number = ++update_count;
+  last_time = time;
+  if (resume == EngineOptions::Resume::Replay && number <= recovered_updates) {
+    const FactUpdate& then = journal->updates()[number - 1];
+    if (then.tag != tag || then.time != time) {
+      std::ostringstream msg;
+      msg << "update " << number << " is '" << then.tag << "' at t=" << then.time << " in the journal but '" << tag
+          << "' at t=" << time << " here: the journal was written by another run";
+      throw InputError(journal->path(), 0, msg.str());
+    }
+    return {};
+  }
+  FactUpdate u;
+  u.number = number;
+  u.time = time;
+  u.tag = tag;
+  const std::vector<std::string> agents = scene.ids(true);
+  if (reconcile_pending) {
+    reconcile_pending = false;
+    auto keep = [this](const std::string&, const std::string& subject, const std::string&, const std::string& object,
+                       const std::string& source) {
+      if (source.rfind("import", 0) == 0) return true;
+      // On-demand answers stay until asked again, as they would have without the restart.
+      return scheduler.has(source) && scheduler.trigger(source) == sdk::Trigger::OnDemand &&
+             (scene.contains(subject) || scene.contains(object));
+    };
+    u.changes = kb->reconcile(scheduler.currentBase(true), keep, agents, time);
+  } else {
+    u.changes = kb->apply(base, agents, time);
+  }
+  if (journal) {
+    journal->append(u);  // durable before anyone hears of it
+    u.first_seq = journal->updates().back().first_seq;
+  }
+  publish(u);
+  return std::move(u.changes);
+}
+
+void Engine::Impl::publish(const FactUpdate& u) {
+  for (const auto& c : u.changes)
+    for (const auto& [id, cb] : subscribers) cb(c);
+  notifyQueries(u.changes, u.time);
+  for (const auto& [id, cb] : update_subscribers) cb(u);
+}
+
+void Engine::Impl::notifyQueries(const std::vector<FactChange>& changes, double time) {
+  if (query_subscribers.empty() || changes.empty()) return;
+  std::map<std::string, std::set<std::string>> touched;  // model -> predicates changed
+  for (const auto& c : changes) touched[c.fact.model].insert(c.fact.predicate);
+  for (auto& [id, sub] : query_subscribers) {
+    for (const auto& [model, predicates] : touched) {
+      if (!sub.model.empty() && sub.model != model) continue;
+      const bool relevant = std::any_of(sub.query.begin(), sub.query.end(), [&](const TriplePattern& p) {
+        return isVariable(p[1]) || predicates.count(p[1]);
+      });
+      if (!relevant) continue;
+      std::vector<QueryAnswer> now = matchQuery(sub.query, model, kb->facts(model));
+      std::vector<QueryAnswer>& before = sub.answers[model];
+      std::vector<QueryAnswer> gone, came;
+      std::set_difference(before.begin(), before.end(), now.begin(), now.end(), std::back_inserter(gone));
+      std::set_difference(now.begin(), now.end(), before.begin(), before.end(), std::back_inserter(came));
+      before = now;
+      for (auto& a : gone) sub.callback({FactChange::Op::Remove, std::move(a), time});
+      for (auto& a : came) sub.callback({FactChange::Op::Add, std::move(a), time});
+    }
+  }
+}
+
+std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query, const std::string& model,
+                                                             double time) {
+  std::vector<core::BaseChange> out;
+  for (const auto& name : scheduler.relationNames()) {
+    if (scheduler.trigger(name) != sdk::Trigger::OnDemand) continue;
+    const auto& d = scheduler.descriptor(name);
+    std::vector<const TriplePattern*> wanted;
+    for (const auto& p : query)
+      if (isVariable(p[1]) || std::find(d.predicates.begin(), d.predicates.end(), p[1]) != d.predicates.end())
+        wanted.push_back(&p);
+    if (wanted.empty()) continue;
+    auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
+      const EntityKind k = scene.kind(id);
+      return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(k);
+    };
+    // A pattern naming an entity restricts the pairs to those that involve it.
+    std::set<EntityId> named;
+    bool unrestricted = false;
+    for (const TriplePattern* p : wanted) {
+      bool names_one = false;
+      for (int k : {0, 2})
+        if (!isVariable((*p)[k]) && scene.contains((*p)[k])) {
+          named.insert((*p)[k]);
+          names_one = true;
+        }
+      if (!names_one) unrestricted = true;
+    }
+    const std::vector<EntityId> ids = scene.ids(false);
+    for (const auto& a : ids) {
+      if (!fits(d.subject, a)) continue;
+      for (const auto& b : ids) {
+        if (a == b || !fits(d.object, b)) continue;
+        // The fact of an agent-centred relation goes to that agent's model.
+        if (!model.empty()) {
+          const bool a_agent = d.subject == sdk::ArgumentKind::Agent, b_agent = d.object == sdk::ArgumentKind::Agent;
+          if ((a_agent && a != model) || (b_agent && !a_agent && b != model)) continue;
+        }
+        if (!unrestricted && !named.count(a) && !named.count(b)) continue;
+        auto base = scheduler.query(name, a, b, time);
+        out.insert(out.end(), std::make_move_iterator(base.begin()), std::make_move_iterator(base.end()));
+      }
+    }
+  }
+  return out;
 }
 
 Engine::~Engine() = default;
@@ -254,7 +401,7 @@ void Engine::setJoints(const EntityId& robot, const std::map<std::string, double
 std::vector<FactChange> Engine::step(double time) {
   const core::ChangeSet changes = impl_->scene.takeChanges();
   const auto base = impl_->scheduler.step(changes, time);
-  return impl_->publish(impl_->kb->apply(base, impl_->scene.ids(true), time));
+  return impl_->update(base, time);
 }
 
 std::vector<FactChange> Engine::query(const std::string& relation, const EntityId& agent, const EntityId& object,
@@ -263,26 +410,107 @@ std::vector<FactChange> Engine::query(const std::string& relation, const EntityI
     std::vector<std::string> names = impl_->scheduler.relationNames();
     throw std::invalid_argument("no relation '" + relation + "' is running (running: " + joined(names) + ")");
   }
-  // Perception reported since the last step is applied first, so the answer is current.
-  std::vector<FactChange> out = step(time);
+  // Perception reported since the last step is applied first, so the answer is current;
+  // both go into one update.
+  const core::ChangeSet changes = impl_->scene.takeChanges();
+  auto base = impl_->scheduler.step(changes, time);
   const auto& d = impl_->scheduler.descriptor(relation);
   const bool agent_first = d.subject == sdk::ArgumentKind::Agent || d.object != sdk::ArgumentKind::Agent;
-  const auto base = agent_first ? impl_->scheduler.query(relation, agent, object, time)
-                                : impl_->scheduler.query(relation, object, agent, time);
-  auto answer = impl_->publish(impl_->kb->apply(base, impl_->scene.ids(true), time));
-  out.insert(out.end(), answer.begin(), answer.end());
+  auto answer = agent_first ? impl_->scheduler.query(relation, agent, object, time)
+                            : impl_->scheduler.query(relation, object, agent, time);
+  base.insert(base.end(), std::make_move_iterator(answer.begin()), std::make_move_iterator(answer.end()));
+  return impl_->update(base, time);
+}
+
+std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& options) {
+  if (query.empty()) throw std::invalid_argument("the query has no pattern");
+  std::vector<std::string> models;
+  if (options.at) {
+    models = impl_->kb->historyModels();
+  } else {
+    models = impl_->kb->models();
+  }
+  if (!options.model.empty()) {
+    if (std::find(models.begin(), models.end(), options.model) == models.end())
+      throw std::invalid_argument("no model '" + options.model + "' (models: " + joined(models) + ")");
+    models = {options.model};
+  }
+  std::vector<QueryAnswer> out;
+  if (options.at) {
+    for (const auto& m : models) {
+      auto answers = matchQuery(query, m, impl_->kb->factsAt(m, *options.at));
+      out.insert(out.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
+    }
+    return out;
+  }
+  if (options.compute_on_demand) {
+    const double time = impl_->last_time;
+    const core::ChangeSet changes = impl_->scene.takeChanges();
+    auto base = impl_->scheduler.step(changes, time);
+    auto answers = impl_->evaluateOnDemand(query, options.model, time);
+    if (!changes.empty() || !answers.empty()) {
+      base.insert(base.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
+      impl_->update(base, time);
+    }
+  }
+  for (const auto& m : models) {
+    auto answers = matchQuery(query, m, impl_->kb->facts(m));
+    out.insert(out.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
+  }
   return out;
 }
 
 std::vector<FactRecord> Engine::facts(const std::string& model) const { return impl_->kb->facts(model); }
+std::vector<FactRecord> Engine::factsAt(const std::string& model, double time) const {
+  return impl_->kb->factsAt(model, time);
+}
+std::vector<FactInterval> Engine::history(const std::string& model, const TriplePattern& pattern) const {
+  return impl_->kb->history(model, pattern);
+}
 std::vector<std::string> Engine::models() const { return impl_->kb->models(); }
+
+std::vector<FactChange> Engine::assertFacts(const std::vector<FactRecord>& facts, const std::string& source,
+                                            double time) {
+  std::vector<core::BaseChange> base;
+  for (const auto& f : facts) {
+    if (!f.model.empty() && !impl_->scene.contains(f.model))
+      throw InputError(source, 0, "fact '" + f.subject + " " + f.predicate + " " + f.object + "' is for model '" +
+                                      f.model + "', which is no agent in the scene");
+    base.push_back({core::BaseChange::Op::Add, {f.subject, f.predicate, f.object, f.model, f.measurement}, source});
+  }
+  return impl_->update(base, time);
+}
+
+int Engine::subscribe(Query query, std::string model, std::function<void(const AnswerChange&)> callback) {
+  if (query.empty()) throw std::invalid_argument("subscribe: the query has no pattern");
+  const int id = impl_->next_subscriber++;
+  Impl::QuerySubscription sub{std::move(query), std::move(model), std::move(callback), {}};
+  for (const auto& m : impl_->kb->models())
+    if (sub.model.empty() || sub.model == m) sub.answers[m] = matchQuery(sub.query, m, impl_->kb->facts(m));
+  impl_->query_subscribers.emplace(id, std::move(sub));
+  return id;
+}
+
+int Engine::subscribeUpdates(std::function<void(const FactUpdate&)> callback) {
+  const int id = impl_->next_subscriber++;
+  impl_->update_subscribers[id] = std::move(callback);
+  return id;
+}
+
+void Engine::setUpdateTag(std::string tag) { impl_->tag = std::move(tag); }
+std::uint64_t Engine::updateCount() const { return impl_->update_count; }
+const Journal* Engine::journal() const { return impl_->journal.get(); }
 
 int Engine::subscribe(std::function<void(const FactChange&)> callback) {
   const int id = impl_->next_subscriber++;
   impl_->subscribers[id] = std::move(callback);
   return id;
 }
-void Engine::unsubscribe(int id) { impl_->subscribers.erase(id); }
+void Engine::unsubscribe(int id) {
+  impl_->subscribers.erase(id);
+  impl_->query_subscribers.erase(id);
+  impl_->update_subscribers.erase(id);
+}
 
 const LoadReport& Engine::loadReport() const { return impl_->loader.report(); }
 const std::vector<std::string>& Engine::notices() const { return impl_->notices; }

@@ -6,8 +6,11 @@
 #include <stdexcept>
 
 namespace vantage {
-namespace {
+
 bool isVariable(const std::string& term) { return term.size() > 1 && term[0] == '?'; }
+
+namespace {
+const std::string kSelf = "?self";
 
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\n");
@@ -15,16 +18,101 @@ std::string trim(const std::string& s) {
   return s.substr(b, s.find_last_not_of(" \t\n") - b + 1);
 }
 
-TriplePattern parsePattern(const std::string& text) {
+TriplePattern parsePattern(const std::string& text, bool variable_predicate) {
   std::istringstream in(text);
   std::vector<std::string> terms;
   for (std::string t; in >> t;) terms.push_back(t);
   if (terms.size() != 3)
     throw std::invalid_argument("'" + trim(text) + "' is not a pattern of three terms (subject predicate object)");
-  if (isVariable(terms[1])) throw std::invalid_argument("'" + trim(text) + "': the predicate must be a name, not a variable");
+  if (!variable_predicate && isVariable(terms[1]))
+    throw std::invalid_argument("'" + trim(text) + "': the predicate must be a name, not a variable");
+  for (const auto& t : terms)
+    if (t == "?") throw std::invalid_argument("'" + trim(text) + "': a variable needs a name after '?'");
   return {terms[0], terms[1], terms[2]};
 }
+
+std::vector<std::string> splitPatterns(const std::string& text) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const auto comma = text.find(',', start);
+    parts.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return parts;
+}
+
+// Binds the variables of @p pattern to @p t, extending @p binding; false when a constant or
+// an already bound variable disagrees. @p bound_here receives the variables it bound.
+bool unify(const TriplePattern& pattern, const std::array<std::string, 3>& t, Bindings& binding,
+           std::vector<std::string>& bound_here) {
+  for (int k = 0; k < 3; ++k) {
+    const std::string& term = pattern[k];
+    if (!isVariable(term)) {
+      if (term != t[k]) return false;
+      continue;
+    }
+    auto b = binding.find(term);
+    if (b == binding.end()) {
+      binding[term] = t[k];
+      bound_here.push_back(term);
+    } else if (b->second != t[k]) {
+      return false;
+    }
+  }
+  return true;
+}
 }  // namespace
+
+Query parseQuery(const std::string& text) {
+  if (trim(text).empty()) throw std::invalid_argument("the query is empty: write patterns like '?o isOn TABLE'");
+  Query q;
+  for (const auto& part : splitPatterns(text)) q.push_back(parsePattern(part, true));
+  return q;
+}
+
+std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model,
+                                    const std::vector<FactRecord>& facts) {
+  // Facts indexed by predicate: each pattern scans only the facts of its predicate.
+  std::map<std::string, std::vector<const FactRecord*>> by_predicate;
+  for (const auto& f : facts) by_predicate[f.predicate].push_back(&f);
+  std::vector<QueryAnswer> out;
+  Bindings binding;
+  if (!model.empty()) binding[kSelf] = model;
+  std::vector<FactRecord> matched;
+  std::function<void(std::size_t)> match = [&](std::size_t i) {
+    if (i == query.size()) {
+      QueryAnswer a{model, binding, matched};
+      a.bindings.erase(kSelf);
+      out.push_back(std::move(a));
+      return;
+    }
+    const TriplePattern& p = query[i];
+    auto scan = [&](const std::vector<const FactRecord*>& candidates) {
+      for (const FactRecord* f : candidates) {
+        std::vector<std::string> bound_here;
+        if (unify(p, {f->subject, f->predicate, f->object}, binding, bound_here)) {
+          matched.push_back(*f);
+          match(i + 1);
+          matched.pop_back();
+        }
+        for (const auto& v : bound_here) binding.erase(v);
+      }
+    };
+    std::string predicate = p[1];
+    if (isVariable(predicate))
+      if (auto b = binding.find(predicate); b != binding.end()) predicate = b->second;
+    if (!isVariable(predicate)) {
+      if (auto it = by_predicate.find(predicate); it != by_predicate.end()) scan(it->second);
+    } else {
+      for (const auto& [name, candidates] : by_predicate) scan(candidates);
+    }
+  };
+  match(0);
+  std::sort(out.begin(), out.end());
+  return out;
+}
 
 Rule inverseRule(const std::string& name, const std::string& predicate, const std::string& inverse) {
   return {name, {{"?a", predicate, "?b"}}, {"?b", inverse, "?a"}};
@@ -40,18 +128,10 @@ Rule parseRule(const std::string& name, const std::string& text) {
     throw std::invalid_argument("a rule is 'PATTERN, PATTERN... -> PATTERN' with exactly one '->'");
   Rule rule;
   rule.name = name;
-  std::string body = text.substr(0, arrow);
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = body.find(',', start);
-    const std::string part = body.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    rule.body.push_back(parsePattern(part));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  rule.head = parsePattern(text.substr(arrow + 2));
+  for (const auto& part : splitPatterns(text.substr(0, arrow))) rule.body.push_back(parsePattern(part, false));
+  rule.head = parsePattern(text.substr(arrow + 2), false);
   for (const auto& term : rule.head) {
-    if (!isVariable(term)) continue;
+    if (!isVariable(term) || term == kSelf) continue;
     const bool bound = std::any_of(rule.body.begin(), rule.body.end(), [&](const TriplePattern& p) {
       return p[0] == term || p[2] == term;
     });
@@ -81,14 +161,14 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
   if (auto it = base_.find(""); it != base_.end()) addBase(it->second);
   if (auto it = base_.find(model); it != base_.end()) addBase(it->second);
 
-  // Forward chaining to a fixpoint. Heads use only body variables and constants, so the
-  // set of derivable facts is finite and cycles of rules terminate.
+  // Forward chaining to a fixpoint. Heads use only body variables, ?self and constants, so
+  // the set of derivable facts is finite and cycles of rules terminate.
   bool grew = true;
   while (grew) {
     grew = false;
     std::vector<std::pair<Triple, FactRecord>> derived;
     for (const auto& rule : rules_) {
-      std::map<std::string, std::string> binding;
+      Bindings binding{{"?self", model}};
       std::vector<std::string> premises;
       std::function<void(std::size_t)> match = [&](std::size_t i) {
         if (i == rule.body.size()) {
@@ -151,7 +231,11 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
     }
     touched.insert(c.fact.model);
   }
+  return recompute(touched, agents, time);
+}
 
+std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& touched,
+                                                 const std::vector<std::string>& agents, double time) {
   const std::set<std::string> wanted(agents.begin(), agents.end());
   std::vector<FactChange> removes, adds;
   // Models of agents that are gone: everything in them goes.
@@ -185,7 +269,65 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
   std::sort(removes.begin(), removes.end(), byFact);
   std::sort(adds.begin(), adds.end(), byFact);
   removes.insert(removes.end(), std::make_move_iterator(adds.begin()), std::make_move_iterator(adds.end()));
+  record(removes);
   return removes;
+}
+
+void KnowledgeBase::record(const std::vector<FactChange>& changes) {
+  for (const auto& c : changes) {
+    auto& periods = history_[c.fact.model][{c.fact.subject, c.fact.predicate, c.fact.object}];
+    if (c.op == FactChange::Op::Add) {
+      periods.push_back({c.fact, c.time, std::nullopt});
+    } else if (!periods.empty() && !periods.back().to) {
+      // A fact that starts and stops at the same time never held: it leaves no period.
+      if (periods.back().from == c.time) periods.pop_back();
+      else periods.back().to = c.time;
+    }
+  }
+}
+
+std::vector<FactChange> KnowledgeBase::reconcile(const std::vector<BaseChange>& stated, const KeepRestored& keep,
+                                                 const std::vector<std::string>& agents, double time) {
+  std::map<std::string, std::map<Triple, Base>> next;
+  std::set<std::tuple<std::string, std::string, std::string>> stated_keys;  // model, subject, predicate
+  for (const auto& c : stated) {
+    next[c.fact.model][{c.fact.subject, c.fact.predicate, c.fact.object}] = Base{c.relation, c.fact.measurement, time};
+    stated_keys.insert({c.fact.model, c.fact.subject, c.fact.predicate});
+  }
+  for (const auto& [model, facts] : base_)
+    for (const auto& [t, b] : facts)
+      if (!stated_keys.count({model, t[0], t[1]}) && keep(model, t[0], t[1], t[2], b.relation))
+        next[model].emplace(t, b);
+  base_ = std::move(next);
+  std::set<std::string> all;
+  for (const auto& kv : visible_) all.insert(kv.first);
+  all.insert("");
+  return recompute(all, agents, time);
+}
+
+void KnowledgeBase::restore(const std::vector<FactChange>& journal) {
+  base_.clear();
+  visible_.clear();
+  history_.clear();
+  for (const auto& c : journal) {
+    const Triple t{c.fact.subject, c.fact.predicate, c.fact.object};
+    Visible& model = visible_[c.fact.model];
+    if (c.op == FactChange::Op::Add) {
+      model[t] = c.fact;
+      if (!c.fact.inferred) base_[c.fact.model][t] = Base{c.fact.source, c.fact.measurement, c.fact.since};
+    } else {
+      model.erase(t);
+      if (auto b = base_.find(c.fact.model); b != base_.end()) b->second.erase(t);
+    }
+  }
+  record(journal);
+}
+
+std::vector<FactChange> KnowledgeBase::assertFacts(const std::vector<FactRecord>& facts, const std::string& source,
+                                                   const std::vector<std::string>& agents, double time) {
+  std::vector<BaseChange> changes;
+  for (const auto& f : facts) changes.push_back({BaseChange::Op::Add, {f.subject, f.predicate, f.object, f.model, f.measurement}, source});
+  return apply(changes, agents, time);
 }
 
 std::vector<std::string> KnowledgeBase::models() const {
@@ -199,6 +341,47 @@ std::vector<FactRecord> KnowledgeBase::facts(const std::string& model) const {
   auto it = visible_.find(model);
   if (it == visible_.end()) return out;
   for (const auto& kv : it->second) out.push_back(kv.second);
+  return out;
+}
+
+std::vector<FactRecord> KnowledgeBase::factsAt(const std::string& model, double t) const {
+  std::vector<FactRecord> out;
+  auto it = history_.find(model);
+  if (it == history_.end()) return out;
+  for (const auto& [triple, periods] : it->second)
+    for (const auto& p : periods)
+      if (p.holdsAt(t)) {
+        out.push_back(p.fact);
+        break;
+      }
+  return out;
+}
+
+std::vector<FactInterval> KnowledgeBase::history(const std::string& model, const TriplePattern& pattern) const {
+  std::vector<FactInterval> out;
+  auto it = history_.find(model);
+  if (it == history_.end()) return out;
+  for (const auto& [triple, periods] : it->second) {
+    Bindings b{{"?self", model}};
+    std::vector<std::string> bound;
+    bool ok = true;
+    for (int k = 0; k < 3 && ok; ++k) {
+      const std::string& term = pattern[k];
+      if (!isVariable(term)) ok = term == triple[k];
+      else if (auto v = b.find(term); v != b.end()) ok = v->second == triple[k];
+      else b[term] = triple[k];
+    }
+    if (ok) out.insert(out.end(), periods.begin(), periods.end());
+  }
+  std::sort(out.begin(), out.end(), [](const FactInterval& a, const FactInterval& b) {
+    return std::tie(a.from, a.fact) < std::tie(b.from, b.fact);
+  });
+  return out;
+}
+
+std::vector<std::string> KnowledgeBase::historyModels() const {
+  std::vector<std::string> out;
+  for (const auto& kv : history_) out.push_back(kv.first);
   return out;
 }
 

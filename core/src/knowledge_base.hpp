@@ -2,6 +2,7 @@
 // The embedded knowledge base: one model per agent, facts as deltas, forward-chained rules
 // with truth maintenance (a derived fact holds exactly while a derivation of it does).
 
+#include <functional>
 #include <map>
 #include <set>
 #include <string>
@@ -21,10 +22,35 @@ class KnowledgeBase {
   std::vector<FactChange> apply(const std::vector<BaseChange>& changes, const std::vector<std::string>& agents,
                                 double time);
 
+  // Decides which restored facts survive a reconcile: (model, subject, predicate, object,
+  // source relation).
+  using KeepRestored = std::function<bool(const std::string&, const std::string&, const std::string&,
+                                          const std::string&, const std::string&)>;
+
+  // After restore(): makes @p stated (everything the relations state now) the facts the
+  // relations hold, keeping the restored ones @p keep accepts unless a stated fact has the
+  // same model, subject and predicate. Returns the changes against the restored models.
+  std::vector<FactChange> reconcile(const std::vector<BaseChange>& stated, const KeepRestored& keep,
+                                    const std::vector<std::string>& agents, double time);
+
+  // Rebuilds the models and their history from a journal of changes, oldest first.
+  void restore(const std::vector<FactChange>& journal);
+
+  // Asserts facts that no relation computes (imported knowledge), attributed to @p source.
+  std::vector<FactChange> assertFacts(const std::vector<FactRecord>& facts, const std::string& source,
+                                      const std::vector<std::string>& agents, double time);
+
   std::vector<std::string> models() const;
   bool hasModel(const std::string& model) const { return visible_.count(model) != 0; }
   std::vector<FactRecord> facts(const std::string& model) const;
   const std::vector<Rule>& rules() const { return rules_; }
+
+  // The facts of @p model that held at time @p t (after the update at @p t).
+  std::vector<FactRecord> factsAt(const std::string& model, double t) const;
+  // Every period in which a fact matching @p pattern held in @p model, by start time.
+  std::vector<FactInterval> history(const std::string& model, const TriplePattern& pattern) const;
+  // Models that have any history (including agents that are gone).
+  std::vector<std::string> historyModels() const;
 
  private:
   using Triple = std::array<std::string, 3>;
@@ -36,10 +62,14 @@ class KnowledgeBase {
   using Visible = std::map<Triple, FactRecord>;
 
   Visible closure(const std::string& model, const Visible& previous, double time) const;
+  std::vector<FactChange> recompute(const std::set<std::string>& touched, const std::vector<std::string>& agents,
+                                    double time);
+  void record(const std::vector<FactChange>& changes);
 
   std::vector<Rule> rules_;
   std::map<std::string, std::map<Triple, Base>> base_;  // "" = every agent's model
   std::map<std::string, Visible> visible_;
+  std::map<std::string, std::map<Triple, std::vector<FactInterval>>> history_;
 };
 
 }  // namespace vantage::core

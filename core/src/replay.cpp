@@ -5,6 +5,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "fact_json.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage {
@@ -58,16 +59,6 @@ std::vector<StepOutcome> ScenarioReplay::runAll() {
   return out;
 }
 
-namespace {
-nlohmann::ordered_json measurementJson(const sdk::Measurement& m) {
-  nlohmann::ordered_json out = nlohmann::ordered_json::object();
-  for (const auto& [key, value] : m) {
-    std::visit([&](const auto& v) { out[key] = v; }, value);
-  }
-  return out;
-}
-}  // namespace
-
 std::string toJsonLine(const FactChange& change, const std::string& step_label) {
   const FactRecord& f = change.fact;
   nlohmann::ordered_json j;
@@ -85,7 +76,7 @@ std::string toJsonLine(const FactChange& change, const std::string& step_label) 
   } else {
     j["relation"] = f.source;
   }
-  if (!f.measurement.empty()) j["measurement"] = measurementJson(f.measurement);
+  if (!f.measurement.empty()) j["measurement"] = core::measurementToJson(f.measurement);
   return j.dump();
 }
 

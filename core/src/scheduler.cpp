@@ -321,4 +321,14 @@ std::vector<sdk::Fact> Scheduler::currentFacts(bool include_on_demand) const {
   return out;
 }
 
+std::vector<BaseChange> Scheduler::currentBase(bool include_on_demand) const {
+  std::vector<BaseChange> out;
+  for (const auto& [name, s] : states_) {
+    if (!include_on_demand && s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    for (const auto& [pair, facts] : s.stated)
+      for (const auto& f : facts) out.push_back({BaseChange::Op::Add, f, name});
+  }
+  return out;
+}
+
 }  // namespace vantage::core

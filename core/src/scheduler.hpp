@@ -65,6 +65,8 @@ class Scheduler {
   std::vector<sdk::Fact> recomputeFromScratch() const;
   // The facts currently stated by on-change and periodic relations.
   std::vector<sdk::Fact> currentFacts(bool include_on_demand = false) const;
+  // The same, as additions attributed to their relation.
+  std::vector<BaseChange> currentBase(bool include_on_demand) const;
 
   // When on, every evaluation records what it read, and reads of undeclared dependencies
   // are kept as contract violations.

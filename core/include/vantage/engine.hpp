@@ -18,6 +18,7 @@
 
 #include "vantage/deployment.hpp"
 #include "vantage/entities.hpp"
+#include "vantage/journal.hpp"
 #include "vantage/knowledge.hpp"
 #include "vantage/plugins.hpp"
 #include "vantage/sdk/plugin.hpp"
@@ -35,6 +36,32 @@ struct EngineOptions {
   bool default_search_path = true;
   /// Relations linked into the program itself, registered before any library.
   std::vector<std::pair<sdk::RelationDescriptor, sdk::RelationFactory>> linked_relations;
+
+  /// Journal every knowledge-base update to this SQLite file ("" = no journal). An
+  /// existing journal is recovered: the models and their history are restored from it.
+  std::string journal_path;
+  JournalSync journal_sync = JournalSync::Full;
+  /// What the updates after a recovery are.
+  enum class Resume {
+    /// New perception: the first update reconciles the restored models with what the
+    /// relations state about the scene now (a restarted robot).
+    Continue,
+    /// The same inputs again (a replayed scenario): the first updates, up to the number the
+    /// journal holds, bring the scene and relations back without touching the restored
+    /// models, and must carry the same tags; the next one reconciles and goes on.
+    Replay,
+  };
+  Resume resume = Resume::Continue;
+};
+
+/// How ask() answers.
+struct AskOptions {
+  /// The model to match ("" = every model, each answer naming its model).
+  std::string model;
+  /// Answer from history: the facts that held at this scene time, not the current ones.
+  std::optional<double> at;
+  /// Evaluate the on-demand relations the query's predicates need first (not with `at`).
+  bool compute_on_demand = true;
 };
 
 /// A running relation as the engine configured it.
@@ -81,14 +108,43 @@ class Engine {
   std::vector<FactChange> query(const std::string& relation, const EntityId& agent, const EntityId& object,
                                 double time);
 
+  /// Answers a pattern query (`?o isOn TABLE, ?o isVisible true`) over the models. On-demand
+  /// relations that produce a predicate of the query (reachability) are evaluated first for
+  /// the pairs the query can match, as one update. Throws std::invalid_argument for an
+  /// unknown model.
+  std::vector<QueryAnswer> ask(const Query& query, const AskOptions& options = {});
+
   /// Current facts of one agent's model, sorted.
   std::vector<FactRecord> facts(const std::string& model) const;
+  /// The facts of @p model that held at scene time @p time (after the update at that time).
+  std::vector<FactRecord> factsAt(const std::string& model, double time) const;
+  /// Every period in which a fact matching @p pattern held in @p model, oldest first: since
+  /// when a fact holds, what held when.
+  std::vector<FactInterval> history(const std::string& model, const TriplePattern& pattern) const;
   /// The agents that have a model.
   std::vector<std::string> models() const;
 
+  /// Asserts facts no relation computes (prior knowledge, an import) as one update; they
+  /// hold until the agent whose model they are in goes. Rules apply to them.
+  std::vector<FactChange> assertFacts(const std::vector<FactRecord>& facts, const std::string& source, double time);
+
   /// Calls @p callback with every fact change, in order. Returns an id for unsubscribe().
   int subscribe(std::function<void(const FactChange&)> callback);
+  /// Calls @p callback when an answer of @p query starts or stops holding in @p model ("" =
+  /// any model): a one-pattern query sees exactly the additions and removals of the facts
+  /// it matches. Answers that already hold are not announced (ask() gives them).
+  int subscribe(Query query, std::string model, std::function<void(const AnswerChange&)> callback);
+  /// Calls @p callback with each whole update (every model's changes at one time), after it
+  /// is journaled. For mirrors and logs.
+  int subscribeUpdates(std::function<void(const FactUpdate&)> callback);
   void unsubscribe(int id);
+
+  /// Tags the following updates (journaled with them), e.g. the scenario step.
+  void setUpdateTag(std::string tag);
+  /// Updates applied so far (the number of the last one), counting recovered ones.
+  std::uint64_t updateCount() const;
+  /// The journal, or nullptr without one.
+  const Journal* journal() const;
 
   /// What the plugin loader did.
   const LoadReport& loadReport() const;

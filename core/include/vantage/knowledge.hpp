@@ -3,6 +3,8 @@
 /// @brief Facts as the knowledge base holds them, fact changes, and inference rules.
 
 #include <array>
+#include <map>
+#include <optional>
 #include <tuple>
 #include <string>
 #include <vector>
@@ -36,8 +38,52 @@ struct FactChange {
   double time = 0.0;
 };
 
-/// A triple pattern: each term is a constant or a variable written `?name`.
+/// A triple pattern: each term is a constant or a variable written `?name`. The variable
+/// `?self` is bound to the agent whose model is matched.
 using TriplePattern = std::array<std::string, 3>;
+
+/// A conjunctive query: patterns that must all match, sharing variables (a join).
+using Query = std::vector<TriplePattern>;
+
+/// True for `?name`.
+bool isVariable(const std::string& term);
+
+/// Parses `?o isOn TABLE, ?o isVisible true` (patterns separated by commas); the predicate
+/// may be a variable. Throws std::invalid_argument saying which pattern is wrong.
+Query parseQuery(const std::string& text);
+
+/// Variable name (with its `?`) to value.
+using Bindings = std::map<std::string, std::string>;
+
+/// One way a query matches a model: the values of its variables and the facts matched, in
+/// the order of the query's patterns.
+struct QueryAnswer {
+  std::string model;
+  Bindings bindings;
+  std::vector<FactRecord> facts;
+  bool operator<(const QueryAnswer& o) const { return std::tie(model, bindings) < std::tie(o.model, o.bindings); }
+  bool operator==(const QueryAnswer& o) const { return model == o.model && bindings == o.bindings; }
+};
+
+/// Every answer of @p query over @p facts (the facts of model @p model), sorted by
+/// bindings. A query without variables has one answer (empty bindings) when it holds.
+std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model,
+                                    const std::vector<FactRecord>& facts);
+
+/// A query answer that starts or stops holding (what a subscription receives).
+struct AnswerChange {
+  FactChange::Op op;
+  QueryAnswer answer;
+  double time = 0.0;
+};
+
+/// One period during which a fact held in a model: [from, to), `to` empty while it holds.
+struct FactInterval {
+  FactRecord fact;                ///< as it was when it started holding
+  double from = 0.0;
+  std::optional<double> to;
+  bool holdsAt(double t) const { return from <= t && (!to || t < *to); }
+};
 
 /// A Horn rule: when every body pattern matches (with consistent variables), the head holds.
 /// Inverse and symmetric rules are written as Horn rules too.
