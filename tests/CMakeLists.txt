@@ -77,3 +77,6 @@ if(NOT VANTAGE_SANITIZE)
   add_test(NAME "sdk: an out-of-tree plugin builds, tests and loads against the installed SDK"
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 endif()
+vantage_add_test(query_test query_test.cpp)
+vantage_add_test(journal_test journal_test.cpp)
+target_link_libraries(journal_test PRIVATE SQLite::SQLite3)

@@ -217,7 +217,7 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
         }
       if (!names_one) unrestricted = true;
     }
-    const std::vector<EntityId> ids = scene.ids(false);
+    const std::vector<EntityId> ids = scene.entities();
     for (const auto& a : ids) {
       if (!fits(d.subject, a)) continue;
       for (const auto& b : ids) {

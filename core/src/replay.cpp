@@ -39,8 +39,12 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
     if (u.pointing_set) e.setPointing(u.id, u.pointing);
     if (!u.joints.empty()) e.setJoints(u.id, u.joints);
   }
+  const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
+  e.setUpdateTag(tag);
   out.changes = e.step(s.at);
+  int query_number = 0;
   for (const auto& q : s.queries) {
+    e.setUpdateTag(tag + " query " + std::to_string(++query_number));
     if (!e.hasRelation(q.relation)) {
       out.notices.push_back(InputError(q.where.file, q.where.line,
                                        "query: relation '" + q.relation + "' is not available")
@@ -59,11 +63,14 @@ std::vector<StepOutcome> ScenarioReplay::runAll() {
   return out;
 }
 
-std::string toJsonLine(const FactChange& change, const std::string& step_label) {
+std::string toJsonLine(const FactChange& change, const std::string& step_label, std::uint64_t update,
+                       std::uint64_t seq) {
   const FactRecord& f = change.fact;
   nlohmann::ordered_json j;
   j["t"] = change.time;
   j["step"] = step_label;
+  if (update) j["update"] = update;
+  if (seq) j["seq"] = seq;
   j["op"] = change.op == FactChange::Op::Add ? "add" : "remove";
   j["model"] = f.model;
   j["subject"] = f.subject;
@@ -76,6 +83,7 @@ std::string toJsonLine(const FactChange& change, const std::string& step_label) 
   } else {
     j["relation"] = f.source;
   }
+  j["since"] = f.since;
   if (!f.measurement.empty()) j["measurement"] = core::measurementToJson(f.measurement);
   return j.dump();
 }

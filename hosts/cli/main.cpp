@@ -1,8 +1,13 @@
 // vantage: replay scenarios through the engine, check them, list the relations.
 #include <CLI/CLI.hpp>
 
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
@@ -20,6 +25,28 @@ void printProblems(const vantage::Engine& engine) {
   for (const auto& n : engine.notices()) std::cerr << "vantage: " << n << "\n";
 }
 
+std::string answerJson(const vantage::QueryAnswer& a, const vantage::Engine* history) {
+  nlohmann::ordered_json j;
+  j["model"] = a.model;
+  j["bindings"] = nlohmann::ordered_json::object();
+  for (const auto& [var, value] : a.bindings) j["bindings"][var.substr(1)] = value;
+  j["facts"] = nlohmann::ordered_json::array();
+  for (const auto& f : a.facts) {
+    nlohmann::ordered_json fj{{"subject", f.subject}, {"predicate", f.predicate}, {"object", f.object},
+                              {"inferred", f.inferred}, {"source", f.source}, {"since", f.since}};
+    if (history) {
+      fj["history"] = nlohmann::ordered_json::array();
+      for (const auto& p : history->history(a.model, {f.subject, f.predicate, f.object})) {
+        nlohmann::ordered_json pj{{"from", p.from}};
+        if (p.to) pj["to"] = *p.to;
+        fj["history"].push_back(pj);
+      }
+    }
+    j["facts"].push_back(fj);
+  }
+  return j.dump();
+}
+
 void printFailures(const vantage::Engine& engine, std::size_t& shown) {
   const auto& failures = engine.failures();
   for (; shown < failures.size(); ++shown) {
@@ -29,27 +56,54 @@ void printFailures(const vantage::Engine& engine, std::size_t& shown) {
   }
 }
 
-int run(const std::string& path, const std::string& format, const std::vector<std::string>& plugin_paths, bool verify) {
+struct RunOptions {
+  std::string format = "text";
+  bool verify = false;
+  std::string journal;
+};
+
+int run(const std::string& path, const std::vector<std::string>& plugin_paths, const RunOptions& o) {
   const vantage::Scenario scenario = vantage::loadScenario(path);
   vantage::EngineOptions options;
   options.plugin_paths = plugin_paths;
+  options.journal_path = o.journal;
+  options.resume = vantage::EngineOptions::Resume::Replay;
   vantage::ScenarioReplay replay(scenario, options);
-  printProblems(replay.engine());
+  vantage::Engine& engine = replay.engine();
+  printProblems(engine);
+  if (const auto* journal = engine.journal()) {
+    const auto& r = journal->recovery();
+    if (r.updates > 0)
+      std::cerr << "vantage: journal " << o.journal << ": recovered " << r.updates << " update(s), " << r.changes
+                << " change(s); resuming after them\n";
+    if (r.dropped_torn) std::cerr << "vantage: journal " << o.journal << ": dropped a torn last update: " << r.dropped << "\n";
+  }
   std::size_t failures_shown = 0;
   int discrepancies = 0;
-  for (std::size_t i = 0; i < replay.size(); ++i) {
-    const vantage::StepOutcome outcome = replay.run(i);
-    const std::string& label = outcome.step->label;
-    if (format == "text") std::cout << "step " << label << " (t=" << outcome.step->at << ")\n";
-    for (const auto& change : outcome.changes) {
-      if (format == "jsonl") std::cout << vantage::toJsonLine(change, label) << "\n";
+  std::string label;
+  std::size_t printed_in_step = 0;
+  // Printed as each update is applied (and journaled): a printed change is an acknowledged one.
+  engine.subscribeUpdates([&](const vantage::FactUpdate& u) {
+    std::uint64_t seq = u.first_seq;
+    for (const auto& change : u.changes) {
+      if (o.format == "jsonl") std::cout << vantage::toJsonLine(change, label, o.journal.empty() ? 0 : u.number, o.journal.empty() ? 0 : seq++) << "\n";
       else std::cout << "  " << vantage::toTextLine(change) << "\n";
+      ++printed_in_step;
     }
-    if (format == "text" && outcome.changes.empty()) std::cout << "  (no change)\n";
+    std::cout.flush();
+  });
+  for (std::size_t i = 0; i < replay.size(); ++i) {
+    const bool resumed = engine.journal() && engine.updateCount() < engine.journal()->recovery().updates;
+    printed_in_step = 0;
+    const vantage::ScenarioStep& step = replay.steps()[i];
+    label = step.label;
+    if (o.format == "text" && !resumed) std::cout << "step " << label << " (t=" << step.at << ")\n";
+    const vantage::StepOutcome outcome = replay.run(i);
+    if (o.format == "text" && printed_in_step == 0 && !resumed) std::cout << "  (no change)\n";
     for (const auto& n : outcome.notices) std::cerr << "vantage: " << n << "\n";
-    printFailures(replay.engine(), failures_shown);
-    if (verify) {
-      for (const auto& d : replay.engine().incrementalDiscrepancies()) {
+    printFailures(engine, failures_shown);
+    if (o.verify) {
+      for (const auto& d : engine.incrementalDiscrepancies()) {
         std::cerr << "vantage: step " << label << ": incremental evaluation differs from recomputation: " << d << "\n";
         ++discrepancies;
       }
@@ -57,6 +111,86 @@ int run(const std::string& path, const std::string& format, const std::vector<st
   }
   std::cout.flush();
   return discrepancies == 0 ? 0 : 3;
+}
+
+// Runs the steps up to @p at (a label, else a 1-based step number), then answers @p text.
+int query(const std::string& path, const std::vector<std::string>& plugin_paths, const std::string& at,
+          const std::string& text, const std::string& model, const std::optional<double>& time, bool history,
+          const std::string& format) {
+  const vantage::Scenario scenario = vantage::loadScenario(path);
+  vantage::Query q;
+  try {
+    q = vantage::parseQuery(text);
+  } catch (const std::invalid_argument& e) {
+    throw vantage::InputError("query", 0, e.what());
+  }
+  vantage::EngineOptions options;
+  options.plugin_paths = plugin_paths;
+  vantage::ScenarioReplay replay(scenario, options);
+  vantage::Engine& engine = replay.engine();
+  printProblems(engine);
+  const auto& steps = replay.steps();
+  std::optional<std::size_t> last;
+  for (std::size_t i = 0; i < steps.size(); ++i)
+    if (steps[i].label == at) last = i;
+  if (!last && !at.empty() && std::all_of(at.begin(), at.end(), ::isdigit)) {
+    const std::size_t n = std::stoul(at);
+    if (n >= 1 && n <= steps.size()) last = n - 1;
+  }
+  if (!last) {
+    std::string labels;
+    for (const auto& s : steps) labels += (labels.empty() ? "" : ", ") + s.label;
+    throw vantage::InputError(path, 0, "--at " + at + ": no step has that label or number (steps: " + labels + ")");
+  }
+  for (std::size_t i = 0; i <= *last; ++i) replay.run(i);
+  if (time && *time > steps[*last].at)
+    throw vantage::InputError(path, 0, "--time " + std::to_string(*time) + " is after step " + at + " (t=" +
+                                           std::to_string(steps[*last].at) + "): nothing is known about it yet");
+  vantage::AskOptions ask;
+  ask.model = model;
+  ask.at = time;
+  std::vector<vantage::QueryAnswer> answers;
+  try {
+    answers = engine.ask(q, ask);
+  } catch (const std::invalid_argument& e) {
+    throw vantage::InputError("query", 0, e.what());
+  }
+  for (const auto& a : answers) {
+    if (format == "jsonl") {
+      std::cout << answerJson(a, history ? &engine : nullptr) << "\n";
+      continue;
+    }
+    std::cout << "[" << a.model << "]";
+    for (const auto& [var, value] : a.bindings) std::cout << " " << var << "=" << value;
+    if (a.bindings.empty()) std::cout << " yes";
+    std::cout << "\n";
+    for (const auto& f : a.facts) {
+      std::cout << "    " << f.subject << " " << f.predicate << " " << f.object << "  since t=" << f.since
+                << (f.inferred ? "  (inferred by " + f.source + ")" : "  (" + f.source + ")") << "\n";
+      if (!history) continue;
+      for (const auto& period : engine.history(a.model, {f.subject, f.predicate, f.object})) {
+        std::cout << "      held from t=" << period.from;
+        if (period.to) std::cout << " to t=" << *period.to;
+        else std::cout << " on";
+        std::cout << "\n";
+      }
+    }
+  }
+  if (answers.empty() && format == "text") std::cout << "(no answer)\n";
+  return answers.empty() ? 1 : 0;
+}
+
+int journalInfo(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw vantage::InputError(path, 0, "no such journal");
+  vantage::Journal journal(path);
+  const auto& r = journal.recovery();
+  std::cout << path << ": " << r.updates << " update(s), " << r.changes << " change(s), last seq " << journal.lastSeq()
+            << "\n";
+  if (r.dropped_torn) std::cout << "dropped a torn last update: " << r.dropped << "\n";
+  for (const auto& u : journal.updates())
+    std::cout << "  update " << u.number << " t=" << u.time << " " << u.tag << ": " << u.changes.size()
+              << " change(s) from seq " << u.first_seq << "\n";
+  return 0;
 }
 
 int check(const std::string& path, const std::vector<std::string>& plugin_paths) {
@@ -119,11 +253,29 @@ int main(int argc, char** argv) {
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory (searched after the deployment's)");
 
   std::string scenario, format = "text", deployment;
-  bool verify = false;
+  RunOptions run_options;
   auto* run_cmd = app.add_subcommand("run", "replay a scenario and print the fact changes of each step");
   run_cmd->add_option("SCENARIO", scenario, "scenario file (vantage-scenario/1)")->required();
-  run_cmd->add_option("--format", format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
-  run_cmd->add_flag("--verify", verify, "after each step, compare incremental evaluation with a full recomputation");
+  run_cmd->add_option("--format", run_options.format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
+  run_cmd->add_flag("--verify", run_options.verify, "after each step, compare incremental evaluation with a full recomputation");
+  run_cmd->add_option("--journal", run_options.journal,
+                      "journal every update to this SQLite file; an existing journal of this scenario is resumed");
+
+  std::string at, pattern, model;
+  std::optional<double> time;
+  bool history = false;
+  auto* query_cmd = app.add_subcommand("query", "run a scenario up to a step and answer a pattern query");
+  query_cmd->add_option("SCENARIO", scenario, "scenario file")->required();
+  query_cmd->add_option("PATTERN", pattern, "patterns such as '?o isOn TABLE, ?o isVisible true'")->required();
+  query_cmd->add_option("--at", at, "the step (its label, or its number from 1) after which to answer")->required();
+  query_cmd->add_option("--model", model, "only this agent's model");
+  query_cmd->add_option("--time", time, "answer with what held at this scene time (history)");
+  query_cmd->add_flag("--history", history, "list when each matched fact held");
+  query_cmd->add_option("--format", format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
+
+  std::string journal_path;
+  auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates");
+  journal_cmd->add_option("JOURNAL", journal_path, "journal file")->required();
   auto* check_cmd = app.add_subcommand("check", "validate a scenario and its deployment without running it");
   check_cmd->add_option("SCENARIO", scenario, "scenario file")->required();
   auto* plugins_cmd = app.add_subcommand("plugins", "list the loaded relations and any load failures");
@@ -131,7 +283,9 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*run_cmd) return run(scenario, format, plugin_paths, verify);
+    if (*run_cmd) return run(scenario, plugin_paths, run_options);
+    if (*query_cmd) return query(scenario, plugin_paths, at, pattern, model, time, history, format);
+    if (*journal_cmd) return journalInfo(journal_path);
     if (*check_cmd) return check(scenario, plugin_paths);
     if (*plugins_cmd) return plugins(deployment, plugin_paths);
   } catch (const vantage::InputError& e) {

@@ -27,7 +27,11 @@ class ScenarioReplay {
 
   /// Number of steps (a scenario without steps has one implicit step at t = 0).
   std::size_t size() const { return steps_.size(); }
-  /// Applies step @p index (steps must be run in order) and returns what it produced.
+  /// The steps, as run (with the implicit one).
+  const std::vector<ScenarioStep>& steps() const { return steps_; }
+  /// Applies step @p index (steps must be run in order) and returns what it produced. Each
+  /// engine update it makes is tagged `step N 'label'` (and `... query K`), so that a
+  /// journal written by a replay can be resumed by the same replay (EngineOptions::Resume).
   StepOutcome run(std::size_t index);
   /// Runs every remaining step.
   std::vector<StepOutcome> runAll();
@@ -42,8 +46,10 @@ class ScenarioReplay {
   std::size_t next_ = 0;
 };
 
-/// One JSON object (the contract's fields, plus relation/rule and measurement) on one line.
-std::string toJsonLine(const FactChange& change, const std::string& step_label);
+/// One JSON object (the contract's fields, plus relation/rule, since and measurement) on one
+/// line; with a journal, also the update number and the change's journal sequence number.
+std::string toJsonLine(const FactChange& change, const std::string& step_label, std::uint64_t update = 0,
+                       std::uint64_t seq = 0);
 /// One line for people: `+ [ACHILE] CUP isOn TABLE  (isOn)`.
 std::string toTextLine(const FactChange& change);
 

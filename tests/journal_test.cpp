@@ -1,0 +1,321 @@
+// The journal: what is appended is recovered exactly; torn last records are dropped, corrupt
+// earlier ones refuse to open; an engine restarted on its journal gets its models back.
+#include <catch2/catch.hpp>
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "test_support.hpp"
+#include "vantage/error.hpp"
+#include "vantage/journal.hpp"
+#include "vantage/replay.hpp"
+
+using namespace vantage;
+namespace fs = std::filesystem;
+using Op = FactChange::Op;
+
+namespace {
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("vantage-journal-" + std::to_string(::getpid()) + "-" +
+                                        std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+FactChange change(Op op, std::string s, std::string p, std::string o, std::string model, double t) {
+  FactChange c;
+  c.op = op;
+  c.time = t;
+  c.fact.model = std::move(model);
+  c.fact.subject = std::move(s);
+  c.fact.predicate = std::move(p);
+  c.fact.object = std::move(o);
+  c.fact.source = "isOn";
+  c.fact.since = t;
+  c.fact.measurement = {{"ratio", 0.1 + t}, {"seen", true}, {"reason", std::string("occluded")},
+                        {"occluders", std::vector<std::string>{"BOX", "TABLE"}}};
+  return c;
+}
+
+FactUpdate update(std::uint64_t n, std::size_t changes) {
+  FactUpdate u;
+  u.number = n;
+  u.time = 0.5 * static_cast<double>(n);
+  u.tag = "step " + std::to_string(n);
+  for (std::size_t i = 0; i < changes; ++i)
+    u.changes.push_back(change(i % 2 ? Op::Remove : Op::Add, "OBJ" + std::to_string(i), "isOn", "TABLE",
+                               i % 3 ? "JIDO" : "ACHILE", u.time));
+  if (!u.changes.empty()) {
+    u.changes.back().fact.inferred = true;
+    u.changes.back().fact.source = "contains";
+    u.changes.back().fact.premises = {"OBJ isIn TABLE"};
+  }
+  return u;
+}
+
+void sameChange(const FactChange& a, const FactChange& b) {
+  CHECK(a.op == b.op);
+  CHECK(a.time == b.time);
+  CHECK(a.fact.model == b.fact.model);
+  CHECK(a.fact.subject == b.fact.subject);
+  CHECK(a.fact.predicate == b.fact.predicate);
+  CHECK(a.fact.object == b.fact.object);
+  CHECK(a.fact.inferred == b.fact.inferred);
+  CHECK(a.fact.source == b.fact.source);
+  CHECK(a.fact.premises == b.fact.premises);
+  CHECK(a.fact.measurement == b.fact.measurement);
+  CHECK(a.fact.since == b.fact.since);
+}
+
+void sql(const std::string& db, const std::string& statement) {
+  sqlite3* h = nullptr;
+  REQUIRE(sqlite3_open(db.c_str(), &h) == SQLITE_OK);
+  char* err = nullptr;
+  const int rc = sqlite3_exec(h, statement.c_str(), nullptr, nullptr, &err);
+  INFO((err ? err : ""));
+  sqlite3_free(err);
+  sqlite3_close(h);
+  REQUIRE(rc == SQLITE_OK);
+}
+
+std::vector<std::string> describe(const std::vector<FactRecord>& facts) {
+  std::vector<std::string> out;
+  for (const auto& f : facts)
+    out.push_back(f.model + " " + f.subject + " " + f.predicate + " " + f.object + " " + f.source + " " +
+                  std::to_string(f.since) + (f.inferred ? " inferred" : ""));
+  return out;
+}
+}  // namespace
+
+TEST_CASE("journal: every appended update is recovered exactly", "[journal]") {
+  TempDir dir;
+  const std::string path = dir.file("j.db");
+  {
+    Journal j(path);
+    CHECK(j.lastUpdate() == 0);
+    j.append(update(1, 5));
+    j.append(update(2, 0));  // an update without change is still one
+    j.append(update(3, 7));
+    CHECK(j.lastSeq() == 12);
+  }
+  Journal j(path);
+  CHECK_FALSE(j.recovery().dropped_torn);
+  CHECK(j.recovery().updates == 3);
+  CHECK(j.recovery().changes == 12);
+  REQUIRE(j.updates().size() == 3);
+  for (std::uint64_t n = 1; n <= 3; ++n) {
+    const FactUpdate expected = update(n, n == 1 ? 5 : n == 2 ? 0 : 7);
+    const FactUpdate& got = j.updates()[n - 1];
+    CHECK(got.number == n);
+    CHECK(got.tag == expected.tag);
+    CHECK(got.time == expected.time);
+    REQUIRE(got.changes.size() == expected.changes.size());
+    for (std::size_t i = 0; i < got.changes.size(); ++i) sameChange(got.changes[i], expected.changes[i]);
+  }
+  CHECK(j.updates()[2].first_seq == 6);
+  // The next update follows on; one out of order is refused and changes nothing.
+  CHECK_THROWS_WITH(j.append(update(5, 1)), Catch::Contains("does not follow 3"));
+  j.append(update(4, 1));
+  CHECK(j.lastSeq() == 13);
+}
+
+TEST_CASE("journal: a last update missing a change is torn and dropped", "[journal][torn]") {
+  TempDir dir;
+  const std::string path = dir.file("j.db");
+  {
+    Journal j(path);
+    for (std::uint64_t n = 1; n <= 3; ++n) j.append(update(n, 4));
+  }
+  sql(path, "DELETE FROM changes WHERE seq = 12;");
+  Journal j(path);
+  CHECK(j.recovery().dropped_torn);
+  CHECK_THAT(j.recovery().dropped, Catch::Contains("update 3 has 3 of its 4 changes"));
+  CHECK(j.lastUpdate() == 2);
+  CHECK(j.lastSeq() == 8);
+  j.append(update(3, 2));  // writing goes on where the good records end
+  Journal again(dir.file("j.db"));
+  CHECK_FALSE(again.recovery().dropped_torn);
+  CHECK(again.lastSeq() == 10);
+}
+
+TEST_CASE("journal: a last update that fails its checksum is dropped, never misread", "[journal][torn]") {
+  TempDir dir;
+  const std::string path = dir.file("j.db");
+  {
+    Journal j(path);
+    for (std::uint64_t n = 1; n <= 3; ++n) j.append(update(n, 4));
+  }
+  SECTION("a changed field") { sql(path, "UPDATE changes SET object = 'BOOK' WHERE seq = 10;"); }
+  SECTION("an update record without its changes") { sql(path, "DELETE FROM changes WHERE update_number = 3;"); }
+  SECTION("changes without their update record") { sql(path, "DELETE FROM updates WHERE number = 3;"); }
+  Journal j(path);
+  CHECK(j.recovery().dropped_torn);
+  CHECK(j.lastUpdate() == 2);
+  for (const auto& c : j.changes()) CHECK(c.fact.object == "TABLE");
+}
+
+TEST_CASE("journal: a corrupt update before the last refuses to open", "[journal][corrupt]") {
+  TempDir dir;
+  const std::string path = dir.file("j.db");
+  {
+    Journal j(path);
+    for (std::uint64_t n = 1; n <= 4; ++n) j.append(update(n, 3));
+  }
+  sql(path, "UPDATE changes SET subject = 'X' WHERE seq = 4;");
+  CHECK_THROWS_WITH(Journal(path), Catch::Contains(path) && Catch::Contains("corrupt journal") &&
+                                       Catch::Contains("change 4 of update 2 fails its checksum") &&
+                                       Catch::Contains("2 later update(s)"));
+  // Nothing was dropped: the same error again.
+  CHECK_THROWS_WITH(Journal(path), Catch::Contains("change 4 of update 2"));
+}
+
+TEST_CASE("journal: a torn write in the WAL loses only the unfinished transaction", "[journal][torn][wal]") {
+  TempDir dir;
+  const std::string path = dir.file("j.db"), copy = dir.file("crash.db");
+  Journal j(path, JournalSync::Normal);
+  for (std::uint64_t n = 1; n <= 6; ++n) j.append(update(n, 20));
+  // The files as a crash would leave them, with the journal still open: all in the WAL.
+  REQUIRE(fs::exists(path + "-wal"));
+  fs::copy_file(path, copy);
+  fs::copy_file(path + "-wal", copy + "-wal");
+  const auto size = fs::file_size(copy + "-wal");
+  SECTION("the last frame cut short") { fs::resize_file(copy + "-wal", size - 100); }
+  SECTION("the last frame's bytes garbled") {
+    std::fstream f(copy + "-wal", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(size - 50));
+    f.write("garbage!garbage!", 16);
+  }
+  Journal recovered(copy);
+  CHECK(recovered.lastUpdate() == 5);
+  REQUIRE(recovered.changes().size() == 100);
+  const auto original = j.changes();
+  for (std::size_t i = 0; i < 100; ++i) sameChange(recovered.changes()[i], original[i]);
+}
+
+TEST_CASE("journal: what is not a journal is refused, naming the file", "[journal][errors]") {
+  TempDir dir;
+  const std::string text = dir.file("notes.txt");
+  std::ofstream(text) << "this is not a database\n";
+  CHECK_THROWS_AS(Journal(text), InputError);
+  CHECK_THROWS_WITH(Journal(text), Catch::Contains(text) && Catch::Contains("not a journal"));
+  const std::string other = dir.file("other.db");
+  { Journal j(other); }
+  sql(other, "UPDATE meta SET value = 'something-else/9' WHERE key = 'format';");
+  CHECK_THROWS_WITH(Journal(other), Catch::Contains("something-else/9"));
+  CHECK_THROWS_WITH(Journal(dir.file("missing/dir/j.db")), Catch::Contains("cannot open"));
+}
+
+TEST_CASE("journal: a restarted engine recovers its models and history", "[journal][engine]") {
+  TempDir dir;
+  EngineOptions options = testing::realPlugins();
+  options.journal_path = dir.file("robot.db");
+  auto scene = [](Engine& e, Vec3 cup) {
+    e.addAgent(testing::human("ACHILE", {1.2, 0, 0}, 180));
+    e.addAgent(testing::robot("JIDO", {-1.0, 0, 0}));
+    e.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+    e.addObject(testing::box("BOOK", {0.2, 0.15, 0.04}, {0.1, 0.2, 0.77}));
+    e.addObject(testing::box("CUP", {0.08, 0.08, 0.1}, cup));
+  };
+  std::map<std::string, std::vector<std::string>> before;
+  std::vector<FactInterval> cup_history;
+  {
+    Engine first(Deployment{}, options);
+    scene(first, {-0.2, -0.2, 0.8});
+    first.step(0.0);
+    first.move("CUP", sdk::testing::poseAt({0.1, 0.2, 0.84}));  // onto the book
+    first.step(1.0);
+    for (const auto& m : first.models()) before[m] = describe(first.facts(m));
+    cup_history = first.history("JIDO", {"CUP", "isOn", "?x"});
+  }
+  REQUIRE(cup_history.size() == 2);
+  REQUIRE_FALSE(before.at("JIDO").empty());
+
+  Engine engine(Deployment{}, options);  // a new process: the journal, and nothing perceived yet
+  CHECK(engine.journal()->recovery().updates == 2);
+  for (const auto& [m, facts] : before) CHECK(describe(engine.facts(m)) == facts);
+  const auto history = engine.history("JIDO", {"CUP", "isOn", "?x"});
+  REQUIRE(history.size() == 2);
+  CHECK(history[0].fact.object == "TABLE");
+  CHECK(history[0].to == 1.0);
+  CHECK(history[1].fact.object == "BOOK");
+  CHECK_FALSE(history[1].to);
+  AskOptions then;
+  then.at = 0.5;
+  then.model = "JIDO";
+  CHECK(engine.ask(parseQuery("CUP isOn TABLE"), then).size() == 1);
+
+  // Perception reports the scene as it was: the first update changes nothing, and every fact
+  // keeps its since time.
+  scene(engine, {0.1, 0.2, 0.84});
+  CHECK(engine.step(5.0).empty());
+  for (const auto& [m, facts] : before) CHECK(describe(engine.facts(m)) == facts);
+  // From then on it is a live engine, journaling after what it recovered.
+  engine.move("CUP", sdk::testing::poseAt({-0.2, -0.2, 0.8}));
+  const auto changes = engine.step(6.0);
+  CHECK(testing::changed(changes, Op::Remove, "JIDO", "CUP", "isOn", "BOOK"));
+  CHECK(testing::changed(changes, Op::Add, "JIDO", "CUP", "isOn", "TABLE"));
+  CHECK(engine.journal()->lastUpdate() == 4);
+}
+
+TEST_CASE("journal: a restart that perceives a changed scene journals the difference", "[journal][engine]") {
+  TempDir dir;
+  EngineOptions options = testing::realPlugins();
+  options.journal_path = dir.file("robot.db");
+  {
+    Engine first(Deployment{}, options);
+    first.addAgent(testing::robot("JIDO", {-1.0, 0, 0}));
+    first.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+    first.addObject(testing::box("CUP", {0.08, 0.08, 0.1}, {0, 0, 0.8}));
+    first.step(0.0);
+  }
+  Engine engine(Deployment{}, options);
+  engine.addAgent(testing::robot("JIDO", {-1.0, 0, 0}));
+  engine.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+  // The cup is gone while the robot was down.
+  const auto changes = engine.step(3.0);
+  CHECK(testing::changed(changes, Op::Remove, "JIDO", "CUP", "isOn", "TABLE"));
+  CHECK(std::none_of(changes.begin(), changes.end(), [](const FactChange& c) { return c.op == Op::Add; }));
+  const auto facts = engine.facts("JIDO");
+  CHECK_FALSE(facts.empty());
+  CHECK(std::none_of(facts.begin(), facts.end(), [](const FactRecord& f) { return f.subject == "CUP"; }));
+  CHECK(engine.journal()->lastUpdate() == 2);
+  CHECK(engine.journal()->updates().back().changes.size() == changes.size());
+}
+
+TEST_CASE("journal: a replay resumed from its journal writes what an uninterrupted one does", "[journal][engine]") {
+  TempDir dir;
+  const Scenario scenario = loadScenario(std::string(VANTAGE_EXAMPLES_DIR) + "/paper_fig6.yaml");
+  auto journaled = [&](const std::string& file) {
+    EngineOptions o = testing::realPlugins();
+    o.journal_path = file;
+    o.resume = EngineOptions::Resume::Replay;
+    return o;
+  };
+  { ScenarioReplay(scenario, journaled(dir.file("clean.db"))).runAll(); }
+  for (std::size_t stop = 1; stop < 4; ++stop) {
+    const std::string file = dir.file("resumed" + std::to_string(stop) + ".db");
+    {
+      ScenarioReplay first(scenario, journaled(file));
+      for (std::size_t i = 0; i < stop; ++i) first.run(i);
+    }
+    ScenarioReplay resumed(scenario, journaled(file));
+    CHECK(resumed.engine().journal()->recovery().updates > 0);
+    std::size_t printed = 0;
+    for (auto& outcome : resumed.runAll())
+      if (outcome.step->label <= scenario.steps[stop - 1].label) printed += outcome.changes.size();
+    CHECK(printed == 0);  // what was journaled is not announced again
+    const Journal clean(dir.file("clean.db")), got(file);
+    REQUIRE(got.changes().size() == clean.changes().size());
+    for (std::size_t i = 0; i < got.changes().size(); ++i) sameChange(got.changes()[i], clean.changes()[i]);
+  }
+  // Another scenario's journal is refused, naming the update that differs.
+  const Scenario other = loadScenario(std::string(VANTAGE_EXAMPLES_DIR) + "/tabletop.yaml");
+  ScenarioReplay wrong(other, journaled(dir.file("clean.db")));
+  CHECK_THROWS_WITH(wrong.run(0), Catch::Contains("written by another run"));
+}
