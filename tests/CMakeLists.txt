@@ -80,3 +80,8 @@ endif()
 vantage_add_test(query_test query_test.cpp)
 vantage_add_test(journal_test journal_test.cpp)
 target_link_libraries(journal_test PRIVATE SQLite::SQLite3)
+
+# Crash recovery drives the command line as a separate process that it kills.
+vantage_add_test(crash_recovery_test crash_recovery_test.cpp)
+target_compile_definitions(crash_recovery_test PRIVATE VANTAGE_TEST_CLI="$<TARGET_FILE:vantage>")
+add_dependencies(crash_recovery_test vantage)

@@ -1,0 +1,235 @@
+// Crash recovery: `vantage run --journal` is killed (SIGKILL) at seeded random moments (after
+// a random number of acknowledged updates, plus a random delay of up to 4 ms) and
+// restarted on its journal until the scenario is done. Every change it acknowledged (printed
+// after its update committed) must be in the journal, in order, once; the journal must have
+// no gap; and it must equal the journal of a run that was never interrupted.
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <random>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "vantage/journal.hpp"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using vantage::FactChange;
+using vantage::Journal;
+
+namespace {
+
+// A long scenario: objects moved between a table, a shelf and each other, with a
+// reachability question now and then.
+std::string longScenario(int steps, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::ostringstream y;
+  y << "format: vantage-scenario/1\nname: crash-test\n"
+    << "agents:\n"
+    << "  - {id: ACHILE, kind: human, pose: {xyz: [1.2, 0, 0], rpy: [0, 0, 180]}}\n"
+    << "  - {id: JIDO, kind: robot, pose: {xyz: [-1.2, 0, 0]}, camera: {pose: {xyz: [0, 0, 1.4], rpy: [0, 25, 0]}}}\n"
+    << "objects:\n"
+    << "  - {id: TABLE, shape: {box: [1.2, 0.8, 0.05]}, pose: {xyz: [0, 0, 0.725]}, movable: false}\n"
+    << "  - {id: SHELF, shape: {box: [0.4, 0.8, 0.04]}, pose: {xyz: [0, 1.2, 1.0]}, movable: false}\n";
+  const int objects = 6;
+  for (int i = 0; i < objects; ++i)
+    y << "  - {id: BOX" << i << ", shape: {box: [0.1, 0.1, 0.1]}, pose: {xyz: [" << -0.45 + 0.18 * i
+      << ", -0.25, 0.8]}}\n";
+  y << "steps:\n";
+  std::uniform_int_distribution<int> which(0, objects - 1), where(0, 2);
+  std::uniform_real_distribution<double> along(-0.45, 0.45);
+  for (int s = 0; s < steps; ++s) {
+    y << "  - at: " << s * 0.1 << "\n    label: \"s" << s << "\"\n";
+    if (s == 0) continue;
+    const int box = which(rng);
+    y << "    move: {BOX" << box << ": {xyz: ";
+    switch (where(rng)) {
+      case 0: y << "[" << along(rng) << ", " << along(rng) * 0.6 << ", 0.8]"; break;  // on the table
+      case 1: y << "[" << along(rng) * 0.3 << ", " << 1.2 + along(rng) * 0.6 << ", 1.07]"; break;  // on the shelf
+      default: y << "[" << along(rng) << ", " << along(rng) * 0.6 << ", 1.3]"; break;  // held up
+    }
+    y << "}}\n";
+    if (s % 7 == 0) y << "    query:\n      - {relation: reachable, agent: ACHILE, object: BOX" << which(rng) << "}\n";
+  }
+  return y.str();
+}
+
+struct Writer {
+  pid_t pid = -1;
+  int out = -1;
+};
+
+Writer spawn(const std::string& scenario, const std::string& journal) {
+  int pipefd[2];
+  REQUIRE(::pipe(pipefd) == 0);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_addclose(&actions, pipefd[0]);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  std::vector<std::string> args{VANTAGE_TEST_CLI, "--plugin-path", VANTAGE_TEST_PLUGIN_DIR, "run", scenario,
+                                "--format", "jsonl", "--journal", journal};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  Writer w;
+  REQUIRE(posix_spawn(&w.pid, VANTAGE_TEST_CLI, &actions, nullptr, argv.data(), environ) == 0);
+  posix_spawn_file_actions_destroy(&actions);
+  ::close(pipefd[1]);
+  w.out = pipefd[0];
+  return w;
+}
+
+// Reads what the writer prints. With @p kill_after > 0, kills it @p delay after it has
+// acknowledged that many updates (so kills land both between and inside transactions);
+// else reads until it exits. Returns the complete lines: a line cut by the kill was never
+// acknowledged.
+std::vector<std::string> readAll(Writer& w, int kill_after, std::chrono::microseconds delay, bool& killed,
+                                 int& status) {
+  std::string buffer;
+  std::vector<std::string> lines;
+  std::set<std::uint64_t> updates;
+  char chunk[65536];
+  killed = false;
+  std::optional<std::chrono::steady_clock::time_point> deadline;
+  while (true) {
+    const auto now = std::chrono::steady_clock::now();
+    if (deadline && now >= *deadline && !killed) {
+      ::kill(w.pid, SIGKILL);
+      killed = true;
+    }
+    int wait_ms = 1000;
+    if (deadline && !killed)
+      wait_ms = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(*deadline - now).count());
+    pollfd p{w.out, POLLIN, 0};
+    if (::poll(&p, 1, wait_ms) > 0) {
+      const ssize_t n = ::read(w.out, chunk, sizeof chunk);
+      if (n <= 0) break;  // the writer is gone (exited or killed) and its output drained
+      buffer.append(chunk, static_cast<std::size_t>(n));
+      for (std::size_t nl; (nl = buffer.find('\n')) != std::string::npos; buffer.erase(0, nl + 1)) {
+        lines.push_back(buffer.substr(0, nl));
+        updates.insert(nlohmann::json::parse(lines.back()).at("update").get<std::uint64_t>());
+      }
+      if (kill_after > 0 && !deadline && static_cast<int>(updates.size()) >= kill_after)
+        deadline = std::chrono::steady_clock::now() + delay;
+    }
+  }
+  ::close(w.out);
+  ::waitpid(w.pid, &status, 0);
+  return lines;
+}
+
+std::string key(const FactChange& c) {
+  const auto& f = c.fact;
+  std::ostringstream out;
+  out << (c.op == FactChange::Op::Add ? "add" : "remove") << " " << f.model << " " << f.subject << " " << f.predicate
+      << " " << f.object << " t=" << c.time;
+  return out.str();
+}
+
+std::string key(const nlohmann::json& j) {
+  std::ostringstream out;
+  out << j.at("op").get<std::string>() << " " << j.at("model").get<std::string>() << " "
+      << j.at("subject").get<std::string>() << " " << j.at("predicate").get<std::string>() << " "
+      << j.at("object").get<std::string>() << " t=" << j.at("t").get<double>();
+  return out.str();
+}
+
+}  // namespace
+
+TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledged change", "[journal][crash]") {
+  const fs::path dir = fs::temp_directory_path() / ("vantage-crash-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const unsigned seed = 20261214;
+  const std::string scenario = (dir / "long.yaml").string();
+  std::ofstream(scenario) << longScenario(160, seed);
+
+  // The reference: one run to the end, never interrupted.
+  const std::string clean = (dir / "clean.db").string();
+  const auto started = std::chrono::steady_clock::now();
+  {
+    Writer w = spawn(scenario, clean);
+    bool killed = false;
+    int status = 0;
+    readAll(w, 0, {}, killed, status);
+    REQUIRE(WIFEXITED(status));
+    REQUIRE(WEXITSTATUS(status) == 0);
+  }
+  const double clean_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  const Journal reference(clean);
+  REQUIRE(reference.lastSeq() > 200);
+
+  // Kill, restart, kill... at moments spread over a whole run, until it finishes.
+  const std::string journal = (dir / "crashed.db").string();
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> updates_until_kill(1, 8);
+  std::uniform_int_distribution<int> delay_us(0, 4000);
+  std::map<std::uint64_t, std::string> acknowledged;  // seq -> change
+  int kills = 0, runs = 0;
+  std::uint64_t updates_before = 0;
+  bool finished = false;
+  while (!finished) {
+    REQUIRE(runs < 200);
+    ++runs;
+    Writer w = spawn(scenario, journal);
+    const int kill_after = kills < 24 ? updates_until_kill(rng) : 0;
+    const auto delay = std::chrono::microseconds(delay_us(rng));
+    bool killed = false;
+    int status = 0;
+    const auto lines = readAll(w, kill_after, delay, killed, status);
+    std::uint64_t last_acknowledged_update = updates_before;
+    for (const auto& line : lines) {
+      const auto j = nlohmann::json::parse(line);
+      const auto seq = j.at("seq").get<std::uint64_t>();
+      INFO("run " << runs << ": " << line);
+      CHECK(acknowledged.count(seq) == 0);  // never acknowledged twice
+      acknowledged[seq] = key(j);
+      last_acknowledged_update = std::max(last_acknowledged_update, j.at("update").get<std::uint64_t>());
+    }
+    if (killed && WIFSIGNALED(status)) {
+      ++kills;
+    } else {
+      REQUIRE(WIFEXITED(status));
+      REQUIRE(WEXITSTATUS(status) == 0);
+      finished = true;
+    }
+    // Between restarts, what was acknowledged is in the journal, exactly.
+    const Journal now(journal);
+    const auto changes = now.changes();
+    REQUIRE(now.lastSeq() == changes.size());  // seq 1..N, no gap
+    for (const auto& [seq, text] : acknowledged) {
+      REQUIRE(seq <= changes.size());
+      CHECK(key(changes[seq - 1]) == text);
+    }
+    // At most the update in flight at the kill was committed without being acknowledged.
+    CHECK(now.lastUpdate() <= last_acknowledged_update + 1);
+    updates_before = now.lastUpdate();
+  }
+  std::cout << "crash recovery: " << kills << " kills in " << runs << " runs; " << acknowledged.size() << " of "
+            << reference.lastSeq() << " changes acknowledged; an uninterrupted run takes " << clean_ms << " ms\n";
+  CHECK(kills >= 20);
+
+  const Journal crashed(journal);
+  const auto got = crashed.changes(), want = reference.changes();
+  REQUIRE(got.size() == want.size());
+  for (std::size_t i = 0; i < got.size(); ++i) CHECK(key(got[i]) == key(want[i]));
+  REQUIRE(crashed.updates().size() == reference.updates().size());
+  for (std::size_t i = 0; i < crashed.updates().size(); ++i) CHECK(crashed.updates()[i].tag == reference.updates()[i].tag);
+  fs::remove_all(dir);
+}
