@@ -35,6 +35,9 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SERD REQUIRED IMPORTED_TARGET serd-0)  # RDF syntaxes (Turtle, N-Quads)
 find_package(Catch2 2.13 REQUIRED)  # the SDK's unit-test harness is part of the SDK
 
 include(VantageWarnings)

@@ -8,6 +8,8 @@ add_library(vantage_core STATIC
   src/knowledge_base.cpp
   src/mesh_loader.cpp
   src/plugin_loader.cpp
+  src/rdf.cpp
+  src/sparql_mirror.cpp
   src/ray_scene.cpp
   src/replay.cpp
   src/scenario.cpp
@@ -19,7 +21,7 @@ target_include_directories(vantage_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(vantage_core
   PUBLIC vantage::sdk
-  PRIVATE fcl assimp::assimp embree SQLite::SQLite3 ${urdfdom_LIBRARIES} yaml-cpp Boost::filesystem nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+  PRIVATE fcl assimp::assimp embree SQLite::SQLite3 PkgConfig::SERD Threads::Threads ${urdfdom_LIBRARIES} yaml-cpp Boost::filesystem nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 target_include_directories(vantage_core PRIVATE ${urdfdom_INCLUDE_DIRS})
 target_compile_definitions(vantage_core PRIVATE VANTAGE_INSTALL_PLUGIN_DIR="${VANTAGE_INSTALL_PLUGIN_DIR}")
 set_target_properties(vantage_core PROPERTIES EXPORT_NAME core OUTPUT_NAME vantage_core)

@@ -1,6 +1,7 @@
 #include "vantage/deployment.hpp"
 
 #include <filesystem>
+#include <regex>
 
 #include "deployment_parse.hpp"
 #include "yaml_support.hpp"
@@ -31,13 +32,17 @@ void Deployment::merge(const Deployment& over) {
   }
   if (!over.builtin_rules) builtin_rules = false;
   for (const auto& r : over.rules) rules.push_back(r);
+  asserted_predicates.insert(over.asserted_predicates.begin(), over.asserted_predicates.end());
+  if (over.ontology) ontology = over.ontology;
+  if (over.mirror) mirror = over.mirror;
 }
 
 Deployment loadDeployment(const std::string& path) {
   core::YamlReader reader(path);
   const YAML::Node root = reader.load();
   if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
-  reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules"});
+  reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
+                                  "asserted_predicates"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
   Deployment d;
@@ -128,6 +133,48 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       }
       d.rules.push_back(std::move(s));
     }
+  }
+  auto absoluteIri = [&](const YAML::Node& n, const std::string& field) {
+    static const std::regex iri(R"(^[A-Za-z][A-Za-z0-9+.-]*:[^<>"{}|^`\\ ]+$)");
+    const std::string value = r.str(n, field);
+    if (!std::regex_match(value, iri)) r.fail(n, field, "'" + value + "' is not an absolute IRI (like http://example.org/ns#)");
+    return value;
+  };
+  if (const YAML::Node o = node["ontology"]) {
+    r.checkKeys(o, "ontology", {"entities", "predicates_namespace", "graphs", "predicates", "literal_objects"});
+    Ontology ontology;
+    if (o["entities"]) ontology.entities = absoluteIri(o["entities"], "ontology.entities");
+    if (o["predicates_namespace"])
+      ontology.predicates_namespace = absoluteIri(o["predicates_namespace"], "ontology.predicates_namespace");
+    if (o["graphs"]) ontology.graphs = absoluteIri(o["graphs"], "ontology.graphs");
+    if (const YAML::Node p = o["predicates"]) {
+      r.expectMap(p, "ontology.predicates");
+      for (const auto& kv : p) {
+        const std::string name = r.identifier(kv.first, "ontology.predicates");
+        ontology.predicates[name] = absoluteIri(kv.second, "ontology.predicates." + name);
+      }
+    }
+    if (const YAML::Node l = o["literal_objects"]) {
+      r.expectSequence(l, "ontology.literal_objects");
+      ontology.literal_objects.clear();
+      for (const auto& item : l) ontology.literal_objects.insert(r.identifier(item, "ontology.literal_objects"));
+    }
+    d.ontology = std::move(ontology);
+  }
+  if (const YAML::Node a = node["asserted_predicates"]) {
+    r.expectSequence(a, "asserted_predicates");
+    for (const auto& item : a) d.asserted_predicates.insert(r.identifier(item, "asserted_predicates"));
+  }
+  if (const YAML::Node m = node["mirror"]) {
+    r.checkKeys(m, "mirror", {"sparql", "clear"});
+    if (!m["sparql"]) r.fail(m, "mirror", "a mirror needs 'sparql' (the SPARQL Update endpoint URL)");
+    MirrorSetting mirror;
+    mirror.where = r.where(m);
+    mirror.sparql = r.str(m["sparql"], "mirror.sparql");
+    if (mirror.sparql.rfind("http://", 0) != 0)
+      r.fail(m["sparql"], "mirror.sparql", "'" + mirror.sparql + "' is not an http:// URL");
+    if (m["clear"]) mirror.clear = r.boolean(m["clear"], "mirror.clear");
+    d.mirror = std::move(mirror);
   }
 }
 

@@ -288,6 +288,7 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
   for (const auto& [name, entry] : loader.relations())
     produced.insert(entry.descriptor.predicates.begin(), entry.descriptor.predicates.end());
   for (const auto& r : rules) produced.insert(r.head[1]);
+  produced.insert(d.asserted_predicates.begin(), d.asserted_predicates.end());
   for (const auto& r : d.rules) produced.insert(r.rule.head[1]);
   for (const auto& r : d.rules) {
     for (const auto& pattern : r.rule.body)

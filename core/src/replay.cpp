@@ -2,10 +2,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <filesystem>
 #include <iomanip>
 #include <sstream>
 
 #include "fact_json.hpp"
+#include "vantage/rdf.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage {
@@ -18,7 +21,20 @@ ScenarioReplay::ScenarioReplay(Scenario scenario, EngineOptions options)
     initial.where = {scenario_.file, 0};
     steps_.push_back(initial);
   }
-  engine_ = std::make_unique<Engine>(scenario_.deployment, std::move(options));
+  // Prior knowledge is read first: its errors come before any work, and rules may use its
+  // predicates.
+  Deployment deployment = scenario_.deployment;
+  const Ontology ontology = deployment.ontology.value_or(Ontology{});
+  for (const auto& k : scenario_.imports) {
+    imported_.push_back(importFacts(k.path, ontology, k.model));
+    for (const auto& f : imported_.back()) {
+      deployment.asserted_predicates.insert(f.predicate);
+      if (std::none_of(scenario_.agents.begin(), scenario_.agents.end(), [&](const AgentSpec& a) { return a.id == f.model; }))
+        throw InputError(k.path, 0, "fact '" + f.subject + " " + f.predicate + " " + f.object + "' is for model '" +
+                                        f.model + "', which is no agent of the scenario");
+    }
+  }
+  engine_ = std::make_unique<Engine>(deployment, std::move(options));
   for (const auto& a : scenario_.agents) engine_->addAgent(a);
   for (const auto& o : scenario_.objects) engine_->addObject(o);
 }
@@ -40,8 +56,17 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
     if (!u.joints.empty()) e.setJoints(u.id, u.joints);
   }
   const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
+  if (index == 0) {
+    for (std::size_t i = 0; i < scenario_.imports.size(); ++i) {
+      const std::string& path = scenario_.imports[i].path;
+      e.setUpdateTag(tag + " import " + std::filesystem::path(path).filename().string());
+      auto changes = e.assertFacts(imported_[i], "import " + path, s.at);
+      out.changes.insert(out.changes.end(), changes.begin(), changes.end());
+    }
+  }
   e.setUpdateTag(tag);
-  out.changes = e.step(s.at);
+  auto stepped = e.step(s.at);
+  out.changes.insert(out.changes.end(), stepped.begin(), stepped.end());
   int query_number = 0;
   for (const auto& q : s.queries) {
     e.setUpdateTag(tag + " query " + std::to_string(++query_number));

@@ -20,7 +20,8 @@ class ScenarioParser {
   Scenario parse() {
     const YAML::Node root = r_.load();
     if (!root.IsMap()) r_.fail(root, "", "a scenario is a mapping");
-    r_.checkKeys(root, "", {"format", "name", "self", "deployment", "settings", "agents", "objects", "steps"});
+    r_.checkKeys(root, "", {"format", "name", "self", "deployment", "settings", "agents", "objects", "steps",
+                        "import"});
     if (!root["format"]) r_.fail(root, "format", "missing (expected 'format: vantage-scenario/1')");
     if (r_.str(root["format"], "format") != "vantage-scenario/1")
       r_.fail(root["format"], "format", "expected 'vantage-scenario/1', got '" + root["format"].Scalar() + "'");
@@ -34,7 +35,8 @@ class ScenarioParser {
       s.deployment = loadDeployment(dep);
     }
     if (const YAML::Node settings = root["settings"]) {
-      r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules"});
+      r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
+                                              "asserted_predicates"});
       Deployment over;
       over.file = r_.file();
       core::parseDeploymentKeys(r_, settings, dir_, over);
@@ -54,6 +56,29 @@ class ScenarioParser {
       for (std::size_t i = 0; i < objects.size(); ++i) {
         s.objects.push_back(object(objects[i], "objects[" + std::to_string(i) + "]"));
         declare(objects[i], s.objects.back().id, false);
+      }
+    }
+    if (const YAML::Node imports = root["import"]) {
+      r_.expectSequence(imports, "import");
+      for (std::size_t i = 0; i < imports.size(); ++i) {
+        const std::string field = "import[" + std::to_string(i) + "]";
+        const YAML::Node item = imports[i];
+        r_.checkKeys(item, field, {"file", "model"});
+        if (!item["file"]) r_.fail(item, field, "missing 'file' (an .nq or .ttl file)");
+        KnowledgeImport k;
+        k.where = r_.where(item);
+        k.path = resolve(r_.str(item["file"], field + ".file"));
+        if (!fs::exists(k.path)) r_.fail(item["file"], field + ".file", "file '" + k.path + "' not found");
+        const auto ext = fs::path(k.path).extension().string();
+        if (ext != ".nq" && ext != ".ttl") r_.fail(item["file"], field + ".file", "expected an .nq or .ttl file");
+        if (item["model"]) {
+          k.model = r_.identifier(item["model"], field + ".model");
+          if (!agents_.count(k.model))
+            r_.fail(item["model"], field + ".model", "'" + k.model + "' is not an agent of the scenario");
+        } else if (ext == ".ttl") {
+          r_.fail(item, field, "a Turtle file holds one model: say which with 'model'");
+        }
+        s.imports.push_back(std::move(k));
       }
     }
     if (root["self"]) {

@@ -11,6 +11,7 @@
 
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
+#include "vantage/rdf.hpp"
 #include "vantage/replay.hpp"
 #include "vantage/scenario.hpp"
 
@@ -60,10 +61,30 @@ struct RunOptions {
   std::string format = "text";
   bool verify = false;
   std::string journal;
+  std::string sparql;       // overrides the deployment's mirror
+  std::string export_path;  // the models at the end, .nq or .ttl
+  std::string export_model;
 };
+
+void exportModels(const vantage::Engine& engine, const vantage::Ontology& ontology, const std::string& path,
+                  const std::string& model) {
+  std::vector<vantage::FactRecord> facts;
+  for (const auto& m : engine.models())
+    if (model.empty() || m == model)
+      for (auto& f : engine.facts(m)) facts.push_back(std::move(f));
+  if (!model.empty() && facts.empty() && !engine.facts(model).size()) {
+    const auto models = engine.models();
+    if (std::find(models.begin(), models.end(), model) == models.end())
+      throw vantage::InputError(path, 0, "--model " + model + ": no such model");
+  }
+  vantage::exportFacts(facts, ontology, path);
+}
 
 int run(const std::string& path, const std::vector<std::string>& plugin_paths, const RunOptions& o) {
   const vantage::Scenario scenario = vantage::loadScenario(path);
+  if (!o.export_path.empty() &&  // checked before the run, not after it
+      vantage::rdfSyntaxOf(o.export_path) == vantage::RdfSyntax::Turtle && o.export_model.empty())
+    throw vantage::InputError(o.export_path, 0, "a Turtle file holds one model: say which with --model, or use .nq");
   vantage::EngineOptions options;
   options.plugin_paths = plugin_paths;
   options.journal_path = o.journal;
@@ -77,6 +98,19 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
       std::cerr << "vantage: journal " << o.journal << ": recovered " << r.updates << " update(s), " << r.changes
                 << " change(s); resuming after them\n";
     if (r.dropped_torn) std::cerr << "vantage: journal " << o.journal << ": dropped a torn last update: " << r.dropped << "\n";
+  }
+  const vantage::Ontology ontology = scenario.deployment.ontology.value_or(vantage::Ontology{});
+  std::unique_ptr<vantage::SparqlMirror> mirror;
+  std::string endpoint = o.sparql;
+  bool clear = true;
+  if (endpoint.empty() && scenario.deployment.mirror) {
+    endpoint = scenario.deployment.mirror->sparql;
+    clear = scenario.deployment.mirror->clear;
+  }
+  if (!endpoint.empty()) {
+    mirror = std::make_unique<vantage::SparqlMirror>(vantage::MirrorOptions{endpoint, clear, std::chrono::seconds(10)},
+                                                     ontology);
+    mirror->attach(engine);
   }
   std::size_t failures_shown = 0;
   int discrepancies = 0;
@@ -110,6 +144,12 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
     }
   }
   std::cout.flush();
+  if (!o.export_path.empty()) exportModels(engine, ontology, o.export_path, o.export_model);
+  if (mirror && !mirror->flush(std::chrono::seconds(30))) {
+    std::cerr << "vantage: mirror: " << mirror->pending() << " update(s) not delivered to " << endpoint << ": "
+              << mirror->lastError() << "\n";
+    return 4;
+  }
   return discrepancies == 0 ? 0 : 3;
 }
 
@@ -260,6 +300,11 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--verify", run_options.verify, "after each step, compare incremental evaluation with a full recomputation");
   run_cmd->add_option("--journal", run_options.journal,
                       "journal every update to this SQLite file; an existing journal of this scenario is resumed");
+
+  run_cmd->add_option("--sparql", run_options.sparql,
+                      "mirror every model into this SPARQL 1.1 Update endpoint (http://host:port/path)");
+  run_cmd->add_option("--export", run_options.export_path, "write the models at the end to this .nq or .ttl file");
+  run_cmd->add_option("--model", run_options.export_model, "export only this model (a .ttl file holds one)");
 
   std::string at, pattern, model;
   std::optional<double> time;

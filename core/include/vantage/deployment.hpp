@@ -5,11 +5,13 @@
 
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "vantage/plugins.hpp"
 #include "vantage/knowledge.hpp"
+#include "vantage/rdf.hpp"
 #include "vantage/sdk/relation.hpp"
 
 namespace vantage {
@@ -42,6 +44,13 @@ struct RuleSetting {
   SourceRef where;
 };
 
+/// Where the models are mirrored.
+struct MirrorSetting {
+  std::string sparql;  ///< SPARQL 1.1 Update endpoint, `http://host:port/path`
+  bool clear = true;   ///< clear the model graphs first
+  SourceRef where;
+};
+
 /// A whole deployment. Later settings (a scenario's `settings:`) override earlier ones key
 /// by key with merge().
 struct Deployment {
@@ -51,6 +60,12 @@ struct Deployment {
   std::map<std::string, RelationSetting> relations;
   bool builtin_rules = true;
   std::vector<RuleSetting> rules;
+  /// Predicates of facts asserted from outside the relations (imports, Engine::assertFacts),
+  /// which rules may use.
+  std::set<std::string> asserted_predicates;
+  /// How facts map to RDF (export, import, mirror); ORO's names when not given.
+  std::optional<Ontology> ontology;
+  std::optional<MirrorSetting> mirror;
 
   /// Overlays @p over on this one.
   void merge(const Deployment& over);

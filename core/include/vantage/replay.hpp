@@ -42,6 +42,7 @@ class ScenarioReplay {
  private:
   Scenario scenario_;
   std::vector<ScenarioStep> steps_;
+  std::vector<std::vector<FactRecord>> imported_;  // per scenario import, asserted before step 1
   std::unique_ptr<Engine> engine_;
   std::size_t next_ = 0;
 };

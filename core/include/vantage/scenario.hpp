@@ -45,6 +45,13 @@ struct ScenarioStep {
 };
 
 /// A parsed and checked scenario: every id resolves, every mesh is loaded.
+/// Prior knowledge read from an RDF file into the models before the first step.
+struct KnowledgeImport {
+  std::string path;   ///< absolute; `.nq` (graphs name the models) or `.ttl`
+  std::string model;  ///< the model of a Turtle file's facts
+  SourceRef where;
+};
+
 struct Scenario {
   std::string file;
   std::string name;
@@ -53,6 +60,7 @@ struct Scenario {
   std::vector<AgentSpec> agents;
   std::vector<ObjectSpec> objects;
   std::vector<ScenarioStep> steps;
+  std::vector<KnowledgeImport> imports;
 };
 
 /// Reads and checks @p path; throws InputError naming the file, line and field at fault.
