@@ -73,5 +73,41 @@ done
 "$vantage" run "$data/no_such_file.yaml" 2>/dev/null; [[ $? -eq 2 ]] || fail "a missing scenario did not exit 2"
 "$vantage" run "$root/examples/tabletop.yaml" --format xml >/dev/null 2>&1 && fail "--format xml was accepted"
 
+# query: a pattern after a step, with variables and joins; history with --time.
+tmp=$(mktemp -d)
+out=$("$vantage" query "$root/examples/tabletop.yaml" --at stack '?x isOn BOOK' --model JIDO)
+[[ $? -eq 0 && $out == "[JIDO] ?x=CUP"* ]] || fail "query ?x isOn BOOK at stack: '$out'"
+out=$("$vantage" query "$root/examples/tabletop.yaml" --at 3 '?x isIn ?c, ?c isOn TABLE' --format jsonl)
+[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"c":"CRATE","x":"TOY"}') -eq 2 ]] || fail "query join in jsonl: '$out'"
+out=$("$vantage" query "$root/examples/tabletop.yaml" --at separate '?x isOn BOOK' --model JIDO --time 1.5)
+[[ $out == "[JIDO] ?x=CUP"* ]] || fail "query --time 1.5 did not answer from history: '$out'"
+out=$("$vantage" query "$root/examples/tabletop.yaml" --at separate '?x isOn BOOK' --model JIDO)
+[[ $? -eq 1 && $out == "(no answer)" ]] || fail "a query without answer: exit and output '$out'"
+"$vantage" query "$root/examples/tabletop.yaml" --at stack '?x isOn' 2>"$tmp/err" >/dev/null
+[[ $? -eq 2 && $(cat "$tmp/err") == *"'?x isOn' is not a pattern of three terms"* ]] || fail "bad pattern: $(cat "$tmp/err")"
+"$vantage" query "$root/examples/tabletop.yaml" --at nowhere '?x isOn BOOK' 2>"$tmp/err" >/dev/null
+[[ $? -eq 2 && $(cat "$tmp/err") == *"--at nowhere: no step has that label or number (steps: initial, stack"* ]] \
+  || fail "unknown step: $(cat "$tmp/err")"
+
+# run --journal, then the journal; a second run resumes and prints nothing again.
+"$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --format jsonl > "$tmp/first" || fail "run --journal failed"
+grep -q '"update":1,"seq":1,' "$tmp/first" || fail "journaled jsonl lacks update and seq"
+"$vantage" journal "$tmp/j.db" | head -1 | grep -q "update(s), $(grep -c . "$tmp/first") change(s)" \
+  || fail "journal does not list what the run printed: $("$vantage" journal "$tmp/j.db" | head -1)"
+again=$("$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --format jsonl 2>"$tmp/err")
+[[ -z $again && $(cat "$tmp/err") == *"recovered"* ]] || fail "resume printed '$again' / '$(cat "$tmp/err")'"
+echo "not a journal" > "$tmp/bad.db"
+"$vantage" journal "$tmp/bad.db" 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/bad.db"* ]] || fail "bad journal: $(cat "$tmp/err")"
+
+# run --export: N-Quads of every model; Turtle needs a model, checked before running.
+"$vantage" run "$root/examples/tabletop.yaml" --export "$tmp/m.nq" >/dev/null || fail "export .nq failed"
+grep -q '<http://kb.openrobots.org#BOOK> <http://kb.openrobots.org#isOn> <http://kb.openrobots.org#TABLE> <http://kb.openrobots.org/models/ACHILE> .' "$tmp/m.nq" \
+  || fail "the N-Quads export lacks BOOK isOn TABLE in ACHILE's graph"
+out=$("$vantage" run "$root/examples/tabletop.yaml" --export "$tmp/m.ttl" 2>"$tmp/err")
+[[ $? -eq 2 && -z $out && $(cat "$tmp/err") == *"--model"* ]] || fail "a Turtle export without --model: '$(cat "$tmp/err")'"
+"$vantage" run "$root/examples/tabletop.yaml" --export "$tmp/m.ttl" --model JIDO >/dev/null && grep -q '@prefix' "$tmp/m.ttl" \
+  || fail "the Turtle export of JIDO failed"
+rm -rf "$tmp"
+
 rm -f /tmp/vantage_cli_err.$$
 if [[ $failures -eq 0 ]]; then echo "cli: all checks passed"; else echo "cli: $failures check(s) failed"; exit 1; fi

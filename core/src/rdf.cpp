@@ -101,7 +101,7 @@ std::string entityOf(ImportState& s, const SerdNode* n, const char* role) {
 }
 
 SerdStatus onStatement(void* handle, SerdStatementFlags, const SerdNode* graph, const SerdNode* subject,
-                       const SerdNode* predicate, const SerdNode* object, const SerdNode*, const SerdNode*) {
+                       const SerdNode* predicate, const SerdNode* object, const SerdNode* datatype, const SerdNode*) {
   auto& s = *static_cast<ImportState*>(handle);
   ++s.statements;
   try {
@@ -117,7 +117,14 @@ SerdStatus onStatement(void* handle, SerdStatementFlags, const SerdNode* graph, 
     }
     f.subject = entityOf(s, subject, "the subject");
     f.predicate = s.ontology->predicateName(expanded(s, predicate));
-    if (object->type == SERD_LITERAL) f.object = text(object);
+    if (object->type == SERD_LITERAL) {
+      f.object = text(object);
+      // xsd:boolean has two lexical forms for each value; the facts use true and false.
+      if (datatype && expanded(s, datatype) == kBoolean) {
+        if (f.object == "1") f.object = "true";
+        if (f.object == "0") f.object = "false";
+      }
+    }
     else f.object = entityOf(s, object, "the object");
     f.source = "import";
     s.facts.push_back(std::move(f));
