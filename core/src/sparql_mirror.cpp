@@ -102,7 +102,7 @@ struct SparqlMirror::Impl {
     std::unique_lock<std::mutex> lock(mutex);
     while (true) {
       wake.wait(lock, [&] { return stopping || !queue.empty(); });
-      if (queue.empty()) return;  // stopping, nothing left
+      if (stopping) return;  // what is still queued is dropped: flush() first to deliver it
       busy = true;
       const std::string update = queue.front();
       lock.unlock();
@@ -131,15 +131,15 @@ struct SparqlMirror::Impl {
   }
 };
 
-SparqlMirror::SparqlMirror(MirrorOptions options, Ontology ontology) : impl_(std::make_unique<Impl>()) {
+SparqlMirror::SparqlMirror(MirrorOptions options, Ontology ontology) : impl_(std::make_shared<Impl>()) {
   impl_->endpoint = parseEndpoint(options.endpoint);
   impl_->options = std::move(options);
   impl_->ontology = std::move(ontology);
-  impl_->worker = std::thread([this] { impl_->run(); });
+  impl_->worker = std::thread([impl = impl_.get()] { impl->run(); });
 }
 
 SparqlMirror::~SparqlMirror() {
-  if (engine_) engine_->unsubscribe(subscription_);
+  // The engine may be gone already: its subscription only holds a weak reference to us.
   {
     std::lock_guard<std::mutex> lock(impl_->mutex);
     impl_->stopping = true;
@@ -149,8 +149,6 @@ SparqlMirror::~SparqlMirror() {
 }
 
 void SparqlMirror::attach(Engine& engine) {
-  if (engine_) engine_->unsubscribe(subscription_);
-  engine_ = &engine;
   const Ontology& o = impl_->ontology;
   if (impl_->options.clear) {
     const std::string ns = o.graphs;
@@ -161,7 +159,10 @@ void SparqlMirror::attach(Engine& engine) {
   for (const auto& m : engine.models())
     for (auto& f : engine.facts(m)) snapshot.changes.push_back({FactChange::Op::Add, std::move(f), 0.0});
   impl_->send(sparqlUpdate(snapshot, o));
-  subscription_ = engine.subscribeUpdates([this](const FactUpdate& u) { impl_->send(sparqlUpdate(u, impl_->ontology)); });
+  std::weak_ptr<Impl> weak = impl_;
+  engine.subscribeUpdates([weak](const FactUpdate& u) {
+    if (auto impl = weak.lock()) impl->send(sparqlUpdate(u, impl->ontology));
+  });
 }
 
 bool SparqlMirror::flush(std::chrono::milliseconds deadline) {

@@ -85,11 +85,13 @@ class SparqlMirror {
  public:
   /// Throws InputError for an endpoint that is not an `http://` URL.
   SparqlMirror(MirrorOptions options, Ontology ontology);
+  /// Stops after the request in flight; call flush() first to deliver what is queued.
   ~SparqlMirror();
   SparqlMirror(const SparqlMirror&) = delete;
   SparqlMirror& operator=(const SparqlMirror&) = delete;
 
-  /// Sends the engine's current models (after clearing, if asked), then every update.
+  /// Sends the engine's current models (after clearing, if asked), then every update. The
+  /// engine and the mirror may be destroyed in either order.
   void attach(Engine& engine);
   /// Waits until every request has been delivered; false when @p deadline passed first.
   bool flush(std::chrono::milliseconds deadline);
@@ -106,9 +108,7 @@ class SparqlMirror {
 
  private:
   struct Impl;
-  std::unique_ptr<Impl> impl_;
-  int subscription_ = 0;
-  Engine* engine_ = nullptr;
+  std::shared_ptr<Impl> impl_;
 };
 
 }  // namespace vantage
