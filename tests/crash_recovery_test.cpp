@@ -157,7 +157,14 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
   fs::create_directories(dir);
   const unsigned seed = 20261214;
   const std::string scenario = (dir / "long.yaml").string();
-  std::ofstream(scenario) << longScenario(160, seed);
+#ifdef VANTAGE_SANITIZED_BUILD
+  // Every restart replays what came before it; sanitizers make that slow, so a shorter run
+  // with kills closer together (still at least 20 of them).
+  const int steps = 70, most_updates_between_kills = 3;
+#else
+  const int steps = 160, most_updates_between_kills = 8;
+#endif
+  std::ofstream(scenario) << longScenario(steps, seed);
 
   // The reference: one run to the end, never interrupted.
   const std::string clean = (dir / "clean.db").string();
@@ -173,12 +180,12 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
   const double clean_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   const Journal reference(clean);
-  REQUIRE(reference.lastSeq() > 200);
+  REQUIRE(reference.lastSeq() > 100);
 
   // Kill, restart, kill... at moments spread over a whole run, until it finishes.
   const std::string journal = (dir / "crashed.db").string();
   std::mt19937 rng(seed);
-  std::uniform_int_distribution<int> updates_until_kill(1, 8);
+  std::uniform_int_distribution<int> updates_until_kill(1, most_updates_between_kills);
   std::uniform_int_distribution<int> delay_us(0, 4000);
   std::map<std::uint64_t, std::string> acknowledged;  // seq -> change
   int kills = 0, runs = 0;

@@ -12,12 +12,7 @@ using Op = FactChange::Op;
 
 namespace {
 FactRecord fact(std::string s, std::string p, std::string o, std::string model = "JIDO") {
-  FactRecord f;
-  f.model = std::move(model);
-  f.subject = std::move(s);
-  f.predicate = std::move(p);
-  f.object = std::move(o);
-  return f;
+  return testing::fact(std::move(s), std::move(p), std::move(o), std::move(model));
 }
 
 std::vector<FactRecord> table() {

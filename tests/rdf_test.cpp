@@ -17,14 +17,7 @@ namespace fs = std::filesystem;
 using Op = FactChange::Op;
 
 namespace {
-FactRecord fact(std::string s, std::string p, std::string o, std::string model) {
-  FactRecord f;
-  f.model = std::move(model);
-  f.subject = std::move(s);
-  f.predicate = std::move(p);
-  f.object = std::move(o);
-  return f;
-}
+using testing::fact;
 
 std::string data(const std::string& name) { return std::string(VANTAGE_TEST_DATA_DIR) + "/rdf/" + name; }
 

@@ -23,6 +23,16 @@ inline bool changed(const std::vector<FactChange>& changes, FactChange::Op op, c
   });
 }
 
+// A fact of one model, with no provenance.
+inline FactRecord fact(std::string s, std::string p, std::string o, std::string model) {
+  FactRecord f;
+  f.model = std::move(model);
+  f.subject = std::move(s);
+  f.predicate = std::move(p);
+  f.object = std::move(o);
+  return f;
+}
+
 inline ObjectSpec box(const std::string& id, Vec3 size, Vec3 at, bool movable = true) {
   return {id, sdk::BoxShape{size}, sdk::testing::poseAt(at), movable};
 }
