@@ -21,8 +21,7 @@ set(VANTAGE_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/lib/vantage/plugins)
 set(VANTAGE_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/vantage/plugins)
 
 if(VANTAGE_SANITIZE)
-  # -O1: sanitizers catch the same, and Eigen at -O0 makes the tests crawl.
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -O1)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -87,3 +87,7 @@ target_compile_definitions(crash_recovery_test PRIVATE VANTAGE_TEST_CLI="$<TARGE
 add_dependencies(crash_recovery_test vantage)
 vantage_add_test(rdf_test rdf_test.cpp)
 vantage_add_test(sparql_store_test sparql_store_test.cpp)
+
+# The bench on its smallest scene: the engine's facts must equal the naive baseline's at
+# every update (no timing is judged).
+add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's" COMMAND vantage-bench --smoke)

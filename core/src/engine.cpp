@@ -539,6 +539,19 @@ std::vector<std::string> Engine::incrementalDiscrepancies() const {
   return out;
 }
 
+namespace {
+std::vector<sdk::Fact> sortedFacts(std::vector<sdk::Fact> facts) {
+  std::sort(facts.begin(), facts.end(), [](const sdk::Fact& a, const sdk::Fact& b) {
+    return std::tie(a.model, a.subject, a.predicate, a.object) < std::tie(b.model, b.subject, b.predicate, b.object);
+  });
+  return facts;
+}
+}  // namespace
+
+std::vector<sdk::Fact> Engine::recomputeAll() const { return sortedFacts(impl_->scheduler.recomputeFromScratch()); }
+std::vector<sdk::Fact> Engine::statedFacts() const { return sortedFacts(impl_->scheduler.currentFacts()); }
+std::uint64_t Engine::raysCast() const { return impl_->geometry.rays().raysCast(); }
+
 std::map<std::string, std::uint64_t> Engine::lastStepEvaluations() const {
   std::map<std::string, std::uint64_t> out;
   for (const auto& name : impl_->scheduler.relationNames()) out[name] = impl_->scheduler.stats(name).last_step_evaluations;

@@ -163,6 +163,14 @@ class Engine {
   /// Pairs evaluated during the last step, per relation.
   std::map<std::string, std::uint64_t> lastStepEvaluations() const;
 
+  /// Every pair of every on-change and periodic relation evaluated from scratch, leaving the
+  /// incremental state alone: the naive baseline of benchmarks, sorted.
+  std::vector<sdk::Fact> recomputeAll() const;
+  /// What the on-change and periodic relations state now, sorted like recomputeAll().
+  std::vector<sdk::Fact> statedFacts() const;
+  /// Rays cast by visibility queries since the engine started.
+  std::uint64_t raysCast() const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
