@@ -333,8 +333,9 @@ Ceiling rayCeiling(const BuiltScene& s, unsigned seed) {
   t0 = Clock::now();
   for (int i = 0; i < n; i += 16) {
     rtcInitIntersectContext(&context);
-    RTCRayHit16 rh;
-    int valid[16];
+    // Embree wants both 64-byte aligned.
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
     for (int k = 0; k < 16; ++k) {
       valid[k] = -1;
       rh.ray.org_x[k] = float(origins[i + k].x()), rh.ray.org_y[k] = float(origins[i + k].y());
