@@ -90,4 +90,5 @@ vantage_add_test(sparql_store_test sparql_store_test.cpp)
 
 # The bench on its smallest scene: the engine's facts must equal the naive baseline's at
 # every update (no timing is judged).
-add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's" COMMAND vantage-bench --smoke)
+add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's"
+         COMMAND vantage-bench --smoke --panda ${PROJECT_SOURCE_DIR}/examples/robots/panda/panda_arm.urdf)

@@ -355,6 +355,49 @@ Ceiling rayCeiling(const BuiltScene& s, unsigned seed) {
   return c;
 }
 
+// Reachability on the Panda: targets spread over its workspace, and an obvious false- (far
+// out of reach), each timed as one engine query.
+struct ReachResult {
+  int queries = 0, reached = 0;
+  double per_query_us = 0, obvious_false_us = 0;
+};
+
+ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& options, unsigned seed, int targets) {
+  vantage::Engine e(vantage::Deployment{}, options);
+  vantage::AgentSpec panda;
+  panda.id = "PANDA";
+  panda.kind = vantage::EntityKind::Robot;
+  panda.urdf = urdf;
+  panda.pose = poseAt({0, 0, 0.75});
+  panda.end_effectors = {"panda_link8"};
+  e.addAgent(panda);
+  e.addObject({"TABLE", vantage::sdk::BoxShape{{1.2, 1.2, 0.05}}, poseAt({0.4, 0, 0.725}), false});
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> x(0.25, 0.7), y(-0.45, 0.45), z(0.8, 1.3);
+  // One target, moved to each place in turn: the scene stays the same size.
+  e.addObject({"TARGET", vantage::sdk::BoxShape{{0.04, 0.04, 0.04}}, poseAt({0.4, 0, 1.0}), true});
+  e.addObject({"FAR", vantage::sdk::BoxShape{{0.04, 0.04, 0.04}}, poseAt({5, 0, 1}), true});
+  e.step(0.0);
+  ReachResult r;
+  double total_ms = 0;
+  for (int i = 0; i < targets; ++i) {
+    e.move("TARGET", poseAt({x(rng), y(rng), z(rng)}));
+    e.step(1.0 + i);
+    const auto t0 = Clock::now();
+    for (const auto& f : e.query("reachable", "PANDA", "TARGET", 1.0 + i)) (void)f;
+    total_ms += msSince(t0);
+    for (const auto& f : e.facts("PANDA"))
+      if (f.subject == "TARGET" && f.predicate == "isReachable" && f.object == "true") ++r.reached;
+    ++r.queries;
+  }
+  r.per_query_us = total_ms * 1000.0 / targets;
+  const int far_queries = 200;
+  const auto t0 = Clock::now();
+  for (int i = 0; i < far_queries; ++i) e.query("reachable", "PANDA", "FAR", 1.0 + targets + i);
+  r.obvious_false_us = msSince(t0) * 1000.0 / far_queries;
+  return r;
+}
+
 std::string fmt(double v, int precision = 2) {
   std::ostringstream o;
   o << std::fixed << std::setprecision(precision) << v;
@@ -368,8 +411,9 @@ int main(int argc, char** argv) {
   bool smoke = false;
   unsigned seed = 7;
   int updates = 300;
-  std::string report, only;
+  std::string report, only, urdf;
   std::vector<std::string> plugin_paths;
+  app.add_option("--panda", urdf, "the Panda URDF, for the reachability figures (examples/robots/panda/panda_arm.urdf)");
   app.add_flag("--smoke", smoke, "the smallest scene, 20 updates per trace: outputs compared, nothing judged");
   app.add_option("--seed", seed, "seed of the scenes and traces");
   app.add_option("--updates", updates, "updates per trace");
@@ -431,6 +475,21 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!all_equal) return 3;
+  if (!urdf.empty()) {
+    try {
+      const ReachResult r = reachBench(urdf, options, seed, smoke ? 10 : 200);
+      std::cout << "reachability (Panda): " << r.reached << " of " << r.queries << " workspace targets reached; "
+                << fmt(r.per_query_us, 1) << " us per query (" << fmt(1e6 / r.per_query_us, 0)
+                << " queries/s, each up to 8 IK seeds and FCL checks); an obvious false-: "
+                << fmt(r.obvious_false_us, 2) << " us per query\n";
+      md << "\nReachability on the Panda: " << r.reached << " of " << r.queries << " workspace targets reached, "
+         << fmt(r.per_query_us, 1) << " us per engine query; an obvious `false-` " << fmt(r.obvious_false_us, 2)
+         << " us per engine query.\n";
+    } catch (const vantage::InputError& e) {
+      std::cerr << "vantage-bench: error: " << e.what() << "\n";
+      return 2;
+    }
+  }
   if (!report.empty()) {
     std::ofstream out(report);
     out << md.str();
