@@ -59,6 +59,12 @@ FactUpdate update(std::uint64_t n, std::size_t changes) {
   return u;
 }
 
+// A closed journal of @p updates updates of @p changes changes each.
+void writeJournal(const std::string& path, std::uint64_t updates, std::size_t changes) {
+  Journal j(path);
+  for (std::uint64_t n = 1; n <= updates; ++n) j.append(update(n, changes));
+}
+
 void sameChange(const FactChange& a, const FactChange& b) {
   CHECK(a.op == b.op);
   CHECK(a.time == b.time);
@@ -128,10 +134,7 @@ TEST_CASE("journal: every appended update is recovered exactly", "[journal]") {
 TEST_CASE("journal: a last update missing a change is torn and dropped", "[journal][torn]") {
   TempDir dir;
   const std::string path = dir.file("j.db");
-  {
-    Journal j(path);
-    for (std::uint64_t n = 1; n <= 3; ++n) j.append(update(n, 4));
-  }
+  writeJournal(path, 3, 4);
   sql(path, "DELETE FROM changes WHERE seq = 12;");
   Journal j(path);
   CHECK(j.recovery().dropped_torn);
@@ -147,10 +150,7 @@ TEST_CASE("journal: a last update missing a change is torn and dropped", "[journ
 TEST_CASE("journal: a last update that fails its checksum is dropped, never misread", "[journal][torn]") {
   TempDir dir;
   const std::string path = dir.file("j.db");
-  {
-    Journal j(path);
-    for (std::uint64_t n = 1; n <= 3; ++n) j.append(update(n, 4));
-  }
+  writeJournal(path, 3, 4);
   SECTION("a changed field") { sql(path, "UPDATE changes SET object = 'BOOK' WHERE seq = 10;"); }
   SECTION("an update record without its changes") { sql(path, "DELETE FROM changes WHERE update_number = 3;"); }
   SECTION("changes without their update record") { sql(path, "DELETE FROM updates WHERE number = 3;"); }
@@ -163,10 +163,7 @@ TEST_CASE("journal: a last update that fails its checksum is dropped, never misr
 TEST_CASE("journal: a corrupt update before the last refuses to open", "[journal][corrupt]") {
   TempDir dir;
   const std::string path = dir.file("j.db");
-  {
-    Journal j(path);
-    for (std::uint64_t n = 1; n <= 4; ++n) j.append(update(n, 3));
-  }
+  writeJournal(path, 4, 3);
   sql(path, "UPDATE changes SET subject = 'X' WHERE seq = 4;");
   CHECK_THROWS_WITH(Journal(path), Catch::Contains(path) && Catch::Contains("corrupt journal") &&
                                        Catch::Contains("change 4 of update 2 fails its checksum") &&
