@@ -11,6 +11,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -442,6 +443,8 @@ int main(int argc, char** argv) {
   md << "| scene | agents / objects | trace | engine p50 / p99 / max (ms) | naive p50 / p99 / max (ms) | p99 speed-up | checked |\n"
      << "| --- | --- | --- | --- | --- | --- | --- |\n";
   bool all_equal = true;
+  std::map<std::string, TraceResult> one_object;  // per scene: the one-object-moves trace
+  std::optional<ReachResult> reach;
   try {
     for (const auto& spec : scenes) {
       const BuiltScene s = buildScene(spec, seed);
@@ -459,6 +462,7 @@ int main(int argc, char** argv) {
                   << fmt(r.incremental.pct(0.99), 3) << " max " << fmt(r.incremental.max(), 3) << " ms; naive p50 "
                   << fmt(r.naive.pct(0.5), 3) << " p99 " << fmt(r.naive.pct(0.99), 3) << " ms; first full step "
                   << fmt(first_ms, 1) << " ms; facts equal on " << r.checked << " updates\n";
+        if (trace == Trace::OneObject) one_object[spec.name] = r;
         md << "| " << spec.name << " | " << spec.agents << " / " << spec.objects << " | " << traceName(trace) << " | "
            << fmt(r.incremental.pct(0.5), 3) << " / " << fmt(r.incremental.pct(0.99), 3) << " / "
            << fmt(r.incremental.max(), 3) << " | " << fmt(r.naive.pct(0.5), 3) << " / " << fmt(r.naive.pct(0.99), 3)
@@ -478,6 +482,7 @@ int main(int argc, char** argv) {
   if (!urdf.empty()) {
     try {
       const ReachResult r = reachBench(urdf, options, seed, smoke ? 10 : 200);
+      reach = r;
       std::cout << "reachability (Panda): " << r.reached << " of " << r.queries << " workspace targets reached; "
                 << fmt(r.per_query_us, 1) << " us per query (" << fmt(1e6 / r.per_query_us, 0)
                 << " queries/s, each up to 8 IK seeds and FCL checks); an obvious false-: "
@@ -490,6 +495,36 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // The targets, each with its status; a scene or measure not run says so.
+  std::ostringstream targets;
+  auto target = [&](const std::string& what, bool ran, bool met, const std::string& how) {
+    targets << "- " << what << ": " << (!ran ? "not run" : met ? "met" : "missed") << (how.empty() ? "" : " (" + how + ")")
+            << "\n";
+  };
+  {
+    const auto m = one_object.find("medium");
+    const bool ran = m != one_object.end();
+    const double p99 = ran ? m->second.incremental.pct(0.99) : 0, naive = ran ? m->second.naive.pct(0.99) : 0;
+    target("3 agents / 100 objects, one object moving: p99 at least 10x faster than the naive baseline", ran,
+           ran && naive >= 10 * p99, ran ? fmt(naive / p99, 1) + "x" : "");
+    target("3 agents / 100 objects, one object moving: p99 under 10 ms", ran, ran && p99 < 10, ran ? fmt(p99, 2) + " ms" : "");
+    const double p50 = ran ? m->second.incremental.pct(0.5) : 0, full50 = ran ? m->second.naive.pct(0.5) : 0;
+    target("one object moving costs at most 10% of a full recomputation (medium, p50)", ran, ran && p50 <= 0.1 * full50,
+           ran ? fmt(100 * p50 / full50, 1) + "%" : "");
+    const auto l = one_object.find("large");
+    const bool large = l != one_object.end();
+    const double full99 = large ? l->second.naive.pct(0.99) : 0;
+    target("10 agents / 1000 objects: full recomputation p99 under 100 ms", large, large && full99 < 100,
+           large ? fmt(full99, 1) + " ms" : "");
+    target("visibility queries reach 50% of the ray ceiling", false, false, "the bench does not measure it yet");
+    const double per_s = reach ? 1e6 / reach->per_query_us : 0;
+    target("20,000 reachability IK solves a second on the Panda (counted as engine queries)", reach.has_value(),
+           per_s >= 20000, reach ? fmt(per_s, 0) + " queries/s" : "");
+    target("an obvious false- in under 5 us", reach.has_value(), reach && reach->obvious_false_us < 5,
+           reach ? fmt(reach->obvious_false_us, 2) + " us through the engine" : "");
+  }
+  std::cout << "targets:\n" << targets.str();
+  md << "\nTargets:\n\n" << targets.str();
   if (!report.empty()) {
     std::ofstream out(report);
     out << md.str();
