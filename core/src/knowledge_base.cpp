@@ -184,22 +184,7 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
         for (const auto& [t, rec] : out) {
           if (t[1] != pattern[1]) continue;
           std::vector<std::string> bound_here;
-          bool ok = true;
-          for (int k : {0, 2}) {
-            const std::string& term = pattern[k];
-            if (!isVariable(term)) {
-              ok = ok && term == t[k];
-              continue;
-            }
-            auto b = binding.find(term);
-            if (b == binding.end()) {
-              binding[term] = t[k];
-              bound_here.push_back(term);
-            } else {
-              ok = ok && b->second == t[k];
-            }
-          }
-          if (ok) {
+          if (unify(pattern, t, binding, bound_here)) {
             premises.push_back(t[0] + " " + t[1] + " " + t[2]);
             match(i + 1);
             premises.pop_back();

@@ -68,15 +68,13 @@ struct RunOptions {
 
 void exportModels(const vantage::Engine& engine, const vantage::Ontology& ontology, const std::string& path,
                   const std::string& model) {
+  const auto models = engine.models();
+  if (!model.empty() && std::find(models.begin(), models.end(), model) == models.end())
+    throw vantage::InputError(path, 0, "--model " + model + ": no such model");
   std::vector<vantage::FactRecord> facts;
-  for (const auto& m : engine.models())
+  for (const auto& m : models)
     if (model.empty() || m == model)
       for (auto& f : engine.facts(m)) facts.push_back(std::move(f));
-  if (!model.empty() && facts.empty() && !engine.facts(model).size()) {
-    const auto models = engine.models();
-    if (std::find(models.begin(), models.end(), model) == models.end())
-      throw vantage::InputError(path, 0, "--model " + model + ": no such model");
-  }
   vantage::exportFacts(facts, ontology, path);
 }
 
