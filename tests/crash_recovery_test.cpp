@@ -224,8 +224,12 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
       REQUIRE(seq <= changes.size());
       CHECK(key(changes[seq - 1]) == text);
     }
-    // At most the update in flight at the kill was committed without being acknowledged.
-    CHECK(now.lastUpdate() <= last_acknowledged_update + 1);
+    // At most the update in flight at the kill was committed without being acknowledged (an
+    // update that changed nothing prints no line, so it is never acknowledged).
+    std::size_t unacknowledged = 0;
+    for (const auto& u : now.updates())
+      if (u.number > last_acknowledged_update && !u.changes.empty()) ++unacknowledged;
+    CHECK(unacknowledged <= 1);
     updates_before = now.lastUpdate();
   }
   std::cout << "crash recovery: " << kills << " kills in " << runs << " runs; " << acknowledged.size() << " of "

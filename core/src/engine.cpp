@@ -548,7 +548,9 @@ std::vector<sdk::Fact> sortedFacts(std::vector<sdk::Fact> facts) {
 }
 }  // namespace
 
-std::vector<sdk::Fact> Engine::recomputeAll() const { return sortedFacts(impl_->scheduler.recomputeFromScratch()); }
+std::vector<sdk::Fact> Engine::recomputeAll(Recompute method) const {
+  return sortedFacts(impl_->scheduler.recomputeFromScratch(method == Recompute::Naive));
+}
 std::vector<sdk::Fact> Engine::statedFacts() const { return sortedFacts(impl_->scheduler.currentFacts()); }
 std::uint64_t Engine::raysCast() const { return impl_->geometry.rays().raysCast(); }
 

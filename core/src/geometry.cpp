@@ -106,41 +106,55 @@ double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
 }
 }  // namespace
 
-sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
-                                     double threshold) const {
-  const sdk::Aabb box = scene_.box(target);  // records the target's pose and shape
-  rays_.sync(scene_);
-  const Vec3 eye = from.pose.translation();
-  const Eigen::Matrix3d to_view = from.pose.linear().transpose();
+namespace {
+// Whether no point of @p box can be inside the field seen from @p view (conservative: false
+// when unsure). The box's bounding sphere is tested against a cone holding the field.
+bool outsideField(const sdk::Aabb& box, const Pose& view, const sdk::ViewField& field) {
+  const Vec3 d = box.center() - view.translation();
+  const double distance = d.norm(), radius = 0.5 * box.size().norm();
+  if (distance <= radius) return false;
+  const double rad = M_PI / 180.0;
+  double half = 0.5 * field.horizontal_deg * rad;
+  if (field.shape == sdk::ViewField::Shape::Rectangle) {
+    const double h = 0.5 * field.horizontal_deg * rad, v = 0.5 * field.vertical_deg * rad;
+    if (h >= 0.5 * M_PI || v >= 0.5 * M_PI) return false;
+    half = std::acos(std::cos(h) * std::cos(v));  // the field's corner is its farthest direction
+  }
+  if (half >= M_PI) return false;
+  const Vec3 local = view.linear().transpose() * (d / distance);
+  const double off_axis = std::acos(std::clamp(local.x(), -1.0, 1.0));
+  return off_axis - std::asin(radius / distance) > half;
+}
+}  // namespace
 
+Geometry::Sampling Geometry::samplingDirections(const Vec3& eye, const sdk::Aabb& box, int n) {
   // The sampling window: a virtual camera aimed at the target's centre whose image plane
   // just covers the target's box, so that the target gets ~N^2 rays at any size and distance.
+  Sampling out;
   Vec3 forward = box.center() - eye;
   const double distance = forward.norm();
-  std::vector<Vec3> directions;
-  std::vector<double> weights;
-  const int n = samples_per_axis_;
-  bool window = distance > 1e-9;
+  out.window = distance > 1e-9;
   Vec3 u, w;
   double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
-  if (window) {
+  if (out.window) {
     forward /= distance;
     u = forward.unitOrthogonal();
     w = forward.cross(u);
     x0 = y0 = std::numeric_limits<double>::infinity();
     x1 = y1 = -std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 8 && window; ++i) {
+    for (int i = 0; i < 8 && out.window; ++i) {
       const Vec3 corner(i & 1 ? box.max.x() : box.min.x(), i & 2 ? box.max.y() : box.min.y(),
                         i & 4 ? box.max.z() : box.min.z());
       const Vec3 d = corner - eye;
       const double z = d.dot(forward);
-      if (z < 1e-3 * distance) window = false;  // the eye is at or inside the box's extent
+      if (z < 1e-3 * distance) out.window = false;  // the eye is at or inside the box's extent
       x0 = std::min(x0, d.dot(u) / z), x1 = std::max(x1, d.dot(u) / z);
       y0 = std::min(y0, d.dot(w) / z), y1 = std::max(y1, d.dot(w) / z);
     }
   }
-  if (window) {
-    directions.reserve(static_cast<std::size_t>(n * n));
+  if (out.window) {
+    out.directions.reserve(static_cast<std::size_t>(n * n));
+    out.weights.reserve(static_cast<std::size_t>(n * n));
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) {
         // One ray per cell at a fixed pseudo-random place in it (stratified sampling): edges
@@ -150,8 +164,8 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
         const double x = x0 + (x1 - x0) * (i + jx) / n, y = y0 + (y1 - y0) * (j + jy) / n;
         const Vec3 d = forward + x * u + y * w;
         const double norm = d.norm();
-        directions.push_back(d / norm);
-        weights.push_back(1.0 / (norm * norm * norm));  // solid angle of a plane cell
+        out.directions.push_back(d / norm);
+        out.weights.push_back(1.0 / (norm * norm * norm));  // solid angle of a plane cell
       }
   } else {
     // Too close for a window: directions spread evenly over the whole sphere.
@@ -159,40 +173,106 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
     const double golden = M_PI * (3.0 - std::sqrt(5.0));
     for (int i = 0; i < count; ++i) {
       const double z = 1.0 - 2.0 * (i + 0.5) / count, r = std::sqrt(1.0 - z * z);
-      directions.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-      weights.push_back(1.0);
+      out.directions.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
+      out.weights.push_back(1.0);
     }
   }
+  return out;
+}
 
+namespace {
+// The shares of the target's projection, from per-ray weights.
+struct Tally {
   double total = 0, in_field = 0, visible = 0;
   std::map<EntityId, double> hidden_by;
-  sdk::Visibility out;
-  for (std::size_t k = 0; k < directions.size(); ++k) {
-    const Vec3& d = directions[k];
-    if (!rays_.hitsAlone(target, eye, d)) continue;  // not part of P(O)
-    ++out.samples;
-    total += weights[k];
-    if (!inField(to_view * d, from.field)) continue;
-    in_field += weights[k];
-    const auto hit = rays_.cast(eye, d, viewer, from.ignored_parts);
-    if (!hit || *hit->entity == target) {
-      visible += weights[k];
+  int samples = 0;
+
+  sdk::Visibility result(double threshold) const {
+    sdk::Visibility out;
+    out.samples = samples;
+    if (total > 0) {
+      out.ratio = visible / total;
+      out.in_field = in_field / total;
+      for (const auto& [id, weight] : hidden_by) out.occluders.emplace_back(id, weight / total);
+      std::sort(out.occluders.begin(), out.occluders.end(), [](const auto& a, const auto& b) {
+        return a.second > b.second || (a.second == b.second && a.first < b.first);
+      });
+    }
+    if (out.in_field <= 0.0) out.status = sdk::Visibility::Status::OutOfField;
+    else if (out.ratio > threshold) out.status = sdk::Visibility::Status::Seen;
+    else if (!out.occluders.empty()) out.status = sdk::Visibility::Status::Occluded;
+    else out.status = sdk::Visibility::Status::OutOfField;
+    return out;
+  }
+};
+}  // namespace
+
+sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                     double threshold) const {
+  const sdk::Aabb box = scene_.box(target);  // records the target's pose and shape
+  rays_.sync(scene_);
+  const Vec3 eye = from.pose.translation();
+  const Eigen::Matrix3d to_view = from.pose.linear().transpose();
+  Tally tally;
+
+  if (naive_) {
+    // The baseline: every sample, two rays each (the target alone, then the scene), one at a time.
+    const Sampling sampling = samplingDirections(eye, box, samples_per_axis_);
+    for (std::size_t k = 0; k < sampling.directions.size(); ++k) {
+      const Vec3& d = sampling.directions[k];
+      if (!rays_.hitsAlone(target, eye, d)) continue;  // not part of P(O)
+      ++tally.samples;
+      tally.total += sampling.weights[k];
+      if (!inField(to_view * d, from.field)) continue;
+      tally.in_field += sampling.weights[k];
+      const auto hit = rays_.cast(eye, d, viewer, from.ignored_parts);
+      if (!hit || *hit->entity == target) tally.visible += sampling.weights[k];
+      else tally.hidden_by[*hit->entity] += sampling.weights[k];
+    }
+    return tally.result(threshold);
+  }
+
+  // Wholly outside the field: nothing of it is in view, and no ray needs casting.
+  if (outsideField(box, from.pose, from.field)) return tally.result(threshold);
+  const Sampling sampling = samplingDirections(eye, box, samples_per_axis_);
+  std::vector<std::uint32_t> in_view, out_of_view;
+  for (std::uint32_t k = 0; k < sampling.directions.size(); ++k)
+    (inField(to_view * sampling.directions[k], from.field) ? in_view : out_of_view).push_back(k);
+
+  // In the field, the scene ray comes first: when it meets the target, the target alone is
+  // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
+  // something else needs the target-alone test.
+  std::vector<const EntityId*> hits;
+  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits);
+  std::vector<std::uint32_t> blocked;
+  std::vector<const EntityId*> blockers;
+  for (std::size_t i = 0; i < in_view.size(); ++i) {
+    if (!hits[i]) continue;
+    if (*hits[i] == target) {
+      const double w = sampling.weights[in_view[i]];
+      ++tally.samples;
+      tally.total += w, tally.in_field += w, tally.visible += w;
     } else {
-      hidden_by[*hit->entity] += weights[k];
+      blocked.push_back(in_view[i]);
+      blockers.push_back(hits[i]);
     }
   }
-  if (total > 0) {
-    out.ratio = visible / total;
-    out.in_field = in_field / total;
-    for (const auto& [id, weight] : hidden_by) out.occluders.emplace_back(id, weight / total);
-    std::sort(out.occluders.begin(), out.occluders.end(),
-              [](const auto& a, const auto& b) { return a.second > b.second || (a.second == b.second && a.first < b.first); });
+  std::vector<char> alone;
+  rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
+  for (std::size_t i = 0; i < blocked.size(); ++i) {
+    if (!alone[i]) continue;
+    const double w = sampling.weights[blocked[i]];
+    ++tally.samples;
+    tally.total += w, tally.in_field += w;
+    tally.hidden_by[*blockers[i]] += w;
   }
-  if (out.in_field <= 0.0) out.status = sdk::Visibility::Status::OutOfField;
-  else if (out.ratio > threshold) out.status = sdk::Visibility::Status::Seen;
-  else if (!out.occluders.empty()) out.status = sdk::Visibility::Status::Occluded;
-  else out.status = sdk::Visibility::Status::OutOfField;
-  return out;
+  rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
+  for (std::size_t i = 0; i < out_of_view.size(); ++i) {
+    if (!alone[i]) continue;
+    ++tally.samples;
+    tally.total += sampling.weights[out_of_view[i]];
+  }
+  return tally.result(threshold);
 }
 
 std::shared_ptr<fcl::CollisionGeometry<double>> Geometry::geometryOf(const std::shared_ptr<const Shape>& shape) const {

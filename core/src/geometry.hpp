@@ -51,6 +51,21 @@ class Geometry final : public sdk::GeometryQueries {
   int samplesPerAxis() const { return samples_per_axis_; }
   const RayScene& rays() const { return rays_; }
 
+  // The naive path, for baselines: visibility casts every sample's two rays one at a time and
+  // culls nothing. Results equal the fast path's but for rays grazing an edge.
+  void setNaive(bool naive) const { naive_ = naive; }
+  bool naive() const { return naive_; }
+
+  // Sample directions from @p eye over @p box's projection (see samplesPerAxis), with each
+  // one's solid-angle weight; `window` is false when the eye is inside the box's extent and
+  // the directions cover the whole sphere.
+  struct Sampling {
+    bool window = false;
+    std::vector<Vec3> directions;
+    std::vector<double> weights;
+  };
+  static Sampling samplingDirections(const Vec3& eye, const sdk::Aabb& box, int samples_per_axis);
+
  private:
   struct Cached {
     std::uint64_t shape_revision = 0;
@@ -67,6 +82,7 @@ class Geometry final : public sdk::GeometryQueries {
   mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key
   mutable std::uint64_t ik_solves_ = 0;
   int samples_per_axis_ = 40;
+  mutable bool naive_ = false;
 };
 
 }  // namespace vantage::core

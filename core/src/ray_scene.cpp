@@ -1,6 +1,8 @@
 #include "ray_scene.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -92,6 +94,50 @@ RTCRayHit makeRay(const Vec3& o, const Vec3& d, float tnear) {
   return rh;
 }
 
+// A ray query's context that also carries the viewer's parts to see through: Embree hands
+// the context back to the filter, which rejects hits on those instances.
+struct SkipContext {
+  RTCIntersectContext base;  // first, so that a pointer to it is a pointer to the whole
+  const unsigned* skipped = nullptr;
+  std::size_t count = 0;
+};
+
+void skipIgnoredParts(const RTCFilterFunctionNArguments* args) {
+  const auto* context = reinterpret_cast<const SkipContext*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    const unsigned instance = RTCHitN_instID(args->hit, args->N, i, 0);
+    for (std::size_t k = 0; k < context->count; ++k)
+      if (context->skipped[k] == instance) {
+        args->valid[i] = 0;
+        break;
+      }
+  }
+}
+
+void initContext(SkipContext& c, const std::vector<unsigned>& skipped) {
+  rtcInitIntersectContext(&c.base);
+  if (!skipped.empty()) {
+    c.base.filter = skipIgnoredParts;
+    c.skipped = skipped.data();
+    c.count = skipped.size();
+  }
+}
+
+void setRay16(RTCRay16& r, int k, const Vec3& o, const Vec3& d) {
+  r.org_x[k] = static_cast<float>(o.x());
+  r.org_y[k] = static_cast<float>(o.y());
+  r.org_z[k] = static_cast<float>(o.z());
+  r.dir_x[k] = static_cast<float>(d.x());
+  r.dir_y[k] = static_cast<float>(d.y());
+  r.dir_z[k] = static_cast<float>(d.z());
+  r.tnear[k] = 0.0f;
+  r.tfar[k] = std::numeric_limits<float>::infinity();
+  r.mask[k] = 0xFFFFFFFFu;
+  r.time[k] = 0.0f;
+  r.flags[k] = 0;
+}
+
 std::vector<std::pair<std::string, std::pair<const Shape*, Pose>>> partsOf(const Entity& e) {
   std::vector<std::pair<std::string, std::pair<const Shape*, Pose>>> out;
   if (e.body) {
@@ -124,7 +170,8 @@ RayScene::RayScene() {
   if (!device_) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   top_ = rtcNewScene(device_);
   // Instances move every update: favour fast rebuilds of the top level over its quality.
-  rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
+  // The context filter lets a viewer see through its own ignored parts.
+  rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
   rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
 }
 
@@ -157,6 +204,7 @@ RTCScene RayScene::prototypeFor(const std::string& key, const Shape& shape) {
     rtcCommitGeometry(g);
     rtcAttachGeometry(p.scene, g);
     rtcReleaseGeometry(g);
+    rtcSetSceneFlags(p.scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);  // needed in instanced scenes too
     rtcSetSceneBuildQuality(p.scene, RTC_BUILD_QUALITY_MEDIUM);
     rtcCommitScene(p.scene);
   }
@@ -195,13 +243,21 @@ void RayScene::removeEntity(const EntityId& id) {
 }
 
 void RayScene::sync(const Scene& scene) {
+  if (scene.revision() == synced_revision_) return;
+  synced_revision_ = scene.revision();
   // Entities gone from the scene.
   for (auto it = instances_.begin(); it != instances_.end();) {
     const EntityId id = it->first;
     ++it;
-    if (!scene.contains(id)) removeEntity(id);
+    if (!scene.contains(id)) {
+      removeEntity(id);
+      synced_.erase(id);
+    }
   }
   for (const auto& [id, entity] : scene.all()) {
+    auto& seen = synced_[id];
+    if (seen == entity.revision && instances_.count(id)) continue;
+    seen = entity.revision;
     const auto parts = partsOf(entity);
     auto& current = instances_[id];
     bool same = current.size() == parts.size();
@@ -238,25 +294,87 @@ void RayScene::sync(const Scene& scene) {
   }
 }
 
+std::vector<unsigned> RayScene::ignoredIds(const EntityId& viewer, const std::vector<std::string>& ignored) const {
+  std::vector<unsigned> out;
+  if (ignored.empty()) return out;
+  auto it = instances_.find(viewer);
+  if (it == instances_.end()) return out;
+  for (const auto& inst : it->second)
+    if (std::find(ignored.begin(), ignored.end(), inst->part) != ignored.end()) out.push_back(inst->geom_id);
+  return out;
+}
+
 std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& direction, const EntityId& viewer,
                                             const std::vector<std::string>& ignored) const {
+  const std::vector<unsigned> skipped = ignoredIds(viewer, ignored);
+  SkipContext context;
+  initContext(context, skipped);
+  RTCRayHit rh = makeRay(origin, direction, 0.0f);
+  ++rays_;
+  rtcIntersect1(top_, &context.base, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  const Instance* inst = rh.hit.instID[0] < by_geom_id_.size() ? by_geom_id_[rh.hit.instID[0]] : nullptr;
+  if (!inst) return std::nullopt;
+  return Hit{&inst->entity, &inst->part, rh.ray.tfar};
+}
+
+void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
+                         const EntityId& viewer, const std::vector<std::string>& ignored,
+                         std::vector<const EntityId*>& hits) const {
+  const std::vector<unsigned> skipped = ignoredIds(viewer, ignored);
+  SkipContext context;
+  initContext(context, skipped);
+  context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // one origin, neighbouring directions
+  hits.assign(which.size(), nullptr);
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  for (std::size_t first = 0; first < which.size(); first += 16) {
+    const int n = static_cast<int>(std::min<std::size_t>(16, which.size() - first));
+    for (int k = 0; k < 16; ++k) {
+      valid[k] = k < n ? -1 : 0;
+      setRay16(packet.ray, k, origin, directions[which[first + std::min(k, n - 1)]]);
+      packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rays_ += static_cast<std::uint64_t>(n);
+    rtcIntersect16(valid, top_, &context.base, &packet);
+    for (int k = 0; k < n; ++k) {
+      const unsigned id = packet.hit.instID[0][k];
+      if (packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID || id >= by_geom_id_.size() || !by_geom_id_[id]) continue;
+      hits[first + static_cast<std::size_t>(k)] = &by_geom_id_[id]->entity;
+    }
+  }
+}
+
+void RayScene::hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
+                              const std::vector<std::uint32_t>& which, std::vector<char>& alone) const {
+  alone.assign(which.size(), 0);
+  auto it = instances_.find(entity);
+  if (it == instances_.end()) return;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  float tnear = 0.0f;
-  // Skipping an ignored part restarts the ray just past it; a few parts at most are in the way.
-  for (int attempt = 0; attempt < 16; ++attempt) {
-    RTCRayHit rh = makeRay(origin, direction, tnear);
-    ++rays_;
-    rtcIntersect1(top_, &context, &rh);
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-    const Instance* inst = rh.hit.instID[0] < by_geom_id_.size() ? by_geom_id_[rh.hit.instID[0]] : nullptr;
-    if (!inst) return std::nullopt;
-    const bool skip = inst->entity == viewer &&
-                      std::find(ignored.begin(), ignored.end(), inst->part) != ignored.end();
-    if (!skip) return Hit{&inst->entity, &inst->part, rh.ray.tfar};
-    tnear = rh.ray.tfar + 1e-4f;
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRay16 packet;
+  alignas(64) int valid[16];
+  for (const auto& inst : it->second) {
+    // Into the instance's frame: a rigid transform keeps distances.
+    const Vec3 o = inst->inverse * origin;
+    for (std::size_t first = 0; first < which.size(); first += 16) {
+      const int n = static_cast<int>(std::min<std::size_t>(16, which.size() - first));
+      bool any = false;
+      for (int k = 0; k < 16; ++k) {
+        const std::size_t at = first + static_cast<std::size_t>(std::min(k, n - 1));
+        valid[k] = k < n && !alone[at] ? -1 : 0;
+        any = any || valid[k] != 0;
+        setRay16(packet, k, o, inst->inverse.linear() * directions[which[at]]);
+      }
+      if (!any) continue;
+      rays_ += static_cast<std::uint64_t>(n);
+      rtcOccluded16(valid, inst->prototype, &context, &packet);
+      for (int k = 0; k < n; ++k)
+        if (valid[k] && packet.tfar[k] < 0.0f) alone[first + static_cast<std::size_t>(k)] = 1;  // occluded: hit
+    }
   }
-  return std::nullopt;
 }
 
 bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const {

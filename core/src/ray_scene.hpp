@@ -37,6 +37,15 @@ class RayScene {
   // Whether the ray meets @p entity's own geometry, all else absent (the object "rendered alone").
   bool hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const;
 
+  // The batch forms of cast() and hitsAlone(): rays from one origin along directions[i] for
+  // each i in @p which, traced 16 at a time. cast: hits[k] is the entity the k-th ray meets
+  // first (nullptr for none). hitsAlone: alone[k] is whether the k-th ray meets @p entity.
+  void castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
+                 const EntityId& viewer, const std::vector<std::string>& ignored,
+                 std::vector<const EntityId*>& hits) const;
+  void hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
+                      const std::vector<std::uint32_t>& which, std::vector<char>& alone) const;
+
   // Rays cast since construction (both kinds), for benchmarks.
   std::uint64_t raysCast() const { return rays_; }
   std::size_t prototypes() const { return prototypes_.size(); }
@@ -63,6 +72,7 @@ class RayScene {
     Pose pose;
   };
 
+  std::vector<unsigned> ignoredIds(const EntityId& viewer, const std::vector<std::string>& ignored) const;
   RTCScene prototypeFor(const std::string& key, const Shape& shape);
   void releasePrototype(const std::string& key);
   void place(Instance& instance, const Pose& pose);
@@ -73,6 +83,8 @@ class RayScene {
   std::map<std::string, Prototype> prototypes_;
   std::map<EntityId, std::vector<std::unique_ptr<Instance>>> instances_;
   std::vector<Instance*> by_geom_id_;
+  std::map<EntityId, std::uint64_t> synced_;  // each entity's revision last synced
+  std::uint64_t synced_revision_ = 0;         // the scene's
   bool dirty_ = true;
   mutable std::uint64_t rays_ = 0;
 };

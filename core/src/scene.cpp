@@ -69,6 +69,7 @@ sdk::Aabb worldBox(const Shape& shape, const sdk::Aabb& local, const Pose& pose)
 }
 
 void Scene::rebuild(Entity& e) {
+  e.revision = ++next_revision_;
   if (sdk::isAgent(e.kind)) {
     if (e.kind == EntityKind::Human) {
       e.body = std::make_shared<const AgentBody>(humanBody(e.pose, e.agent));
@@ -107,6 +108,7 @@ void Scene::remove(const EntityId& id) {
   if (it == entities_.end()) throw std::out_of_range("no entity '" + id + "' to remove");
   pending_.previous_boxes.emplace(id, it->second.world_box);
   entities_.erase(it);
+  ++next_revision_;
   pending_.changed.erase(id);
   if (pending_.added.erase(id) == 0) pending_.removed.insert(id);
 }

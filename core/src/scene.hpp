@@ -26,6 +26,7 @@ struct Entity {
   sdk::Aabb local_box;                  // of the shape, in the entity frame
   sdk::Aabb world_box;
   std::uint64_t shape_revision = 0;     // bumps on shape changes, for geometry caches
+  std::uint64_t revision = 0;           // bumps on any change, for the ray scene
 };
 
 // What changed since the scheduler last looked.
@@ -59,6 +60,8 @@ class Scene final : public sdk::SceneView {
 
   const Entity& entity(const EntityId& id) const;
   const std::map<EntityId, Entity>& all() const { return entities_; }
+  // Bumps on every change of any entity, its removal included.
+  std::uint64_t revision() const { return next_revision_; }
   std::vector<EntityId> ids(bool agents) const;
 
   // Hands the accumulated changes over and starts a new change set.
@@ -88,6 +91,7 @@ class Scene final : public sdk::SceneView {
   std::map<EntityId, Entity> entities_;
   ChangeSet pending_;
   std::uint64_t next_shape_revision_ = 1;
+  std::uint64_t next_revision_ = 1;
   mutable ReadRecorder* recorder_ = nullptr;
 };
 

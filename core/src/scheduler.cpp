@@ -296,9 +296,15 @@ std::vector<BaseChange> Scheduler::query(const std::string& relation, const Enti
   return out;
 }
 
-std::vector<sdk::Fact> Scheduler::recomputeFromScratch() const {
+std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
   std::vector<sdk::Fact> out;
   geometry_.sync();
+  struct NaiveScope {
+    const Geometry& g;
+    bool before;
+    ~NaiveScope() { g.setNaive(before); }
+  } scope{geometry_, geometry_.naive()};
+  geometry_.setNaive(naive);
   for (const auto& [name, s] : states_) {
     if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
     for (const auto& [a, b] : allPairs(s.slot.descriptor)) {

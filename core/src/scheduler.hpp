@@ -62,7 +62,10 @@ class Scheduler {
                                 const EntityId& object, double time);
   // Every pair of every on-change and periodic relation, evaluated from scratch without
   // touching the incremental state: what the facts should be now.
-  std::vector<sdk::Fact> recomputeFromScratch() const;
+  // Every pair of every on-change and periodic relation evaluated anew, the incremental state
+  // left alone. Naive: all pairs, visibility one ray at a time without culling (a baseline
+  // and a check); otherwise the pairs and rays the engine's own culling keeps.
+  std::vector<sdk::Fact> recomputeFromScratch(bool naive = true) const;
   // The facts currently stated by on-change and periodic relations.
   std::vector<sdk::Fact> currentFacts(bool include_on_demand = false) const;
   // The same, as additions attributed to their relation.

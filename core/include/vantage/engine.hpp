@@ -163,9 +163,14 @@ class Engine {
   /// Pairs evaluated during the last step, per relation.
   std::map<std::string, std::uint64_t> lastStepEvaluations() const;
 
+  /// How recomputeAll() works.
+  enum class Recompute {
+    Naive,   ///< every pair; visibility two rays a sample, one ray at a time, nothing culled
+    Culled,  ///< the engine's own path: pair and field culling, packets of rays
+  };
   /// Every pair of every on-change and periodic relation evaluated from scratch, leaving the
-  /// incremental state alone: the naive baseline of benchmarks, sorted.
-  std::vector<sdk::Fact> recomputeAll() const;
+  /// incremental state alone, sorted: the baselines of benchmarks.
+  std::vector<sdk::Fact> recomputeAll(Recompute method = Recompute::Naive) const;
   /// What the on-change and periodic relations state now, sorted like recomputeAll().
   std::vector<sdk::Fact> statedFacts() const;
   /// Rays cast by visibility queries since the engine started.
