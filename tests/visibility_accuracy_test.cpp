@@ -1,6 +1,6 @@
-// How accurate the visible ratio is with the default sampling (40 x 40 rays over the target's
-// projection), against a dense reference (320 x 320), over seeded random partial occlusions
-// of targets from 2 cm to 1 m, 0.5 m to 6 m away.
+// How accurate the visible ratio is with the default sampling (a 20 x 20 pass, then 40 x 40 rays
+// over the target's projection when the first disagrees), against a dense reference (320 x 320,
+// every sample), over seeded random partial occlusions of targets from 2 cm to 1 m, 0.5 m to 6 m away.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -52,7 +52,9 @@ TEST_CASE("the default sampling measures the visible ratio within 0.01 of a dens
     geometry.setSamplesPerAxis(40);
     const double sampled = geometry.visibility("CAM", eyes, "T", 0.5).ratio;
     geometry.setSamplesPerAxis(320);
+    geometry.setNaive(true);  // every sample of the dense grid, no coarse pass
     const double reference = geometry.visibility("CAM", eyes, "T", 0.5).ratio;
+    geometry.setNaive(false);
     const double error = std::abs(sampled - reference);
     worst = std::max(worst, error);
     sum += error;

@@ -180,9 +180,8 @@ Geometry::Sampling Geometry::samplingDirections(const Vec3& eye, const sdk::Aabb
   return out;
 }
 
-namespace {
 // The shares of the target's projection, from per-ray weights.
-struct Tally {
+struct Geometry::Tally {
   double total = 0, in_field = 0, visible = 0;
   std::map<EntityId, double> hidden_by;
   int samples = 0;
@@ -205,7 +204,55 @@ struct Tally {
     return out;
   }
 };
-}  // namespace
+
+Geometry::Tally Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                       const Sampling& sampling, bool& uniform) const {
+  const Vec3 eye = from.pose.translation();
+  const Eigen::Matrix3d to_view = from.pose.linear().transpose();
+  Tally tally;
+  std::vector<std::uint32_t> in_view, out_of_view;
+  for (std::uint32_t k = 0; k < sampling.directions.size(); ++k)
+    (inField(to_view * sampling.directions[k], from.field) ? in_view : out_of_view).push_back(k);
+
+  // In the field, the scene ray comes first: when it meets the target, the target alone is
+  // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
+  // something else needs the target-alone test.
+  std::vector<const EntityId*> hits;
+  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits);
+  std::vector<std::uint32_t> blocked;
+  std::vector<const EntityId*> blockers;
+  int seen = 0;
+  for (std::size_t i = 0; i < in_view.size(); ++i) {
+    if (!hits[i]) continue;
+    if (*hits[i] == target) {
+      const double w = sampling.weights[in_view[i]];
+      ++tally.samples, ++seen;
+      tally.total += w, tally.in_field += w, tally.visible += w;
+    } else {
+      blocked.push_back(in_view[i]);
+      blockers.push_back(hits[i]);
+    }
+  }
+  std::vector<char> alone;
+  rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
+  int hidden = 0, outside = 0;
+  for (std::size_t i = 0; i < blocked.size(); ++i) {
+    if (!alone[i]) continue;
+    const double w = sampling.weights[blocked[i]];
+    ++tally.samples, ++hidden;
+    tally.total += w, tally.in_field += w;
+    tally.hidden_by[*blockers[i]] += w;
+  }
+  rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
+  for (std::size_t i = 0; i < out_of_view.size(); ++i) {
+    if (!alone[i]) continue;
+    ++tally.samples, ++outside;
+    tally.total += sampling.weights[out_of_view[i]];
+  }
+  const int kinds = (seen > 0) + (hidden > 0) + (outside > 0);
+  uniform = kinds == 1 && tally.hidden_by.size() <= 1;
+  return tally;
+}
 
 sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                                      double threshold) const {
@@ -234,44 +281,17 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
 
   // Wholly outside the field: nothing of it is in view, and no ray needs casting.
   if (outsideField(box, from.pose, from.field)) return tally.result(threshold);
-  const Sampling sampling = samplingDirections(eye, box, samples_per_axis_);
-  std::vector<std::uint32_t> in_view, out_of_view;
-  for (std::uint32_t k = 0; k < sampling.directions.size(); ++k)
-    (inField(to_view * sampling.directions[k], from.field) ? in_view : out_of_view).push_back(k);
 
-  // In the field, the scene ray comes first: when it meets the target, the target alone is
-  // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
-  // something else needs the target-alone test.
-  std::vector<const EntityId*> hits;
-  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits);
-  std::vector<std::uint32_t> blocked;
-  std::vector<const EntityId*> blockers;
-  for (std::size_t i = 0; i < in_view.size(); ++i) {
-    if (!hits[i]) continue;
-    if (*hits[i] == target) {
-      const double w = sampling.weights[in_view[i]];
-      ++tally.samples;
-      tally.total += w, tally.in_field += w, tally.visible += w;
-    } else {
-      blocked.push_back(in_view[i]);
-      blockers.push_back(hits[i]);
-    }
+  // A coarse pass first; when all its samples agree (all seen, all hidden by one same
+  // entity, or all out of the field) its shares stand, as a finer grid could only find
+  // details smaller than a coarse cell. Otherwise the full grid is traced.
+  const int coarse = std::max(4, samples_per_axis_ / 2);
+  bool uniform = false;
+  if (coarse < samples_per_axis_) {
+    tally = traceSamples(viewer, from, target, samplingDirections(eye, box, coarse), uniform);
+    if (uniform && tally.samples >= 8) return tally.result(threshold);
   }
-  std::vector<char> alone;
-  rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
-  for (std::size_t i = 0; i < blocked.size(); ++i) {
-    if (!alone[i]) continue;
-    const double w = sampling.weights[blocked[i]];
-    ++tally.samples;
-    tally.total += w, tally.in_field += w;
-    tally.hidden_by[*blockers[i]] += w;
-  }
-  rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
-  for (std::size_t i = 0; i < out_of_view.size(); ++i) {
-    if (!alone[i]) continue;
-    ++tally.samples;
-    tally.total += sampling.weights[out_of_view[i]];
-  }
+  tally = traceSamples(viewer, from, target, samplingDirections(eye, box, samples_per_axis_), uniform);
   return tally.result(threshold);
 }
 

@@ -67,6 +67,9 @@ class Geometry final : public sdk::GeometryQueries {
   static Sampling samplingDirections(const Vec3& eye, const sdk::Aabb& box, int samples_per_axis);
 
  private:
+  struct Tally;
+  Tally traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                     const Sampling& sampling, bool& uniform) const;
   struct Cached {
     std::uint64_t shape_revision = 0;
     std::shared_ptr<fcl::CollisionGeometry<double>> geometry;

@@ -206,6 +206,7 @@ struct TraceResult {
   Trace trace;
   Stats incremental, naive;
   std::size_t checked = 0;
+  std::map<std::string, std::uint64_t> evaluations;  // pairs evaluated over the trace, per relation
 };
 
 long rssKiB() {
@@ -249,6 +250,7 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
     const auto a = Clock::now();
     engine->step(0.1 * u);
     out.incremental.samples.push_back(msSince(a));
+    for (const auto& [name, n] : engine->lastStepEvaluations()) out.evaluations[name] += n;
     if (u % naive_every != 0) continue;
     const auto b = Clock::now();
     const auto naive = engine->recomputeAll();
@@ -462,6 +464,10 @@ int main(int argc, char** argv) {
                   << fmt(r.incremental.pct(0.99), 3) << " max " << fmt(r.incremental.max(), 3) << " ms; naive p50 "
                   << fmt(r.naive.pct(0.5), 3) << " p99 " << fmt(r.naive.pct(0.99), 3) << " ms; first full step "
                   << fmt(first_ms, 1) << " ms; facts equal on " << r.checked << " updates\n";
+        std::cout << "  pairs evaluated per update:";
+        for (const auto& [name, n] : r.evaluations)
+          std::cout << " " << name << " " << fmt(double(n) / std::max<std::size_t>(1, r.incremental.samples.size()), 1);
+        std::cout << "\n";
         if (trace == Trace::OneObject) one_object[spec.name] = r;
         md << "| " << spec.name << " | " << spec.agents << " / " << spec.objects << " | " << traceName(trace) << " | "
            << fmt(r.incremental.pct(0.5), 3) << " / " << fmt(r.incremental.pct(0.99), 3) << " / "
