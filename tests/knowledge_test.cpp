@@ -1,6 +1,12 @@
 // The embedded knowledge base: models, rules and truth maintenance.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <array>
+#include <map>
+#include <random>
+#include <set>
+
 #include "../core/src/knowledge_base.hpp"
 #include "test_support.hpp"
 
@@ -122,4 +128,60 @@ TEST_CASE("rule syntax errors say what is wrong", "[kb]") {
   CHECK_THROWS_WITH(parseRule("r", "?a isIn -> ?b contains ?a"), Catch::Contains("three terms"));
   CHECK_THROWS_WITH(parseRule("r", "?a isIn ?b -> ?c contains ?a"), Catch::Contains("?c is not bound"));
   CHECK_THROWS_WITH(parseRule("r", "?a ?p ?b -> ?b p ?a"), Catch::Contains("predicate must be a name"));
+}
+
+TEST_CASE("models kept up to date change by change equal models closed from scratch", "[kb]") {
+  // Facts no rule reads or derives (isVisible, isOn) go straight into the models; the others
+  // re-close them. Over a seeded random run, both must give what one closure of the final
+  // statements gives, in every model, with every fact's change reported once.
+  std::vector<Rule> rules = builtinRules();
+  rules.push_back(parseRule("seen", "?o isVisible true -> ?self sees ?o"));
+  KnowledgeBase kb(rules);
+  std::mt19937 rng(5);
+  const std::vector<std::string> things{"CUP", "BOOK", "BOX", "TABLE"};
+  const std::vector<std::string> predicates{"isOn", "isNear", "isVisible", "isIn", "isNextTo", "looksAt", "pointsAt"};
+  const std::vector<std::string> models{"", "ACHILE", "JIDO"};
+  std::map<std::string, std::set<std::array<std::string, 3>>> stated;
+  std::map<std::string, std::set<std::string>> shown;  // what the reported changes say each model holds
+  auto pick = [&](const auto& v) { return v[std::uniform_int_distribution<std::size_t>(0, v.size() - 1)(rng)]; };
+  for (int step = 0; step < 300; ++step) {
+    std::vector<BaseChange> changes;
+    for (int k = 0; k < 3; ++k) {
+      const std::string p = pick(predicates), model = pick(models);
+      const std::string s = p == "looksAt" || p == "pointsAt" ? pick(kAgents) : pick(things);
+      const std::string o = p == "isVisible" ? "true" : pick(things);
+      if (s == o) continue;
+      const std::array<std::string, 3> t{s, p, o};
+      auto& facts = stated[model];
+      const bool drop = facts.count(t) != 0;
+      if (std::any_of(changes.begin(), changes.end(), [&](const BaseChange& c) {
+            return c.fact.model == model && c.fact.subject == s && c.fact.predicate == p && c.fact.object == o;
+          }))
+        continue;
+      changes.push_back(drop ? del(s, p, o, model) : add(s, p, o, model));
+      if (drop) facts.erase(t);
+      else facts.insert(t);
+    }
+    for (const auto& c : kb.apply(changes, kAgents, step)) {
+      const std::string key = c.fact.subject + " " + c.fact.predicate + " " + c.fact.object;
+      INFO("step " << step << ": " << key);
+      if (c.op == FactChange::Op::Add) CHECK(shown[c.fact.model].insert(key).second);
+      else CHECK(shown[c.fact.model].erase(key) == 1);
+    }
+  }
+  KnowledgeBase fresh(rules);
+  std::vector<BaseChange> all;
+  for (const auto& [model, facts] : stated)
+    for (const auto& t : facts) all.push_back(add(t[0], t[1], t[2], model));
+  fresh.apply(all, kAgents, 0);
+  for (const auto& agent : kAgents) {
+    std::set<std::string> want, got;
+    for (const auto& f : fresh.facts(agent)) want.insert(f.subject + " " + f.predicate + " " + f.object + (f.inferred ? " (inferred)" : ""));
+    for (const auto& f : kb.facts(agent)) got.insert(f.subject + " " + f.predicate + " " + f.object + (f.inferred ? " (inferred)" : ""));
+    INFO(agent);
+    CHECK(got == want);
+    std::set<std::string> plain;
+    for (const auto& f : fresh.facts(agent)) plain.insert(f.subject + " " + f.predicate + " " + f.object);
+    CHECK(shown[agent] == plain);
+  }
 }

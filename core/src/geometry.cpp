@@ -205,11 +205,16 @@ struct Geometry::Tally {
   }
 };
 
-Geometry::Tally Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
-                                       const Sampling& sampling, bool& uniform) const {
+void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                            const Sampling& sampling, ViewCache& entry) const {
   const Vec3 eye = from.pose.translation();
   const Eigen::Matrix3d to_view = from.pose.linear().transpose();
-  Tally tally;
+  entry.samples.clear();
+  entry.weights.clear();
+  entry.seen_by.clear();
+  entry.occluders.clear();
+  entry.outside_weight = 0;
+  entry.outside_samples = 0;
   std::vector<std::uint32_t> in_view, out_of_view;
   for (std::uint32_t k = 0; k < sampling.directions.size(); ++k)
     (inField(to_view * sampling.directions[k], from.field) ? in_view : out_of_view).push_back(k);
@@ -221,13 +226,12 @@ Geometry::Tally Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpo
   rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits);
   std::vector<std::uint32_t> blocked;
   std::vector<const EntityId*> blockers;
-  int seen = 0;
   for (std::size_t i = 0; i < in_view.size(); ++i) {
     if (!hits[i]) continue;
     if (*hits[i] == target) {
-      const double w = sampling.weights[in_view[i]];
-      ++tally.samples, ++seen;
-      tally.total += w, tally.in_field += w, tally.visible += w;
+      entry.samples.push_back(in_view[i]);
+      entry.weights.push_back(sampling.weights[in_view[i]]);
+      entry.seen_by.push_back(0);
     } else {
       blocked.push_back(in_view[i]);
       blockers.push_back(hits[i]);
@@ -235,23 +239,131 @@ Geometry::Tally Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpo
   }
   std::vector<char> alone;
   rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
-  int hidden = 0, outside = 0;
   for (std::size_t i = 0; i < blocked.size(); ++i) {
     if (!alone[i]) continue;
-    const double w = sampling.weights[blocked[i]];
-    ++tally.samples, ++hidden;
-    tally.total += w, tally.in_field += w;
-    tally.hidden_by[*blockers[i]] += w;
+    entry.samples.push_back(blocked[i]);
+    entry.weights.push_back(sampling.weights[blocked[i]]);
+    entry.seen_by.push_back(entry.occluderIndex(*blockers[i]));
   }
   rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
   for (std::size_t i = 0; i < out_of_view.size(); ++i) {
     if (!alone[i]) continue;
-    ++tally.samples, ++outside;
-    tally.total += sampling.weights[out_of_view[i]];
+    ++entry.outside_samples;
+    entry.outside_weight += sampling.weights[out_of_view[i]];
   }
-  const int kinds = (seen > 0) + (hidden > 0) + (outside > 0);
-  uniform = kinds == 1 && tally.hidden_by.size() <= 1;
+}
+
+std::uint16_t Geometry::ViewCache::occluderIndex(const EntityId& id) {
+  for (std::size_t k = 0; k < occluders.size(); ++k)
+    if (occluders[k] == id) return static_cast<std::uint16_t>(k + 1);
+  occluders.push_back(id);
+  return static_cast<std::uint16_t>(occluders.size());
+}
+
+Geometry::Tally Geometry::tallyOf(const ViewCache& entry, bool& uniform) {
+  Tally tally;
+  tally.samples = static_cast<int>(entry.samples.size()) + entry.outside_samples;
+  tally.total = entry.outside_weight;
+  bool seen = false;
+  std::set<std::uint16_t> hidden;
+  for (std::size_t i = 0; i < entry.samples.size(); ++i) {
+    const double w = entry.weights[i];
+    tally.total += w, tally.in_field += w;
+    if (entry.seen_by[i] == 0) {
+      tally.visible += w;
+      seen = true;
+    } else {
+      tally.hidden_by[entry.occluders[entry.seen_by[i] - 1u]] += w;
+      hidden.insert(entry.seen_by[i]);
+    }
+  }
+  const int kinds = seen + !hidden.empty() + (entry.outside_samples > 0);
+  uniform = kinds == 1 && hidden.size() <= 1;
   return tally;
+}
+
+namespace {
+// Where the ray from @p o along @p d leaves @p box, or a negative value when it misses it.
+double exitDistance(const Vec3& o, const Vec3& d, const sdk::Aabb& box) {
+  double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-15) {
+      if (o[a] < box.min[a] || o[a] > box.max[a]) return -1;
+      continue;
+    }
+    double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
+    if (near > far) std::swap(near, far);
+    t0 = std::max(t0, near), t1 = std::min(t1, far);
+    if (t0 > t1) return -1;
+  }
+  return t1;
+}
+// Whether the segment from @p o to o + length d meets @p box.
+bool segmentMeets(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box) {
+  double t0 = 0, t1 = length;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-15) {
+      if (o[a] < box.min[a] || o[a] > box.max[a]) return false;
+      continue;
+    }
+    double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
+    if (near > far) std::swap(near, far);
+    t0 = std::max(t0, near), t1 = std::min(t1, far);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+}  // namespace
+
+bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                       const sdk::Aabb& box, ViewCache& entry) const {
+  const auto movers = rays_.changedSince(entry.epoch);
+  if (!movers || movers->count(viewer) || movers->count(target)) return false;
+  entry.epoch = rays_.epoch();
+  if (movers->empty()) return true;
+  // Only the rays a mover blocked before, or whose way to the target it now crosses, can
+  // have changed: they alone are cast again.
+  std::vector<const sdk::Aabb*> boxes;
+  for (const auto& id : *movers)
+    if (scene_.contains(id)) boxes.push_back(&scene_.entity(id).world_box);
+  std::vector<std::uint16_t> moved;  // occluder indices of movers
+  for (std::size_t k = 0; k < entry.occluders.size(); ++k)
+    if (movers->count(entry.occluders[k])) moved.push_back(static_cast<std::uint16_t>(k + 1));
+  const Vec3 eye = from.pose.translation();
+  const Sampling sampling = samplingDirections(eye, box, entry.samples_per_axis);
+  std::vector<std::uint32_t> again, slots;
+  for (std::size_t i = 0; i < entry.samples.size(); ++i) {
+    const Vec3& d = sampling.directions[entry.samples[i]];
+    bool recast = std::find(moved.begin(), moved.end(), entry.seen_by[i]) != moved.end();
+    if (!recast) {
+      const double length = exitDistance(eye, d, box);
+      for (const auto* b : boxes)
+        if (segmentMeets(eye, d, length, *b)) {
+          recast = true;
+          break;
+        }
+    }
+    if (recast) {
+      again.push_back(entry.samples[i]);
+      slots.push_back(static_cast<std::uint32_t>(i));
+    }
+  }
+  if (again.empty()) return true;
+  std::vector<const EntityId*> hits;
+  rays_.castBatch(eye, sampling.directions, again, viewer, from.ignored_parts, hits);
+  for (std::size_t j = 0; j < again.size(); ++j)
+    entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target ? 0 : entry.occluderIndex(*hits[j]);
+  return true;
+}
+
+void Geometry::forgetViewsOfGone() const {
+  bool gone = false;
+  for (const auto& id : rays_.lastChanged()) gone = gone || !scene_.contains(id);
+  if (!gone) return;
+  for (auto it = view_cache_.begin(); it != view_cache_.end();) {
+    if (!scene_.contains(std::get<0>(it->first)) || !scene_.contains(std::get<1>(it->first))) it = view_cache_.erase(it);
+    else ++it;
+  }
 }
 
 sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
@@ -282,16 +394,36 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   // Wholly outside the field: nothing of it is in view, and no ray needs casting.
   if (outsideField(box, from.pose, from.field)) return tally.result(threshold);
 
+  // The samples of this view of the target, kept from its last evaluation: while neither the
+  // viewer nor the target changed, only the rays that something else's motion may have
+  // changed are cast again.
+  std::string ignored;
+  for (const auto& part : from.ignored_parts) ignored += part + "\n";
+  ViewCache& entry = view_cache_[{viewer, target, static_cast<int>(from.field.shape), from.field.horizontal_deg,
+                                  from.field.vertical_deg, ignored}];
+  bool uniform = false;
+  if (entry.epoch != 0 && entry.full_axis == samples_per_axis_ && entry.view.matrix() == from.pose.matrix() &&
+      refresh(viewer, from, target, box, entry)) {
+    tally = tallyOf(entry, uniform);
+    if (entry.samples_per_axis == samples_per_axis_ || (uniform && tally.samples >= 8)) return tally.result(threshold);
+  }
+  entry.epoch = rays_.epoch();
+  entry.view = from.pose;
+  entry.full_axis = samples_per_axis_;
+
   // A coarse pass first; when all its samples agree (all seen, all hidden by one same
   // entity, or all out of the field) its shares stand, as a finer grid could only find
   // details smaller than a coarse cell. Otherwise the full grid is traced.
   const int coarse = std::max(4, samples_per_axis_ / 2);
-  bool uniform = false;
   if (coarse < samples_per_axis_) {
-    tally = traceSamples(viewer, from, target, samplingDirections(eye, box, coarse), uniform);
+    entry.samples_per_axis = coarse;
+    traceSamples(viewer, from, target, samplingDirections(eye, box, coarse), entry);
+    tally = tallyOf(entry, uniform);
     if (uniform && tally.samples >= 8) return tally.result(threshold);
   }
-  tally = traceSamples(viewer, from, target, samplingDirections(eye, box, samples_per_axis_), uniform);
+  entry.samples_per_axis = samples_per_axis_;
+  traceSamples(viewer, from, target, samplingDirections(eye, box, samples_per_axis_), entry);
+  tally = tallyOf(entry, uniform);
   return tally.result(threshold);
 }
 

@@ -4,6 +4,8 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <string>
+#include <tuple>
 
 #include "kinematics.hpp"
 #include "ray_scene.hpp"
@@ -40,7 +42,10 @@ class Geometry final : public sdk::GeometryQueries {
   std::uint64_t ikSolves() const { return ik_solves_; }
 
   // Brings the ray-casting scene up to date; the scheduler calls it before evaluating.
-  void sync() const { rays_.sync(scene_); }
+  void sync() const {
+    rays_.sync(scene_);
+    forgetViewsOfGone();
+  }
   // Whether something with world box @p box may hide part of one argument from the other
   // (a conservative test: false means it cannot).
   bool mayLieBetween(const EntityId& a, const EntityId& b, const sdk::Aabb& box) const;
@@ -68,8 +73,33 @@ class Geometry final : public sdk::GeometryQueries {
 
  private:
   struct Tally;
-  Tally traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
-                     const Sampling& sampling, bool& uniform) const;
+  // What one view of one target showed at its last evaluation: for each sample of the
+  // target's projection inside the field, its weight and what it met first.
+  struct ViewCache {
+    std::uint64_t epoch = 0;  // the ray scene's, when last brought up to date
+    Pose view = Pose::Identity();
+    int full_axis = 0;         // samples per axis configured then
+    int samples_per_axis = 0;  // of the grid traced (the coarse one when it sufficed)
+    std::vector<std::uint32_t> samples;  // indices into the grid's directions
+    std::vector<double> weights;
+    std::vector<std::uint16_t> seen_by;  // 0: the target itself; k: occluders[k - 1]
+    std::vector<EntityId> occluders;
+    double outside_weight = 0;  // of the samples of the projection outside the field
+    int outside_samples = 0;
+    std::uint16_t occluderIndex(const EntityId& id);
+  };
+  void traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                    const Sampling& sampling, ViewCache& entry) const;
+  static Tally tallyOf(const ViewCache& entry, bool& uniform);
+  // Brings @p entry up to date by recasting the rays motions may have changed; false when
+  // the viewer or the target changed (or the change log no longer reaches back), and the
+  // view must be traced anew.
+  bool refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
+               ViewCache& entry) const;
+  void forgetViewsOfGone() const;
+  // By viewer, target, field shape and extents, and ignored parts.
+  using ViewKey = std::tuple<EntityId, EntityId, int, double, double, std::string>;
+  mutable std::map<ViewKey, ViewCache> view_cache_;
   struct Cached {
     std::uint64_t shape_revision = 0;
     std::shared_ptr<fcl::CollisionGeometry<double>> geometry;

@@ -201,9 +201,19 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
   return out;
 }
 
+bool KnowledgeBase::inert(const std::string& predicate) const {
+  auto reads = [&](const TriplePattern& p) { return isVariable(p[1]) || p[1] == predicate; };
+  for (const auto& rule : rules_) {
+    if (reads(rule.head)) return false;
+    if (std::any_of(rule.body.begin(), rule.body.end(), reads)) return false;
+  }
+  return true;
+}
+
 std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& changes,
                                              const std::vector<std::string>& agents, double time) {
   std::set<std::string> touched;
+  std::vector<Direct> direct;
   for (const auto& c : changes) {
     const Triple t{c.fact.subject, c.fact.predicate, c.fact.object};
     auto& store = base_[c.fact.model];
@@ -214,13 +224,17 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
         break;
       case BaseChange::Op::Remove: store.erase(t); break;
     }
-    touched.insert(c.fact.model);
+    // A fact no rule reads or derives can neither support a derivation nor be one: it goes
+    // straight into the models. Any other re-closes its model.
+    if (inert(c.fact.predicate)) direct.push_back({c.fact.model, t});
+    else touched.insert(c.fact.model);
   }
-  return recompute(touched, agents, time);
+  return recompute(touched, agents, time, direct);
 }
 
 std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& touched,
-                                                 const std::vector<std::string>& agents, double time) {
+                                                 const std::vector<std::string>& agents, double time,
+                                                 const std::vector<Direct>& direct) {
   const std::set<std::string> wanted(agents.begin(), agents.end());
   std::vector<FactChange> removes, adds;
   // Models of agents that are gone: everything in them goes.
@@ -235,7 +249,10 @@ std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& to
   }
   for (const auto& model : wanted) {
     const bool is_new = visible_.count(model) == 0;
-    if (!is_new && !touched.count(model) && !touched.count("")) continue;
+    if (!is_new && !touched.count(model) && !touched.count("")) {
+      applyDirect(model, direct, time, removes, adds);
+      continue;
+    }
     Visible& old = visible_[model];
     Visible now = closure(model, old, time);
     for (const auto& [t, r] : old)
@@ -256,6 +273,34 @@ std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& to
   removes.insert(removes.end(), std::make_move_iterator(adds.begin()), std::make_move_iterator(adds.end()));
   record(removes);
   return removes;
+}
+
+void KnowledgeBase::applyDirect(const std::string& model, const std::vector<Direct>& direct, double time,
+                                std::vector<FactChange>& removes, std::vector<FactChange>& adds) {
+  Visible& visible = visible_[model];
+  for (const auto& [from, t] : direct) {
+    if (!from.empty() && from != model) continue;
+    // The model's own statement of a fact takes precedence over the shared one.
+    const Base* base = nullptr;
+    for (const std::string& store : {model, std::string()})
+      if (!base)
+        if (auto s = base_.find(store); s != base_.end())
+          if (auto b = s->second.find(t); b != s->second.end()) base = &b->second;
+    auto v = visible.find(t);
+    if (!base) {
+      if (v != visible.end()) {
+        removes.push_back({FactChange::Op::Remove, v->second, time});
+        visible.erase(v);
+      }
+    } else if (v == visible.end()) {
+      FactRecord r{model, t[0], t[1], t[2], false, base->relation, {}, base->measurement, base->since};
+      adds.push_back({FactChange::Op::Add, r, time});
+      visible.emplace(t, std::move(r));
+    } else {
+      v->second.source = base->relation;
+      v->second.measurement = base->measurement;
+    }
+  }
 }
 
 void KnowledgeBase::record(const std::vector<FactChange>& changes) {
@@ -287,7 +332,7 @@ std::vector<FactChange> KnowledgeBase::reconcile(const std::vector<BaseChange>& 
   std::set<std::string> all;
   for (const auto& kv : visible_) all.insert(kv.first);
   all.insert("");
-  return recompute(all, agents, time);
+  return recompute(all, agents, time, {});
 }
 
 void KnowledgeBase::restore(const std::vector<FactChange>& journal) {

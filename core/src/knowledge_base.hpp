@@ -61,9 +61,15 @@ class KnowledgeBase {
   };
   using Visible = std::map<Triple, FactRecord>;
 
+  // A change of a fact no rule reads or derives, to apply without re-closing (model, triple).
+  using Direct = std::pair<std::string, Triple>;
+
   Visible closure(const std::string& model, const Visible& previous, double time) const;
   std::vector<FactChange> recompute(const std::set<std::string>& touched, const std::vector<std::string>& agents,
-                                    double time);
+                                    double time, const std::vector<Direct>& direct);
+  void applyDirect(const std::string& model, const std::vector<Direct>& direct, double time,
+                   std::vector<FactChange>& removes, std::vector<FactChange>& adds);
+  bool inert(const std::string& predicate) const;
   void record(const std::vector<FactChange>& changes);
 
   std::vector<Rule> rules_;

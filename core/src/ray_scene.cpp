@@ -245,6 +245,7 @@ void RayScene::removeEntity(const EntityId& id) {
 void RayScene::sync(const Scene& scene) {
   if (scene.revision() == synced_revision_) return;
   synced_revision_ = scene.revision();
+  std::vector<EntityId> changed;
   // Entities gone from the scene.
   for (auto it = instances_.begin(); it != instances_.end();) {
     const EntityId id = it->first;
@@ -252,11 +253,21 @@ void RayScene::sync(const Scene& scene) {
     if (!scene.contains(id)) {
       removeEntity(id);
       synced_.erase(id);
+      changed.push_back(id);
+    }
+  }
+  for (auto it = synced_.begin(); it != synced_.end();) {  // gone without instances (no shape)
+    if (!scene.contains(it->first)) {
+      changed.push_back(it->first);
+      it = synced_.erase(it);
+    } else {
+      ++it;
     }
   }
   for (const auto& [id, entity] : scene.all()) {
     auto& seen = synced_[id];
     if (seen == entity.revision && instances_.count(id)) continue;
+    if (seen != entity.revision) changed.push_back(id);
     seen = entity.revision;
     const auto parts = partsOf(entity);
     auto& current = instances_[id];
@@ -292,6 +303,24 @@ void RayScene::sync(const Scene& scene) {
     rtcCommitScene(top_);
     dirty_ = false;
   }
+  if (!changed.empty()) {
+    log_.emplace_back(++epoch_, std::move(changed));
+    if (log_.size() > kLogEpochs) log_.pop_front();
+  }
+}
+
+std::optional<std::set<EntityId>> RayScene::changedSince(std::uint64_t since) const {
+  std::set<EntityId> out;
+  if (since >= epoch_) return out;
+  if (log_.empty() || log_.front().first > since + 1) return std::nullopt;
+  for (const auto& [epoch, ids] : log_)
+    if (epoch > since) out.insert(ids.begin(), ids.end());
+  return out;
+}
+
+const std::vector<EntityId>& RayScene::lastChanged() const {
+  static const std::vector<EntityId> kNone;
+  return log_.empty() ? kNone : log_.back().second;
 }
 
 std::vector<unsigned> RayScene::ignoredIds(const EntityId& viewer, const std::vector<std::string>& ignored) const {

@@ -7,7 +7,9 @@
 
 #include <map>
 #include <memory>
+#include <deque>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -45,6 +47,15 @@ class RayScene {
                  std::vector<const EntityId*>& hits) const;
   void hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
                       const std::vector<std::uint32_t>& which, std::vector<char>& alone) const;
+
+  // Syncs that changed something each start a new epoch and remember who changed (moved,
+  // reshaped, appeared or went), for the last kLogEpochs epochs.
+  static constexpr std::size_t kLogEpochs = 64;
+  std::uint64_t epoch() const { return epoch_; }
+  // Who changed after epoch @p since; nullopt when the log no longer reaches back so far.
+  std::optional<std::set<EntityId>> changedSince(std::uint64_t since) const;
+  // Who changed in the latest epoch.
+  const std::vector<EntityId>& lastChanged() const;
 
   // Rays cast since construction (both kinds), for benchmarks.
   std::uint64_t raysCast() const { return rays_; }
@@ -85,6 +96,8 @@ class RayScene {
   std::vector<Instance*> by_geom_id_;
   std::map<EntityId, std::uint64_t> synced_;  // each entity's revision last synced
   std::uint64_t synced_revision_ = 0;         // the scene's
+  std::uint64_t epoch_ = 0;
+  std::deque<std::pair<std::uint64_t, std::vector<EntityId>>> log_;
   bool dirty_ = true;
   mutable std::uint64_t rays_ = 0;
 };

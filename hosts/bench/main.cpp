@@ -137,6 +137,16 @@ const char* traceName(Trace t) {
   return "";
 }
 
+const char* traceKey(Trace t) {
+  switch (t) {
+    case Trace::OneObject: return "one";
+    case Trace::SeveralObjects: return "several";
+    case Trace::Gaze: return "gaze";
+    case Trace::Walk: return "walk";
+  }
+  return "";
+}
+
 struct Mover {
   const BuiltScene& scene;
   std::mt19937 rng;
@@ -423,6 +433,11 @@ int main(int argc, char** argv) {
   app.add_option("--scene", only, "only this scene: table, medium or large");
   app.add_option("--report", report, "write the results as a Markdown table to this file");
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
+  std::string only_trace;
+  int baseline_every = 0;
+  app.add_option("--baseline-every", baseline_every,
+                 "time the naive baseline (and compare facts) every Nth update (default: every update; every 10th on the large scene)");
+  app.add_option("--trace", only_trace, "only this trace: one, several, gaze or walk");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
@@ -451,9 +466,10 @@ int main(int argc, char** argv) {
     for (const auto& spec : scenes) {
       const BuiltScene s = buildScene(spec, seed);
       for (Trace trace : {Trace::OneObject, Trace::SeveralObjects, Trace::Gaze, Trace::Walk}) {
+        if (!only_trace.empty() && only_trace != traceKey(trace)) continue;
         TraceResult r;
         double first_ms = 0;
-        const int naive_every = spec.objects >= 1000 ? 10 : 1;
+        const int naive_every = baseline_every > 0 ? baseline_every : spec.objects >= 1000 ? 10 : 1;
         if (!runTrace(s, spec.name, trace, updates, naive_every, options, seed, r, first_ms)) {
           all_equal = false;
           break;
