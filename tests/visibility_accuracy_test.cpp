@@ -6,6 +6,7 @@
 #include <cmath>
 #include <iostream>
 #include <random>
+#include <set>
 
 #include "../core/src/geometry.hpp"
 #include "../core/src/scene.hpp"
@@ -66,4 +67,51 @@ TEST_CASE("the default sampling measures the visible ratio within 0.01 of a dens
             << ", worst " << worst << "\n";
   CHECK(worst < 0.01);
   CHECK(sum / cases < 0.003);
+}
+
+TEST_CASE("a view kept from its last evaluation follows occluders that move, come and go", "[visibility]") {
+  // Occluders wander across the line of sight, one or two at a time, and sometimes leave the
+  // scene or come back; after each motion the kept view must say what a view traced from
+  // scratch says.
+  core::Scene scene;
+  core::Geometry kept(scene);
+  Entity camera;
+  camera.id = "CAM";
+  camera.kind = EntityKind::Robot;
+  camera.agent_spec = AgentSpec{};
+  scene.add(camera);
+  scene.add(object("T", sdk::BoxShape{Vec3(0.3, 0.3, 0.3)}, sdk::testing::poseAt({3, 0, 1.0})));
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> y(-0.5, 0.5), x(0.8, 2.5);
+  const std::vector<std::string> occluders{"A", "B", "C"};
+  for (const auto& id : occluders)
+    scene.add(object(id, sdk::BoxShape{Vec3(0.1, 0.2, 0.5)}, sdk::testing::poseAt({x(rng), 2 + y(rng), 1.0})));
+  int partly = 0, recast_fewer = 0;
+  for (int step = 0; step < 120; ++step) {
+    const std::string& id = occluders[std::uniform_int_distribution<std::size_t>(0, 2)(rng)];
+    if (step % 17 == 16 && scene.contains(id)) scene.remove(id);
+    else if (!scene.contains(id)) scene.add(object(id, sdk::BoxShape{Vec3(0.1, 0.2, 0.5)}, sdk::testing::poseAt({x(rng), y(rng), 1.0})));
+    else scene.setPose(id, sdk::testing::poseAt({x(rng), 0.6 * y(rng), 1.0}));
+    kept.sync();
+    const auto eyes = *kept.viewpoint("CAM", sdk::ViewKind::Eyes);
+    const std::uint64_t before = kept.rays().raysCast();
+    const auto v = kept.visibility("CAM", eyes, "T", 0.5);
+    const std::uint64_t cast = kept.rays().raysCast() - before;
+    core::Geometry fresh(scene);
+    fresh.sync();
+    fresh.setNaive(true);
+    const auto want = fresh.visibility("CAM", eyes, "T", 0.5);
+    INFO("step " << step << ": ratio " << v.ratio << ", from scratch " << want.ratio);
+    CHECK(v.status == want.status);
+    CHECK(std::abs(v.ratio - want.ratio) < 0.01);
+    std::set<std::string> a, b;
+    for (const auto& [occ, share] : v.occluders) a.insert(occ);
+    for (const auto& [occ, share] : want.occluders)
+      if (share > 0.01) b.insert(occ);
+    for (const auto& occ : b) CHECK(a.count(occ) == 1);
+    partly += want.ratio > 0.05 && want.ratio < 0.95;
+    recast_fewer += cast < 400;
+  }
+  CHECK(partly > 20);        // the occluders did cross the view
+  CHECK(recast_fewer > 20);  // and many motions needed only some of the rays again
 }
