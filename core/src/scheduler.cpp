@@ -32,6 +32,7 @@ void Scheduler::add(RelationSlot slot) {
   const std::string name = slot.descriptor.name;
   State state;
   state.slot = std::move(slot);
+  state.locality = state.slot.relation->locality();
   states_.emplace(name, std::move(state));
 }
 
@@ -81,6 +82,52 @@ std::vector<Scheduler::Pair> Scheduler::allPairs(const sdk::RelationDescriptor& 
   return out;
 }
 
+bool Scheduler::near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const {
+  const sdk::Aabb& ba = scene_.entity(a).world_box;
+  const sdk::Aabb& bb = scene_.entity(b).world_box;
+  const double grow = l.margin + l.size_factor * std::max(ba.largestDimension(), bb.largestDimension());
+  return ba.expanded(grow).intersects(bb);
+}
+
+std::vector<Scheduler::Pair> Scheduler::localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const {
+  // Each box grown by its own reach: two boxes that can be near each other have grown boxes
+  // that overlap, so sorting them by their lower x bounds the partners of each.
+  struct Item {
+    const EntityId* id;
+    sdk::Aabb grown;
+    bool subject, object;
+  };
+  std::vector<Item> items;
+  auto fits = [&](sdk::ArgumentKind kind, const Entity& e) {
+    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(e.kind);
+  };
+  for (const auto& [id, e] : scene_.all()) {
+    const bool subject = fits(d.subject, e), object = fits(d.object, e);
+    if (!subject && !object) continue;
+    items.push_back({&id, e.world_box.expanded(l.margin + l.size_factor * e.world_box.largestDimension()), subject, object});
+  }
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.grown.min.x() < b.grown.min.x(); });
+  std::vector<Pair> out;
+  for (std::size_t i = 0; i < items.size(); ++i)
+    for (std::size_t j = i + 1; j < items.size() && items[j].grown.min.x() <= items[i].grown.max.x(); ++j) {
+      if (!items[i].grown.intersects(items[j].grown)) continue;
+      const EntityId& a = *items[i].id;
+      const EntityId& b = *items[j].id;
+      if (!near(l, a, b)) continue;
+      if (d.symmetric) {
+        if (validPair(d, std::min(a, b), std::max(a, b))) out.emplace_back(std::min(a, b), std::max(a, b));
+        continue;
+      }
+      if (items[i].subject && items[j].object && validPair(d, a, b)) out.emplace_back(a, b);
+      if (items[j].subject && items[i].object && validPair(d, b, a)) out.emplace_back(b, a);
+    }
+  return out;
+}
+
+std::vector<Scheduler::Pair> Scheduler::candidatePairs(const State& s) const {
+  return s.locality ? localPairs(s.slot.descriptor, *s.locality) : allPairs(s.slot.descriptor);
+}
+
 std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const ChangeSet& changes) const {
   const auto& d = s.slot.descriptor;
   std::set<Pair> out;
@@ -91,7 +138,8 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     for (const auto& dep : d.dependencies)
       if (dep.role == sdk::Role::AnyEntity) everything = true;
   if (everything) {
-    for (auto& p : allPairs(d)) out.insert(std::move(p));
+    for (auto& p : candidatePairs(s)) out.insert(std::move(p));
+    for (const auto& [pair, facts] : s.stated) out.insert(pair);  // to withdraw what no longer holds
     return out;
   }
 
@@ -139,6 +187,23 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
       }
   }
   if (as_subject.empty() && as_object.empty()) return out;
+  if (s.locality) {
+    // Only the pairs near enough to state something, and those that stated something last.
+    for (const auto& [pair, facts] : s.stated)
+      if (as_subject.count(pair.first) || as_object.count(pair.second)) out.insert(pair);
+    if (as_subject.size() + as_object.size() > 64) {
+      for (auto& p : localPairs(d, *s.locality))
+        if (as_subject.count(p.first) || as_object.count(p.second)) out.insert(std::move(p));
+      return out;
+    }
+    for (const auto& a : as_subject)
+      for (const auto& b : objects)
+        if (validPair(d, a, b) && near(*s.locality, a, b)) out.emplace(a, b);
+    for (const auto& b : as_object)
+      for (const auto& a : subjects)
+        if (validPair(d, a, b) && near(*s.locality, a, b)) out.emplace(a, b);
+    return out;
+  }
   for (const auto& a : as_subject)
     for (const auto& b : objects)
       if (validPair(d, a, b)) out.emplace(a, b);
@@ -266,7 +331,10 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
       case sdk::Trigger::Periodic:
         if (time - s.last_run >= s.slot.period) {
           s.last_run = time;
-          for (const auto& pair : allPairs(s.slot.descriptor)) evaluateInto(s, pair, time, out);
+          std::set<Pair> pairs;
+          for (auto& p : candidatePairs(s)) pairs.insert(std::move(p));
+          for (const auto& [pair, facts] : s.stated) pairs.insert(pair);
+          for (const auto& pair : pairs) evaluateInto(s, pair, time, out);
         }
         break;
     }
@@ -307,7 +375,7 @@ std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
   geometry_.setNaive(naive);
   for (const auto& [name, s] : states_) {
     if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
-    for (const auto& [a, b] : allPairs(s.slot.descriptor)) {
+    for (const auto& [a, b] : naive ? allPairs(s.slot.descriptor) : candidatePairs(s)) {
       try {
         for (auto& f : evaluate(s, a, b)) out.push_back(std::move(f));
       } catch (const std::exception&) {

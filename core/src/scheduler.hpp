@@ -4,6 +4,7 @@
 
 #include <limits>
 #include <map>
+#include <optional>
 #include <memory>
 #include <set>
 #include <string>
@@ -60,8 +61,6 @@ class Scheduler {
   // Evaluates one pair of an on-demand (or any) relation now.
   std::vector<BaseChange> query(const std::string& relation, const EntityId& subject,
                                 const EntityId& object, double time);
-  // Every pair of every on-change and periodic relation, evaluated from scratch without
-  // touching the incremental state: what the facts should be now.
   // Every pair of every on-change and periodic relation evaluated anew, the incremental state
   // left alone. Naive: all pairs, visibility one ray at a time without culling (a baseline
   // and a check); otherwise the pairs and rays the engine's own culling keeps.
@@ -86,10 +85,16 @@ class Scheduler {
     std::map<Pair, std::vector<sdk::Fact>> stated;  // what each pair last stated
     double last_run = -std::numeric_limits<double>::infinity();
     RelationStats stats;
+    std::optional<sdk::Locality> locality;  // as the relation promised after configure()
   };
 
   std::vector<EntityId> candidates(sdk::ArgumentKind kind) const;
   std::vector<Pair> allPairs(const sdk::RelationDescriptor& d) const;
+  // The pairs a relation may state something about: all, or those its locality keeps.
+  std::vector<Pair> candidatePairs(const State& s) const;
+  // The valid pairs whose boxes meet as @p l says, found by sweeping boxes along x.
+  std::vector<Pair> localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const;
+  bool near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const;
   std::set<Pair> pairsToEvaluate(const State& s, const ChangeSet& changes) const;
   bool validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const;
   // Evaluates one pair; throws (with the plugin's message) on failure or contract breach.

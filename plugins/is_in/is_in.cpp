@@ -28,4 +28,7 @@ void IsIn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
   out.state({inner, "isIn", outer, "", {{"volume_ratio", a.volume() / b.volume()}}});
 }
 
+// Inside means overlapping, within the tolerance.
+std::optional<sdk::Locality> IsIn::locality() const { return sdk::Locality{tolerance_, 0.0}; }
+
 }  // namespace vantage::plugins

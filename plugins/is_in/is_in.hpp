@@ -11,6 +11,7 @@ class IsIn final : public sdk::Relation {
   void configure(const sdk::Parameters& parameters) override;
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& inner, const sdk::EntityId& outer,
                 sdk::FactSink& out) const override;
+  std::optional<sdk::Locality> locality() const override;
 
  private:
   double tolerance_ = 0.01;

@@ -1,6 +1,8 @@
 #include "is_in.hpp"
 
 #include <catch2/catch.hpp>
+
+#include <random>
 #include <vantage/sdk/testing/harness.hpp>
 
 using vantage::plugins::IsIn;
@@ -74,4 +76,21 @@ TEST_CASE("nesting: a ball in a box in a crate is in both", "[isIn]") {
   CHECK(delta.removed({"BALL", "isIn", "BOX"}));
   CHECK(h.facts().size() == 1);
   CHECK(h.contractViolations().empty());
+}
+
+TEST_CASE("isIn keeps its contract under random motion, pairs far apart never evaluated", "[isIn][contract]") {
+  RelationHarness<IsIn> h{crate()
+                              .box("BOX", {0.2, 0.2, 0.2}).at({0, 0, 0.85})
+                              .sphere("BALL", 0.03).at({0, 0, 0.8})
+                              .sphere("MARBLE", 0.01).at({0.6, 0, 0.8})
+                              .build()};
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> xy(-0.5, 0.5), z(0.78, 0.95);
+  const char* ids[] = {"BOX", "BALL", "MARBLE"};
+  for (int i = 0; i < 60; ++i) {
+    h.move(ids[i % 3], {xy(rng), xy(rng), z(rng)});
+    h.step();
+    REQUIRE(h.lastEvaluations() <= 6);
+    REQUIRE(h.contractViolations().empty());
+  }
 }

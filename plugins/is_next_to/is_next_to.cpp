@@ -50,4 +50,7 @@ void IsNextTo::evaluate(const sdk::EvaluationContext& context, const sdk::Entity
   out.state({a, "isNextTo", b, "", {{"gap", box_a.distanceTo(box_b)}}});
 }
 
+// Next to means within reach_factor of one's own largest dimension.
+std::optional<sdk::Locality> IsNextTo::locality() const { return sdk::Locality{0.0, reach_factor_}; }
+
 }  // namespace vantage::plugins

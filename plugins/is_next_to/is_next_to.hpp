@@ -12,6 +12,7 @@ class IsNextTo final : public sdk::Relation {
   void configure(const sdk::Parameters& parameters) override;
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& a, const sdk::EntityId& b,
                 sdk::FactSink& out) const override;
+  std::optional<sdk::Locality> locality() const override;
 
  private:
   double reach_factor_ = 0.5;

@@ -93,6 +93,7 @@ TEST_CASE("isNextTo keeps its contract under random motion", "[isNextTo][contrac
   for (int i = 0; i < 60; ++i) {
     h.move("O" + std::to_string(i % 5), {xy(rng), xy(rng), 0.8}, {0, 0, 90.0 * (i % 3)});
     h.step();
+    // Pairs far apart are never evaluated: what is kept must still equal every pair's answer.
+    REQUIRE(h.contractViolations().empty());
   }
-  CHECK(h.contractViolations().empty());
 }

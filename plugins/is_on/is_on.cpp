@@ -31,4 +31,7 @@ void IsOn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
   out.state({upper, "isOn", lower, "", {{"gap", a.min.z() - b.max.z()}}});
 }
 
+// Resting on means touching within the tolerance.
+std::optional<sdk::Locality> IsOn::locality() const { return sdk::Locality{contact_tolerance_, 0.0}; }
+
 }  // namespace vantage::plugins

@@ -11,6 +11,7 @@ class IsOn final : public sdk::Relation {
   void configure(const sdk::Parameters& parameters) override;
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& upper, const sdk::EntityId& lower,
                 sdk::FactSink& out) const override;
+  std::optional<sdk::Locality> locality() const override;
 
  private:
   double contact_tolerance_ = 0.03;

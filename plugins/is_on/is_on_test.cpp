@@ -103,6 +103,25 @@ TEST_CASE("furniture can be on furniture - and cylinders and meshes follow their
   CHECK(h.facts().contains({"CAN", "isOn", "SHELF"}));
 }
 
+TEST_CASE("isOn evaluates only pairs near enough to touch", "[isOn][locality]") {
+  RelationHarness<IsOn> h{table()
+                              .box("A", {0.1, 0.1, 0.1}).at({-0.5, 0, 0.8})
+                              .box("B", {0.1, 0.1, 0.1}).at({0.5, 0, 0.8})
+                              .build()};
+  h.move("A", {-0.4, 0, 0.8});
+  h.step();
+  CHECK(h.lastEvaluations() == 2);  // A on the table and the table on A; B is far
+  h.move("A", {0.5, 0, 0.9});       // onto B
+  h.step();
+  CHECK(h.facts().contains({"A", "isOn", "B"}));
+  CHECK(h.lastEvaluations() == 3);  // A and B both ways; A and the table, to withdraw A isOn TABLE
+  h.move("A", {-0.5, 0, 0.8});  // away again: what A and B stated goes
+  h.step();
+  CHECK_FALSE(h.facts().contains({"A", "isOn", "B"}));
+  CHECK(h.facts().contains({"A", "isOn", "TABLE"}));
+  CHECK(h.contractViolations().empty());
+}
+
 TEST_CASE("isOn keeps its contract under random motion", "[isOn][contract]") {
   RelationHarness<IsOn> h{table()
                               .box("A", {0.1, 0.1, 0.1}).at({0, 0, 0.8})
@@ -115,7 +134,9 @@ TEST_CASE("isOn keeps its contract under random motion", "[isOn][contract]") {
     const char* ids[] = {"A", "B", "C"};
     h.move(ids[i % 3], {xy(rng), xy(rng), z(rng)});
     h.step();
-    REQUIRE(h.lastEvaluations() == 6);  // 2 x 3 ordered pairs involving the moved object
+    // Of the 2 x 3 ordered pairs involving the moved object, only those near enough to touch
+    // (or that touched before) are evaluated: the rest cannot rest on one another.
+    REQUIRE(h.lastEvaluations() <= 6);
+    REQUIRE(h.contractViolations().empty());
   }
-  CHECK(h.contractViolations().empty());
 }

@@ -4,6 +4,7 @@
 
 #include <limits>
 #include <map>
+#include <optional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -104,6 +105,14 @@ class Parameters {
   std::map<std::string, double> values_;
 };
 
+/// A promise that lets the scheduler skip pairs far apart: the relation states nothing about a
+/// pair unless the world box of one argument, grown on every side by
+/// `margin + size_factor * (its own largest dimension)`, meets the other's box.
+struct Locality {
+  double margin = 0.0;       ///< metres
+  double size_factor = 0.0;  ///< times the argument's own largest box dimension
+};
+
 /// What a relation is given to evaluate one pair.
 struct EvaluationContext {
   const SceneView& scene;
@@ -121,6 +130,10 @@ class Relation {
   /// States, through @p out, every fact that holds for (@p subject, @p object).
   virtual void evaluate(const EvaluationContext& context, const EntityId& subject,
                         const EntityId& object, FactSink& out) const = 0;
+  /// Where the relation can hold, as configured: pairs outside it are never evaluated (and
+  /// what they stated goes). The default, nullopt, makes every pair a candidate. A promise
+  /// broken here loses facts: the SDK harness checks it against evaluating every pair.
+  virtual std::optional<Locality> locality() const { return std::nullopt; }
 };
 
 /// The parameter values a descriptor declares as defaults.
