@@ -151,11 +151,15 @@ namespace vantage::core {
 
 KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Visible& previous,
                                               double time) const {
+  // Only facts some rule reads or derives take part; the others are kept apart (applyDirect).
   Visible out;
+  std::map<std::string, std::vector<const Triple*>> by_predicate;
   auto addBase = [&](const std::map<Triple, Base>& facts) {
     for (const auto& [t, b] : facts) {
+      if (inert(t[1])) continue;
       FactRecord r{model, t[0], t[1], t[2], false, b.relation, {}, b.measurement, b.since};
-      out.insert_or_assign(t, std::move(r));
+      auto [it, fresh] = out.insert_or_assign(t, std::move(r));
+      if (fresh) by_predicate[t[1]].push_back(&it->first);
     }
   };
   if (auto it = base_.find(""); it != base_.end()) addBase(it->second);
@@ -181,27 +185,45 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
           return;
         }
         const auto& pattern = rule.body[i];
-        for (const auto& [t, rec] : out) {
-          if (t[1] != pattern[1]) continue;
-          std::vector<std::string> bound_here;
-          if (unify(pattern, t, binding, bound_here)) {
-            premises.push_back(t[0] + " " + t[1] + " " + t[2]);
-            match(i + 1);
-            premises.pop_back();
+        auto scan = [&](const std::vector<const Triple*>& candidates) {
+          for (const Triple* t : candidates) {
+            std::vector<std::string> bound_here;
+            if (unify(pattern, *t, binding, bound_here)) {
+              premises.push_back((*t)[0] + " " + (*t)[1] + " " + (*t)[2]);
+              match(i + 1);
+              premises.pop_back();
+            }
+            for (const auto& v : bound_here) binding.erase(v);
           }
-          for (const auto& v : bound_here) binding.erase(v);
+        };
+        std::string predicate = pattern[1];
+        if (isVariable(predicate))
+          if (auto b = binding.find(predicate); b != binding.end()) predicate = b->second;
+        if (!isVariable(predicate)) {
+          if (auto it = by_predicate.find(predicate); it != by_predicate.end()) scan(it->second);
+        } else {
+          for (const auto& [name, candidates] : by_predicate) scan(candidates);
         }
       };
       match(0);
     }
     for (auto& [t, r] : derived) {
-      if (out.emplace(t, std::move(r)).second) grew = true;
+      auto [it, fresh] = out.emplace(t, std::move(r));
+      if (fresh) {
+        by_predicate[t[1]].push_back(&it->first);
+        grew = true;
+      }
     }
   }
   return out;
 }
 
 bool KnowledgeBase::inert(const std::string& predicate) const {
+  if (auto it = inert_.find(predicate); it != inert_.end()) return it->second;
+  return inert_[predicate] = inertByRules(predicate);
+}
+
+bool KnowledgeBase::inertByRules(const std::string& predicate) const {
   auto reads = [&](const TriplePattern& p) { return isVariable(p[1]) || p[1] == predicate; };
   for (const auto& rule : rules_) {
     if (reads(rule.head)) return false;
@@ -229,12 +251,12 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
     if (inert(c.fact.predicate)) direct.push_back({c.fact.model, t});
     else touched.insert(c.fact.model);
   }
-  return recompute(touched, agents, time, direct);
+  return recompute(touched, agents, time, direct, false);
 }
 
 std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& touched,
                                                  const std::vector<std::string>& agents, double time,
-                                                 const std::vector<Direct>& direct) {
+                                                 const std::vector<Direct>& direct, bool resync_inert) {
   const std::set<std::string> wanted(agents.begin(), agents.end());
   std::vector<FactChange> removes, adds;
   // Models of agents that are gone: everything in them goes.
@@ -249,23 +271,32 @@ std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& to
   }
   for (const auto& model : wanted) {
     const bool is_new = visible_.count(model) == 0;
-    if (!is_new && !touched.count(model) && !touched.count("")) {
+    if (!is_new && !resync_inert && !touched.count(model) && !touched.count("")) {
       applyDirect(model, direct, time, removes, adds);
       continue;
     }
     Visible& old = visible_[model];
     Visible now = closure(model, old, time);
-    for (const auto& [t, r] : old)
-      if (!now.count(t)) removes.push_back({FactChange::Op::Remove, r, time});
+    for (auto it = old.begin(); it != old.end();) {
+      if (inert(it->first[1]) || now.count(it->first)) {
+        ++it;
+        continue;
+      }
+      removes.push_back({FactChange::Op::Remove, it->second, time});
+      it = old.erase(it);
+    }
     for (auto& [t, r] : now) {
       auto o = old.find(t);
       if (o == old.end()) {
         adds.push_back({FactChange::Op::Add, r, time});
-      } else if (o->second.inferred == r.inferred) {
-        r.since = o->second.since;  // still holds: it has held since then
+        old.emplace(t, std::move(r));
+      } else {
+        if (o->second.inferred == r.inferred) r.since = o->second.since;  // still holds: it has held since then
+        o->second = std::move(r);
       }
     }
-    old = std::move(now);
+    if (is_new || resync_inert) syncInert(model, time, removes, adds);
+    else applyDirect(model, direct, time, removes, adds);
   }
   auto byFact = [](const FactChange& a, const FactChange& b) { return a.fact < b.fact; };
   std::sort(removes.begin(), removes.end(), byFact);
@@ -303,6 +334,18 @@ void KnowledgeBase::applyDirect(const std::string& model, const std::vector<Dire
   }
 }
 
+void KnowledgeBase::syncInert(const std::string& model, double time, std::vector<FactChange>& removes,
+                              std::vector<FactChange>& adds) {
+  std::vector<Direct> all;
+  for (const auto& [t, r] : visible_[model])
+    if (inert(t[1])) all.push_back({model, t});
+  for (const std::string& store : {std::string(), model})
+    if (auto s = base_.find(store); s != base_.end())
+      for (const auto& [t, b] : s->second)
+        if (inert(t[1])) all.push_back({model, t});
+  applyDirect(model, all, time, removes, adds);
+}
+
 void KnowledgeBase::record(const std::vector<FactChange>& changes) {
   for (const auto& c : changes) {
     auto& periods = history_[c.fact.model][{c.fact.subject, c.fact.predicate, c.fact.object}];
@@ -332,7 +375,7 @@ std::vector<FactChange> KnowledgeBase::reconcile(const std::vector<BaseChange>& 
   std::set<std::string> all;
   for (const auto& kv : visible_) all.insert(kv.first);
   all.insert("");
-  return recompute(all, agents, time, {});
+  return recompute(all, agents, time, {}, true);
 }
 
 void KnowledgeBase::restore(const std::vector<FactChange>& journal) {

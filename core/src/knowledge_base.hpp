@@ -65,14 +65,21 @@ class KnowledgeBase {
   using Direct = std::pair<std::string, Triple>;
 
   Visible closure(const std::string& model, const Visible& previous, double time) const;
+  // Re-closes the touched models (and new ones) over the facts rules use, and applies the
+  // direct changes to the others; with @p resync_inert, every model's other facts are made
+  // those of the statements again.
   std::vector<FactChange> recompute(const std::set<std::string>& touched, const std::vector<std::string>& agents,
-                                    double time, const std::vector<Direct>& direct);
+                                    double time, const std::vector<Direct>& direct, bool resync_inert);
+  void syncInert(const std::string& model, double time, std::vector<FactChange>& removes,
+                 std::vector<FactChange>& adds);
+  bool inertByRules(const std::string& predicate) const;
   void applyDirect(const std::string& model, const std::vector<Direct>& direct, double time,
                    std::vector<FactChange>& removes, std::vector<FactChange>& adds);
   bool inert(const std::string& predicate) const;
   void record(const std::vector<FactChange>& changes);
 
   std::vector<Rule> rules_;
+  mutable std::map<std::string, bool> inert_;  // by predicate
   std::map<std::string, std::map<Triple, Base>> base_;  // "" = every agent's model
   std::map<std::string, Visible> visible_;
   std::map<std::string, std::map<Triple, std::vector<FactInterval>>> history_;
