@@ -323,13 +323,22 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   if (movers->empty()) return true;
   // Only the rays a mover blocked before, or whose way to the target it now crosses, can
   // have changed: they alone are cast again.
-  std::vector<const sdk::Aabb*> boxes;
-  for (const auto& id : *movers)
-    if (scene_.contains(id)) boxes.push_back(&scene_.entity(id).world_box);
+  const Vec3 eye = from.pose.translation();
+  const double target_radius = 0.5 * box.size().norm();
+  std::vector<const sdk::Aabb*> boxes;  // movers now somewhere between the eye and the target
+  for (const auto& id : *movers) {
+    if (!scene_.contains(id)) continue;
+    const sdk::Aabb& b = scene_.entity(id).world_box;
+    if (segmentDistance(b.center(), eye, box.center()) <= target_radius + 0.5 * b.size().norm() + 1e-6)
+      boxes.push_back(&b);
+  }
   std::vector<std::uint16_t> moved;  // occluder indices of movers
   for (std::size_t k = 0; k < entry.occluders.size(); ++k)
     if (movers->count(entry.occluders[k])) moved.push_back(static_cast<std::uint16_t>(k + 1));
-  const Vec3 eye = from.pose.translation();
+  const bool blocked_by_mover = std::any_of(entry.seen_by.begin(), entry.seen_by.end(), [&](std::uint16_t k) {
+    return k != 0 && std::find(moved.begin(), moved.end(), k) != moved.end();
+  });
+  if (boxes.empty() && !blocked_by_mover) return true;
   const Sampling sampling = samplingDirections(eye, box, entry.samples_per_axis);
   std::vector<std::uint32_t> again, slots;
   for (std::size_t i = 0; i < entry.samples.size(); ++i) {
