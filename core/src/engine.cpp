@@ -104,6 +104,7 @@ struct Engine::Impl {
 };
 
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
+  setVisibilitySampling(options.visibility);
   impl_->configure(deployment, options);
   impl_->openJournal(options);
 }
@@ -553,6 +554,33 @@ std::vector<sdk::Fact> Engine::recomputeAll(Recompute method) const {
 }
 std::vector<sdk::Fact> Engine::statedFacts() const { return sortedFacts(impl_->scheduler.currentFacts()); }
 std::uint64_t Engine::raysCast() const { return impl_->geometry.rays().raysCast(); }
+std::uint64_t Engine::ikSolves() const { return impl_->geometry.ikSolves(); }
+
+void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
+  if (sampling.samples_per_axis < 2 || sampling.samples_per_axis > 4096)
+    throw std::invalid_argument("visibility samples_per_axis must be 2 to 4096, not " +
+                                std::to_string(sampling.samples_per_axis));
+  if (sampling.grid_width < 2 || sampling.grid_height < 2 || sampling.grid_width > 8192 || sampling.grid_height > 8192)
+    throw std::invalid_argument("visibility grid must be 2 to 8192 pixels a side");
+  impl_->geometry.setSamplesPerAxis(sampling.samples_per_axis);
+  impl_->geometry.setPixelGrid(sampling.method == VisibilitySampling::Method::PixelGrid ? sampling.grid_width : 0,
+                               sampling.grid_height);
+}
+
+RayThroughput Engine::measureRayThroughput(std::size_t rays, unsigned seed) const {
+  impl_->geometry.sync();
+  std::vector<Vec3> eyes, targets_min, targets_max;
+  for (const auto& [id, e] : impl_->scene.all()) {
+    if (e.body) eyes.push_back(e.body->eyes.pose.translation());
+    else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
+      targets_min.push_back(e.world_box.min);
+      targets_max.push_back(e.world_box.max);
+    }
+  }
+  if (eyes.empty() || targets_min.empty()) return {};
+  const auto [single, packet] = impl_->geometry.rays().throughput(eyes, targets_min, targets_max, rays, seed);
+  return {single, packet, static_cast<std::uint64_t>(rays)};
+}
 
 std::map<std::string, std::uint64_t> Engine::lastStepEvaluations() const {
   std::map<std::string, std::uint64_t> out;

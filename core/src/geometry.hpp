@@ -60,6 +60,15 @@ class Geometry final : public sdk::GeometryQueries {
   // culls nothing. Results equal the fast path's but for rays grazing an edge.
   void setNaive(bool naive) const { naive_ = naive; }
   bool naive() const { return naive_; }
+  // The paper's method instead of the window: a fixed @p width x @p height pixel grid over
+  // each view's field (0 = off).
+  void setPixelGrid(int width, int height) {
+    grid_width_ = width;
+    grid_height_ = height;
+  }
+  // While on, views are traced anew and not kept: a recomputation from scratch.
+  void setFromScratch(bool on) const { from_scratch_ = on; }
+  bool fromScratch() const { return from_scratch_; }
 
   // Sample directions from @p eye over @p box's projection (see samplesPerAxis), with each
   // one's solid-angle weight; `window` is false when the eye is inside the box's extent and
@@ -97,6 +106,8 @@ class Geometry final : public sdk::GeometryQueries {
   bool refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
                ViewCache& entry) const;
   void forgetViewsOfGone() const;
+  sdk::Visibility pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                      const sdk::Aabb& box, double threshold) const;
   // By viewer, target, field shape and extents, and ignored parts.
   using ViewKey = std::tuple<EntityId, EntityId, int, double, double, std::string>;
   mutable std::map<ViewKey, ViewCache> view_cache_;
@@ -116,6 +127,8 @@ class Geometry final : public sdk::GeometryQueries {
   mutable std::uint64_t ik_solves_ = 0;
   int samples_per_axis_ = 40;
   mutable bool naive_ = false;
+  mutable bool from_scratch_ = false;
+  int grid_width_ = 0, grid_height_ = 0;
 };
 
 }  // namespace vantage::core

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <chrono>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -419,6 +421,54 @@ bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3&
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) return true;
   }
   return false;
+}
+
+std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, const std::vector<Vec3>& box_min,
+                                               const std::vector<Vec3>& box_max, std::size_t rays,
+                                               unsigned seed) const {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::size_t> eye(0, eyes.size() - 1), box(0, box_min.size() - 1);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const std::size_t packets = std::max<std::size_t>(1, rays / 16);
+  std::vector<Vec3> origins(packets * 16), directions(packets * 16);
+  for (std::size_t p = 0; p < packets; ++p) {
+    const Vec3 o = eyes[eye(rng)];
+    const std::size_t b = box(rng);
+    for (std::size_t k = 0; k < 16; ++k) {
+      const Vec3 t = box_min[b] + (box_max[b] - box_min[b]).cwiseProduct(Vec3(unit(rng), unit(rng), unit(rng)));
+      origins[16 * p + k] = o;
+      directions[16 * p + k] = (t - o).normalized();
+    }
+  }
+  using Clock = std::chrono::steady_clock;
+  std::uint64_t hits = 0;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  auto t0 = Clock::now();
+  for (std::size_t i = 0; i < origins.size(); ++i) {
+    RTCRayHit rh = makeRay(origins[i], directions[i], 0.0f);
+    rtcIntersect1(top_, &context, &rh);
+    hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  }
+  const double single_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  t0 = Clock::now();
+  for (std::size_t p = 0; p < packets; ++p) {
+    for (int k = 0; k < 16; ++k) {
+      valid[k] = -1;
+      setRay16(packet.ray, k, origins[16 * p + k], directions[16 * p + k]);
+      packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, top_, &context, &packet);
+    for (int k = 0; k < 16; ++k) hits += packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+  }
+  const double packet_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (hits == 0) return {0.0, 0.0};
+  const double n = static_cast<double>(origins.size());
+  return {n / single_s / 1e6, n / packet_s / 1e6};
 }
 
 }  // namespace vantage::core

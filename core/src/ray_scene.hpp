@@ -57,6 +57,11 @@ class RayScene {
   // Who changed in the latest epoch.
   const std::vector<EntityId>& lastChanged() const;
 
+  // Mrays/s of the top-level scene cast one at a time and in packets of 16: each packet from
+  // one of @p eyes towards random points of one box (min, max); not counted in raysCast().
+  std::pair<double, double> throughput(const std::vector<Vec3>& eyes, const std::vector<Vec3>& box_min,
+                                       const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed) const;
+
   // Rays cast since construction (both kinds), for benchmarks.
   std::uint64_t raysCast() const { return rays_; }
   std::size_t prototypes() const { return prototypes_.size(); }

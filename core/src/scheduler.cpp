@@ -367,12 +367,16 @@ std::vector<BaseChange> Scheduler::query(const std::string& relation, const Enti
 std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
   std::vector<sdk::Fact> out;
   geometry_.sync();
-  struct NaiveScope {
+  struct Scope {
     const Geometry& g;
-    bool before;
-    ~NaiveScope() { g.setNaive(before); }
-  } scope{geometry_, geometry_.naive()};
+    bool naive, scratch;
+    ~Scope() {
+      g.setNaive(naive);
+      g.setFromScratch(scratch);
+    }
+  } scope{geometry_, geometry_.naive(), geometry_.fromScratch()};
   geometry_.setNaive(naive);
+  geometry_.setFromScratch(true);
   for (const auto& [name, s] : states_) {
     if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
     for (const auto& [a, b] : naive ? allPairs(s.slot.descriptor) : candidatePairs(s)) {

@@ -1,8 +1,10 @@
 // vantage-bench: the real engine on procedural, seeded scenes and motion traces, side by side
-// with a naive baseline (every pair recomputed at every update) whose facts must equal the
-// engine's before any timing counts, and with raw Embree ray throughput on the same boxes.
+// with a naive baseline (every pair recomputed at every update, one ray at a time, nothing
+// culled) whose facts must equal the engine's before any timing counts; with the paper's
+// fixed-pixel-grid visibility and a dense reference for accuracy; and with the raw Embree
+// throughput of the same ray-casting scene as the ceiling.
 #include <CLI/CLI.hpp>
-#include <embree3/rtcore.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <chrono>
@@ -18,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "plot.hpp"
+#include "scenes.hpp"
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
@@ -27,168 +31,15 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using vantage::Vec3;
 using vantage::sdk::testing::poseAt;
+using namespace vantage::bench;
 
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-// ---- scenes ---------------------------------------------------------------------------------
-
-struct SceneSpec {
-  std::string name;
-  int agents = 2;
-  int objects = 6;
-  bool mesh_room = false;
-};
-
-struct Table {
-  Vec3 centre;
-  Vec3 size;
-};
-
-struct BuiltScene {
-  std::vector<vantage::ObjectSpec> furniture;
-  std::vector<vantage::ObjectSpec> objects;  // movable
-  std::vector<vantage::AgentSpec> agents;
-  std::vector<Table> tables;
-  double room = 4.0;  // half-width of the floor
-};
-
-// A floor, walls and ceiling as one mesh of many small triangles (a scanned room's worth).
-vantage::sdk::MeshShape roomMesh(double half, double height, int cells) {
-  vantage::sdk::MeshShape m;
-  m.path = "procedural-room";
-  auto quad = [&](Vec3 o, Vec3 u, Vec3 v) {
-    const auto base = static_cast<std::uint32_t>(m.vertices.size());
-    for (int i = 0; i <= cells; ++i)
-      for (int j = 0; j <= cells; ++j) m.vertices.push_back(o + u * (double(i) / cells) + v * (double(j) / cells));
-    for (int i = 0; i < cells; ++i)
-      for (int j = 0; j < cells; ++j) {
-        const std::uint32_t a = base + i * (cells + 1) + j, b = a + 1, c = a + (cells + 1), d = c + 1;
-        m.triangles.push_back({a, c, b});
-        m.triangles.push_back({b, c, d});
-      }
-  };
-  const double h = height;
-  quad({-half, -half, 0}, {2 * half, 0, 0}, {0, 2 * half, 0});        // floor
-  quad({-half, -half, h}, {0, 2 * half, 0}, {2 * half, 0, 0});        // ceiling
-  quad({-half, -half, 0}, {0, 0, h}, {2 * half, 0, 0});               // walls
-  quad({-half, half, 0}, {2 * half, 0, 0}, {0, 0, h});
-  quad({-half, -half, 0}, {0, 2 * half, 0}, {0, 0, h});
-  quad({half, -half, 0}, {0, 0, h}, {0, 2 * half, 0});
-  return m;
+std::string fmt(double v, int precision = 2) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(precision) << v;
+  return o.str();
 }
-
-BuiltScene buildScene(const SceneSpec& spec, unsigned seed) {
-  std::mt19937 rng(seed);
-  BuiltScene s;
-  const int tables = std::max(1, spec.objects / 25);
-  s.room = std::max(2.5, 1.5 * std::sqrt(double(tables)) + 1.5);
-  const int per_row = static_cast<int>(std::ceil(std::sqrt(double(tables))));
-  for (int t = 0; t < tables; ++t) {
-    const double x = (t % per_row - (per_row - 1) / 2.0) * 2.2, y = (t / per_row - (per_row - 1) / 2.0) * 1.8;
-    Table table{{x, y, 0.725}, {1.4, 0.9, 0.05}};
-    s.tables.push_back(table);
-    s.furniture.push_back({"TABLE" + std::to_string(t), vantage::sdk::BoxShape{table.size}, poseAt(table.centre), false});
-  }
-  if (spec.mesh_room) s.furniture.push_back({"ROOM", roomMesh(s.room + 1.0, 3.0, 90), poseAt({0, 0, 0}), false});
-  std::uniform_real_distribution<double> u(-1, 1), size(0.04, 0.14);
-  std::uniform_int_distribution<int> kind(0, 2), pick_table(0, tables - 1);
-  for (int i = 0; i < spec.objects; ++i) {
-    const Table& t = s.tables[pick_table(rng)];
-    const double a = size(rng), b = size(rng), c = size(rng);
-    vantage::Shape shape;
-    double half_height = c / 2;
-    switch (kind(rng)) {
-      case 0: shape = vantage::sdk::BoxShape{{a, b, c}}; break;
-      case 1: shape = vantage::sdk::CylinderShape{a / 2, c}; break;
-      default: shape = vantage::sdk::SphereShape{a / 2}; half_height = a / 2; break;
-    }
-    const Vec3 at{t.centre.x() + u(rng) * (t.size.x() / 2 - 0.1), t.centre.y() + u(rng) * (t.size.y() / 2 - 0.1),
-                  t.centre.z() + t.size.z() / 2 + half_height + 0.001};
-    s.objects.push_back({"OBJ" + std::to_string(i), shape, poseAt(at), true});
-  }
-  for (int i = 0; i < spec.agents; ++i) {
-    vantage::AgentSpec a;
-    a.id = (i == 0 ? "ROBOT" : "HUMAN") + std::to_string(i);
-    a.kind = i == 0 ? vantage::EntityKind::Robot : vantage::EntityKind::Human;
-    const double angle = 2 * M_PI * i / spec.agents + 0.3;
-    const double r = s.room - 0.5;
-    const Vec3 at{r * std::cos(angle), r * std::sin(angle), 0};
-    a.pose = poseAt(at, {0, 0, angle * 180 / M_PI + 180});  // facing the middle
-    if (a.kind == vantage::EntityKind::Robot) {
-      vantage::CameraSpec cam;
-      cam.offset = poseAt({0, 0, 1.3}, {0, 25, 0});
-      a.camera = cam;
-    }
-    s.agents.push_back(a);
-  }
-  return s;
-}
-
-// ---- traces ---------------------------------------------------------------------------------
-
-enum class Trace { OneObject, SeveralObjects, Gaze, Walk };
-const char* traceName(Trace t) {
-  switch (t) {
-    case Trace::OneObject: return "one object moves";
-    case Trace::SeveralObjects: return "5 objects move";
-    case Trace::Gaze: return "an agent's gaze turns";
-    case Trace::Walk: return "an agent walks";
-  }
-  return "";
-}
-
-const char* traceKey(Trace t) {
-  switch (t) {
-    case Trace::OneObject: return "one";
-    case Trace::SeveralObjects: return "several";
-    case Trace::Gaze: return "gaze";
-    case Trace::Walk: return "walk";
-  }
-  return "";
-}
-
-struct Mover {
-  const BuiltScene& scene;
-  std::mt19937 rng;
-  std::vector<vantage::Pose> poses;  // objects' current poses
-  vantage::Pose walker;
-  int walk_step = 0;
-
-  Mover(const BuiltScene& s, unsigned seed) : scene(s), rng(seed), walker(s.agents.back().pose) {
-    for (const auto& o : s.objects) poses.push_back(o.pose);
-  }
-
-  void moveObject(vantage::Engine& e) {
-    std::uniform_int_distribution<std::size_t> which(0, poses.size() - 1);
-    std::uniform_real_distribution<double> d(-0.05, 0.05);
-    const std::size_t i = which(rng);
-    vantage::Pose p = poses[i];
-    p.translation() += Vec3{d(rng), d(rng), 0};
-    poses[i] = p;
-    e.move(scene.objects[i].id, p);
-  }
-
-  void apply(Trace trace, vantage::Engine& e) {
-    switch (trace) {
-      case Trace::OneObject: moveObject(e); break;
-      case Trace::SeveralObjects:
-        for (int k = 0; k < 5; ++k) moveObject(e);
-        break;
-      case Trace::Gaze: {
-        std::uniform_int_distribution<std::size_t> which(0, poses.size() - 1);
-        e.setGaze(scene.agents.back().id, poses[which(rng)].translation());
-        break;
-      }
-      case Trace::Walk: {
-        // Back and forth along the agent's facing direction, 3 cm per update.
-        const double dir = (walk_step++ / 40) % 2 == 0 ? 1.0 : -1.0;
-        walker.translation() += walker.linear() * Vec3{0.03 * dir, 0, 0};
-        e.move(scene.agents.back().id, walker);
-        break;
-      }
-    }
-  }
-};
 
 // ---- measurement ----------------------------------------------------------------------------
 
@@ -203,7 +54,14 @@ struct Stats {
     return s[std::clamp<std::size_t>(rank, 1, s.size()) - 1];
   }
   double max() const { return samples.empty() ? 0 : *std::max_element(samples.begin(), samples.end()); }
+  std::string triple() const { return fmt(pct(0.5), 3) + " / " + fmt(pct(0.99), 3) + " / " + fmt(max(), 3); }
 };
+
+// Bytes the allocator has handed out (heap and mmap'd blocks): what an engine holds.
+double heapMiB() {
+  const struct mallinfo2 m = mallinfo2();
+  return static_cast<double>(m.uordblks + m.hblkhd) / (1024.0 * 1024.0);
+}
 
 std::set<std::string> keys(const std::vector<vantage::sdk::Fact>& facts) {
   std::set<std::string> out;
@@ -219,21 +77,27 @@ struct TraceResult {
   std::map<std::string, std::uint64_t> evaluations;  // pairs evaluated over the trace, per relation
 };
 
-long rssKiB() {
+long peakRssKiB() {
   std::ifstream status("/proc/self/status");
   for (std::string line; std::getline(status, line);)
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));  // peak resident size
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
   return 0;
 }
 
-vantage::Deployment withoutReachability() {
+// A deployment with the named relations switched off.
+vantage::Deployment without(const std::vector<std::string>& relations) {
   vantage::Deployment d;
-  vantage::RelationSetting off;
-  off.name = "reachable";
-  off.enabled = false;
-  d.relations["reachable"] = off;
+  for (const auto& name : relations) {
+    vantage::RelationSetting off;
+    off.name = name;
+    off.enabled = false;
+    d.relations[name] = off;
+  }
   return d;
 }
+vantage::Deployment withoutReachability() { return without({"reachable"}); }
+// Only the perspective relations (sees, looksAt, pointsAt): where the rays are.
+vantage::Deployment perspectiveOnly() { return without({"reachable", "isOn", "isIn", "isNextTo", "isLocatedAt"}); }
 
 std::unique_ptr<vantage::Engine> makeEngine(const BuiltScene& s, const vantage::EngineOptions& options,
                                             const vantage::Deployment& d) {
@@ -281,90 +145,168 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
   return true;
 }
 
-// Raw Embree: rays from the agents' eye height towards the objects, on the same boxes
-// (cylinders and spheres as their boxes), cast one at a time and 16 at a time.
-struct Ceiling {
-  double single_mrays = 0, packet_mrays = 0;
+
+// The engine's own full recomputation (every pair its culling keeps, every view traced anew),
+// @p repeats times.
+Stats fullRecomputation(const vantage::Engine& engine, int repeats) {
+  Stats s;
+  for (int k = 0; k < repeats; ++k) {
+    const auto t0 = Clock::now();
+    (void)engine.recomputeAll(vantage::Engine::Recompute::Culled);
+    s.samples.push_back(msSince(t0));
+  }
+  return s;
+}
+
+// ---- visibility: throughput against the ceiling, and accuracy ------------------------------
+
+struct RayEfficiency {
+  double achieved_mrays = 0;  // by the visibility queries of a full recomputation
+  std::uint64_t rays = 0;
+  double ms = 0;
+  vantage::RayThroughput ceiling;
 };
 
-Ceiling rayCeiling(const BuiltScene& s, unsigned seed) {
-  RTCDevice device = rtcNewDevice(nullptr);
-  RTCScene scene = rtcNewScene(device);
-  auto addBox = [&](const Vec3& c, const Vec3& size) {
-    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 8));
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 12));
-    for (int i = 0; i < 8; ++i) {
-      v[3 * i + 0] = float(c.x() + ((i & 1) ? 0.5 : -0.5) * size.x());
-      v[3 * i + 1] = float(c.y() + ((i & 2) ? 0.5 : -0.5) * size.y());
-      v[3 * i + 2] = float(c.z() + ((i & 4) ? 0.5 : -0.5) * size.z());
-    }
-    const unsigned faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                                   {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-    for (int f = 0; f < 12; ++f)
-      for (int k = 0; k < 3; ++k) idx[3 * f + k] = faces[f][k];
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(scene, g);
-    rtcReleaseGeometry(g);
-  };
-  auto boxOf = [](const vantage::Shape& shape) -> Vec3 {
-    if (auto* b = std::get_if<vantage::sdk::BoxShape>(&shape)) return b->size;
-    if (auto* c = std::get_if<vantage::sdk::CylinderShape>(&shape)) return {2 * c->radius, 2 * c->radius, c->height};
-    if (auto* sp = std::get_if<vantage::sdk::SphereShape>(&shape)) return Vec3::Constant(2 * sp->radius);
-    return Vec3::Zero();
-  };
-  for (const auto& o : s.furniture)
-    if (!std::holds_alternative<vantage::sdk::MeshShape>(o.shape)) addBox(o.pose.translation(), boxOf(o.shape));
-  for (const auto& o : s.objects) addBox(o.pose.translation(), boxOf(o.shape));
-  rtcCommitScene(scene);
+RayEfficiency rayEfficiency(const BuiltScene& s, const vantage::EngineOptions& options, unsigned seed) {
+  auto engine = makeEngine(s, options, perspectiveOnly());
+  engine->step(0.0);
+  RayEfficiency r;
+  const auto rays0 = engine->raysCast();
+  const auto t0 = Clock::now();
+  (void)engine->recomputeAll(vantage::Engine::Recompute::Culled);
+  r.ms = msSince(t0);
+  r.rays = engine->raysCast() - rays0;
+  r.achieved_mrays = static_cast<double>(r.rays) / r.ms / 1000.0;
+  r.ceiling = engine->measureRayThroughput(1 << 20, seed);
+  return r;
+}
 
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<std::size_t> which(0, s.objects.size() - 1), agent(0, s.agents.size() - 1);
-  std::uniform_real_distribution<double> jitter(-0.03, 0.03);
-  const int n = 1 << 20;
-  std::vector<Vec3> origins(n), dirs(n);
-  for (int i = 0; i < n; ++i) {
-    origins[i] = s.agents[agent(rng)].pose.translation() + Vec3{0, 0, 1.6};
-    const Vec3 target = s.objects[which(rng)].pose.translation() + Vec3{jitter(rng), jitter(rng), jitter(rng)};
-    dirs[i] = (target - origins[i]).normalized();
-  }
-  RTCIntersectContext context;
-  Ceiling c;
-  std::uint64_t hits = 0;
-  auto t0 = Clock::now();
-  for (int i = 0; i < n; ++i) {
-    rtcInitIntersectContext(&context);
-    RTCRayHit rh{};
-    rh.ray.org_x = float(origins[i].x()), rh.ray.org_y = float(origins[i].y()), rh.ray.org_z = float(origins[i].z());
-    rh.ray.dir_x = float(dirs[i].x()), rh.ray.dir_y = float(dirs[i].y()), rh.ray.dir_z = float(dirs[i].z());
-    rh.ray.tnear = 0, rh.ray.tfar = 1e30f, rh.ray.mask = ~0u;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene, &context, &rh);
-    hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-  }
-  c.single_mrays = n / msSince(t0) / 1000.0;
-  t0 = Clock::now();
-  for (int i = 0; i < n; i += 16) {
-    rtcInitIntersectContext(&context);
-    // Embree wants both 64-byte aligned.
-    alignas(64) RTCRayHit16 rh;
-    alignas(64) int valid[16];
-    for (int k = 0; k < 16; ++k) {
-      valid[k] = -1;
-      rh.ray.org_x[k] = float(origins[i + k].x()), rh.ray.org_y[k] = float(origins[i + k].y());
-      rh.ray.org_z[k] = float(origins[i + k].z());
-      rh.ray.dir_x[k] = float(dirs[i + k].x()), rh.ray.dir_y[k] = float(dirs[i + k].y());
-      rh.ray.dir_z[k] = float(dirs[i + k].z());
-      rh.ray.tnear[k] = 0, rh.ray.tfar[k] = 1e30f, rh.ray.mask[k] = ~0u, rh.ray.time[k] = 0, rh.ray.flags[k] = 0;
-      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+struct MethodAccuracy {
+  std::string method;
+  double ms = 0;            // the sees relation over every (object, agent) pair
+  double mean_error = 0;    // |ratio - reference| over views wholly in the field
+  double worst_error = 0;
+  double agreement = 0;     // share of those views where isVisible is the reference's
+  double small_mean_error = 0;  // over the views where the target spans under 2 degrees
+  int views = 0, small_views = 0;
+};
+
+struct VisibleView {
+  double ratio = 0, in_field = 0;
+  bool visible = false;
+};
+
+double number(const vantage::sdk::Measurement& m, const std::string& key) {
+  for (const auto& [k, v] : m)
+    if (k == key) return std::get<double>(v);
+  return 0;
+}
+
+std::map<std::string, VisibleView> visibleViews(const std::vector<vantage::sdk::Fact>& facts) {
+  std::map<std::string, VisibleView> out;
+  for (const auto& f : facts)
+    if (f.predicate == "isVisible")
+      out[f.subject + " by " + f.model] = {number(f.measurement, "ratio"), number(f.measurement, "in_field"), f.object == "true"};
+  return out;
+}
+
+// The sees relation alone on the scene, three ways: the engine's window, the paper's pixel
+// grid, and a dense reference (a 160 x 160 window, every sample). Views are compared where
+// the target lies wholly in the field, where both methods mean the same ratio.
+std::vector<MethodAccuracy> visibilityAccuracy(const BuiltScene& s, const vantage::EngineOptions& options) {
+  const auto d = without({"reachable", "isOn", "isIn", "isNextTo", "isLocatedAt", "looksAt", "pointsAt"});
+  auto engine = makeEngine(s, options, d);
+  engine->step(0.0);
+  std::map<std::string, double> span_deg;  // angular size of each target from each viewer
+  for (const auto& a : s.agents)
+    for (const auto& o : s.objects) {
+      const Vec3 eye = a.pose.translation() + Vec3{0, 0, 1.5};
+      const double size = std::visit(
+          [](const auto& shape) -> double {
+            using T = std::decay_t<decltype(shape)>;
+            if constexpr (std::is_same_v<T, vantage::sdk::BoxShape>) return shape.size.maxCoeff();
+            else if constexpr (std::is_same_v<T, vantage::sdk::CylinderShape>) return std::max(2 * shape.radius, shape.height);
+            else if constexpr (std::is_same_v<T, vantage::sdk::SphereShape>) return 2 * shape.radius;
+            else return 0.0;
+          },
+          o.shape);
+      span_deg[o.id + " by " + a.id] = 2 * std::atan2(0.5 * size, (o.pose.translation() - eye).norm()) * 180 / M_PI;
     }
-    rtcIntersect16(valid, scene, &context, &rh);
-    for (int k = 0; k < 16; ++k) hits += rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+  vantage::VisibilitySampling dense;
+  dense.samples_per_axis = 160;
+  engine->setVisibilitySampling(dense);
+  const auto reference = visibleViews(engine->recomputeAll(vantage::Engine::Recompute::Naive));
+  std::vector<MethodAccuracy> out;
+  for (const auto method : {vantage::VisibilitySampling::Method::Window, vantage::VisibilitySampling::Method::PixelGrid}) {
+    vantage::VisibilitySampling sampling;
+    sampling.method = method;
+    engine->setVisibilitySampling(sampling);
+    MethodAccuracy m;
+    m.method = method == vantage::VisibilitySampling::Method::Window
+                   ? "engine (window, 20x20 then 40x40)"
+                   : "paper (fixed " + std::to_string(sampling.grid_width) + "x" + std::to_string(sampling.grid_height) + " grid)";
+    const auto t0 = Clock::now();
+    const auto views = visibleViews(engine->recomputeAll(vantage::Engine::Recompute::Culled));
+    m.ms = msSince(t0);
+    int agree = 0;
+    double sum = 0, small_sum = 0;
+    for (const auto& [key, ref] : reference) {
+      if (ref.in_field < 0.999 || !views.count(key)) continue;
+      const VisibleView& v = views.at(key);
+      const double error = std::abs(v.ratio - ref.ratio);
+      ++m.views;
+      sum += error;
+      m.worst_error = std::max(m.worst_error, error);
+      agree += v.visible == ref.visible;
+      if (span_deg.count(key) && span_deg[key] < 2.0) {
+        ++m.small_views;
+        small_sum += error;
+      }
+    }
+    if (m.views > 0) {
+      m.mean_error = sum / m.views;
+      m.agreement = static_cast<double>(agree) / m.views;
+    }
+    if (m.small_views > 0) m.small_mean_error = small_sum / m.small_views;
+    out.push_back(m);
   }
-  c.packet_mrays = n / msSince(t0) / 1000.0;
-  rtcReleaseScene(scene);
-  rtcReleaseDevice(device);
-  if (hits == 0) std::cerr << "vantage-bench: no ray of the ceiling hit anything\n";
+  return out;
+}
+
+// ---- the grid of sizes ----------------------------------------------------------------------
+
+struct GridCell {
+  int objects = 0, agents = 0;
+  double full_ms = 0, incremental_ms = 0, naive_ms = -1, heap_mib = 0;
+  std::size_t facts = 0;
+};
+
+GridCell gridCell(int objects, int agents, const vantage::EngineOptions& options, unsigned seed, int updates,
+                  bool with_naive) {
+  GridCell c;
+  c.objects = objects;
+  c.agents = agents;
+  const BuiltScene s = buildScene({"grid", agents, objects, objects >= 1000}, seed);
+  const double heap0 = heapMiB();
+  auto engine = makeEngine(s, options, withoutReachability());
+  engine->step(0.0);
+  c.heap_mib = heapMiB() - heap0;
+  c.facts = engine->statedFacts().size();
+  c.full_ms = fullRecomputation(*engine, objects * agents >= 3000 ? 1 : 3).pct(0.5);
+  Mover mover(s, seed);
+  Stats inc;
+  for (int u = 1; u <= updates; ++u) {
+    mover.apply(Trace::OneObject, *engine);
+    const auto t0 = Clock::now();
+    engine->step(0.1 * u);
+    inc.samples.push_back(msSince(t0));
+  }
+  c.incremental_ms = inc.pct(0.5);
+  if (with_naive) {
+    const auto t0 = Clock::now();
+    (void)engine->recomputeAll(vantage::Engine::Recompute::Naive);
+    c.naive_ms = msSince(t0);
+  }
   return c;
 }
 
@@ -373,6 +315,8 @@ Ceiling rayCeiling(const BuiltScene& s, unsigned seed) {
 struct ReachResult {
   int queries = 0, reached = 0;
   double per_query_us = 0, obvious_false_us = 0;
+  double solves_per_s = 0;  // IK solves over the time of the workspace queries
+  std::uint64_t solves = 0;
 };
 
 ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& options, unsigned seed, int targets) {
@@ -393,6 +337,7 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
   e.step(0.0);
   ReachResult r;
   double total_ms = 0;
+  const std::uint64_t solves0 = e.ikSolves();
   for (int i = 0; i < targets; ++i) {
     e.move("TARGET", poseAt({x(rng), y(rng), z(rng)}));
     e.step(1.0 + i);
@@ -404,6 +349,8 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
     ++r.queries;
   }
   r.per_query_us = total_ms * 1000.0 / targets;
+  r.solves = e.ikSolves() - solves0;
+  r.solves_per_s = static_cast<double>(r.solves) / (total_ms / 1000.0);
   const int far_queries = 200;
   const auto t0 = Clock::now();
   for (int i = 0; i < far_queries; ++i) e.query("reachable", "PANDA", "FAR", 1.0 + targets + i);
@@ -411,33 +358,29 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
   return r;
 }
 
-std::string fmt(double v, int precision = 2) {
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(precision) << v;
-  return o.str();
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"vantage-bench: the engine against a naive baseline and the ray ceiling, on seeded scenes"};
-  bool smoke = false;
+  CLI::App app{"vantage-bench: the engine against a naive baseline, the paper's visibility method and the ray ceiling"};
+  bool smoke = false, no_grid = false, no_accuracy = false;
   unsigned seed = 7;
-  int updates = 300;
-  std::string report, only, urdf;
+  int updates = 300, large_updates = 30, baseline_every = 0;
+  std::string report, plot, only, only_trace, urdf;
   std::vector<std::string> plugin_paths;
   app.add_option("--panda", urdf, "the Panda URDF, for the reachability figures (examples/robots/panda/panda_arm.urdf)");
-  app.add_flag("--smoke", smoke, "the smallest scene, 20 updates per trace: outputs compared, nothing judged");
+  app.add_flag("--smoke", smoke, "the smallest scene, 20 updates per trace, no grid: outputs compared, nothing judged");
   app.add_option("--seed", seed, "seed of the scenes and traces");
-  app.add_option("--updates", updates, "updates per trace");
-  app.add_option("--scene", only, "only this scene: table, medium or large");
-  app.add_option("--report", report, "write the results as a Markdown table to this file");
-  app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
-  std::string only_trace;
-  int baseline_every = 0;
+  app.add_option("--updates", updates, "updates per trace on the table and medium scenes");
+  app.add_option("--large-updates", large_updates, "updates per trace on the large scene");
+  app.add_option("--scene", only, "only this scene: table, medium or large (and no grid)");
+  app.add_option("--trace", only_trace, "only this trace: one, several, gaze or walk");
   app.add_option("--baseline-every", baseline_every,
                  "time the naive baseline (and compare facts) every Nth update (default: every update; every 10th on the large scene)");
-  app.add_option("--trace", only_trace, "only this trace: one, several, gaze or walk");
+  app.add_flag("--no-grid", no_grid, "skip the grid of sizes (objects 10 to 1000, agents 1 to 10)");
+  app.add_flag("--no-accuracy", no_accuracy, "skip the visibility accuracy comparison");
+  app.add_option("--report", report, "write the results as Markdown to this file");
+  app.add_option("--plot", plot, "write the scaling curves of the grid as SVG to this file");
+  app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
@@ -446,6 +389,7 @@ int main(int argc, char** argv) {
   if (smoke) {
     scenes.resize(1);
     updates = 20;
+    no_grid = true;
   }
   if (!only.empty()) {
     scenes.erase(std::remove_if(scenes.begin(), scenes.end(), [&](const SceneSpec& s) { return s.name != only; }),
@@ -454,47 +398,106 @@ int main(int argc, char** argv) {
       std::cerr << "vantage-bench: --scene " << only << ": no such scene (table, medium, large)\n";
       return 2;
     }
+    no_grid = true;
+  }
+  if (!only_trace.empty() && only_trace != "one" && only_trace != "several" && only_trace != "gaze" && only_trace != "walk") {
+    std::cerr << "vantage-bench: --trace " << only_trace << ": no such trace (one, several, gaze, walk)\n";
+    return 2;
   }
 
-  std::ostringstream md;
-  md << "| scene | agents / objects | trace | engine p50 / p99 / max (ms) | naive p50 / p99 / max (ms) | p99 speed-up | checked |\n"
-     << "| --- | --- | --- | --- | --- | --- | --- |\n";
+  std::ostringstream md, full_md, rays_md, accuracy_md;
+  md << "| scene | agents / objects | trace | updates | engine p50 / p99 / max (ms) | naive p50 / p99 / max (ms) | p99 speed-up | checked |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  full_md << "| scene | engine full recomputation p50 / p99 / max (ms) | naive full (ms, p50) | one object moves, engine p50 (% of full) | facts | engine heap (MiB) |\n"
+          << "| --- | --- | --- | --- | --- | --- |\n";
+  rays_md << "| scene | visibility rays | rays/s achieved | ceiling, one at a time | ceiling, packets of 16 | achieved / packet ceiling |\n"
+          << "| --- | --- | --- | --- | --- | --- |\n";
+  accuracy_md << "| scene | method | sees over all pairs (ms) | views compared | mean / worst error | same decision | mean error, targets under 2 deg (views) |\n"
+              << "| --- | --- | --- | --- | --- | --- | --- |\n";
   bool all_equal = true;
   std::map<std::string, TraceResult> one_object;  // per scene: the one-object-moves trace
+  std::map<std::string, Stats> full;               // per scene: the engine's full recomputation
+  std::map<std::string, RayEfficiency> efficiency;
   std::optional<ReachResult> reach;
+  std::vector<GridCell> grid;
   try {
     for (const auto& spec : scenes) {
       const BuiltScene s = buildScene(spec, seed);
+      const bool large = spec.objects >= 1000;
+      const int n = large ? large_updates : updates;
       for (Trace trace : {Trace::OneObject, Trace::SeveralObjects, Trace::Gaze, Trace::Walk}) {
         if (!only_trace.empty() && only_trace != traceKey(trace)) continue;
         TraceResult r;
         double first_ms = 0;
-        const int naive_every = baseline_every > 0 ? baseline_every : spec.objects >= 1000 ? 10 : 1;
-        if (!runTrace(s, spec.name, trace, updates, naive_every, options, seed, r, first_ms)) {
+        const int naive_every = baseline_every > 0 ? baseline_every : large ? 10 : 1;
+        if (!runTrace(s, spec.name, trace, n, naive_every, options, seed, r, first_ms)) {
           all_equal = false;
           break;
         }
         const double speedup = r.naive.pct(0.99) / std::max(1e-6, r.incremental.pct(0.99));
         std::cout << spec.name << " (" << spec.agents << " agents, " << spec.objects << " objects), "
-                  << traceName(trace) << ": engine p50 " << fmt(r.incremental.pct(0.5), 3) << " p99 "
-                  << fmt(r.incremental.pct(0.99), 3) << " max " << fmt(r.incremental.max(), 3) << " ms; naive p50 "
-                  << fmt(r.naive.pct(0.5), 3) << " p99 " << fmt(r.naive.pct(0.99), 3) << " ms; first full step "
-                  << fmt(first_ms, 1) << " ms; facts equal on " << r.checked << " updates\n";
+                  << traceName(trace) << ", " << n << " updates: engine p50 / p99 / max " << r.incremental.triple()
+                  << " ms; naive " << r.naive.triple() << " ms; facts equal on " << r.checked << " updates\n";
         std::cout << "  pairs evaluated per update:";
-        for (const auto& [name, n] : r.evaluations)
-          std::cout << " " << name << " " << fmt(double(n) / std::max<std::size_t>(1, r.incremental.samples.size()), 1);
+        for (const auto& [name, count] : r.evaluations)
+          std::cout << " " << name << " " << fmt(double(count) / std::max<std::size_t>(1, r.incremental.samples.size()), 1);
         std::cout << "\n";
         if (trace == Trace::OneObject) one_object[spec.name] = r;
-        md << "| " << spec.name << " | " << spec.agents << " / " << spec.objects << " | " << traceName(trace) << " | "
-           << fmt(r.incremental.pct(0.5), 3) << " / " << fmt(r.incremental.pct(0.99), 3) << " / "
-           << fmt(r.incremental.max(), 3) << " | " << fmt(r.naive.pct(0.5), 3) << " / " << fmt(r.naive.pct(0.99), 3)
-           << " / " << fmt(r.naive.max(), 3) << " | " << fmt(speedup, 1) << "x | " << r.checked << " |\n";
+        md << "| " << spec.name << " | " << spec.agents << " / " << spec.objects << " | " << traceName(trace) << " | " << n
+           << " | " << r.incremental.triple() << " | " << r.naive.triple() << " | " << fmt(speedup, 1) << "x | "
+           << r.checked << " |\n";
       }
       if (!all_equal) break;
-      const Ceiling c = rayCeiling(s, seed);
-      std::cout << spec.name << ": Embree ceiling on its boxes: " << fmt(c.single_mrays) << " Mrays/s one at a time, "
-                << fmt(c.packet_mrays) << " Mrays/s in packets of 16; peak memory so far " << rssKiB() / 1024
-                << " MiB\n";
+
+      // The engine's full recomputation, and what one engine holds.
+      const double heap0 = heapMiB();
+      auto engine = makeEngine(s, options, withoutReachability());
+      engine->step(0.0);
+      const double heap = heapMiB() - heap0;
+      const Stats f = fullRecomputation(*engine, large ? 3 : spec.objects >= 100 ? 10 : 30);
+      full[spec.name] = f;
+      const std::size_t facts = engine->statedFacts().size();
+      engine.reset();
+      const auto one = one_object.find(spec.name);
+      const double naive50 = one != one_object.end() ? one->second.naive.pct(0.5) : 0;
+      const double inc50 = one != one_object.end() ? one->second.incremental.pct(0.5) : 0;
+      std::cout << spec.name << ": engine full recomputation p50 / p99 / max " << f.triple() << " ms (" << f.samples.size()
+                << " runs), " << facts << " facts; engine heap " << fmt(heap, 1) << " MiB\n";
+      full_md << "| " << spec.name << " | " << f.triple() << " | " << (naive50 > 0 ? fmt(naive50, 1) : "-") << " | "
+              << (inc50 > 0 ? fmt(inc50, 3) + " (" + fmt(100 * inc50 / f.pct(0.5), 1) + "%)" : "-") << " | " << facts
+              << " | " << fmt(heap, 1) << " |\n";
+
+      const RayEfficiency e = rayEfficiency(s, options, seed);
+      efficiency[spec.name] = e;
+      std::cout << spec.name << ": visibility queries " << e.rays << " rays in " << fmt(e.ms, 1) << " ms = "
+                << fmt(e.achieved_mrays) << " Mrays/s; ceiling on the same scene " << fmt(e.ceiling.single_mrays_per_s)
+                << " Mrays/s one at a time, " << fmt(e.ceiling.packet_mrays_per_s) << " in packets of 16\n";
+      rays_md << "| " << spec.name << " | " << e.rays << " | " << fmt(e.achieved_mrays) << " M | "
+              << fmt(e.ceiling.single_mrays_per_s) << " M | " << fmt(e.ceiling.packet_mrays_per_s) << " M | "
+              << fmt(100 * e.achieved_mrays / std::max(1e-9, e.ceiling.packet_mrays_per_s), 0) << "% |\n";
+
+      if (!no_accuracy && !large) {
+        for (const auto& m : visibilityAccuracy(s, options)) {
+          std::cout << spec.name << ": visibility, " << m.method << ": " << fmt(m.ms, 1) << " ms; over " << m.views
+                    << " views wholly in the field, error mean " << fmt(m.mean_error, 4) << " worst "
+                    << fmt(m.worst_error, 4) << ", same decision " << fmt(100 * m.agreement, 1) << "%; targets under 2 deg: mean error "
+                    << fmt(m.small_mean_error, 4) << " (" << m.small_views << " views)\n";
+          accuracy_md << "| " << spec.name << " | " << m.method << " | " << fmt(m.ms, 1) << " | " << m.views << " | "
+                      << fmt(m.mean_error, 4) << " / " << fmt(m.worst_error, 4) << " | " << fmt(100 * m.agreement, 1)
+                      << "% | " << fmt(m.small_mean_error, 4) << " (" << m.small_views << ") |\n";
+        }
+      }
+    }
+    if (all_equal && !no_grid) {
+      for (int agents : {1, 3, 10})
+        for (int objects : {10, 30, 100, 300, 1000}) {
+          const GridCell c = gridCell(objects, agents, options, seed, 20, objects * agents <= 1000);
+          grid.push_back(c);
+          std::cout << "grid " << objects << " objects x " << agents << " agents: full " << fmt(c.full_ms, 2)
+                    << " ms, one object moves " << fmt(c.incremental_ms, 3) << " ms (p50 of 20), naive "
+                    << (c.naive_ms >= 0 ? fmt(c.naive_ms, 1) + " ms" : "not run") << ", " << c.facts << " facts, heap "
+                    << fmt(c.heap_mib, 1) << " MiB\n";
+        }
     }
   } catch (const vantage::InputError& e) {
     std::cerr << "vantage-bench: error: " << e.what() << "\n";
@@ -506,17 +509,15 @@ int main(int argc, char** argv) {
       const ReachResult r = reachBench(urdf, options, seed, smoke ? 10 : 200);
       reach = r;
       std::cout << "reachability (Panda): " << r.reached << " of " << r.queries << " workspace targets reached; "
-                << fmt(r.per_query_us, 1) << " us per query (" << fmt(1e6 / r.per_query_us, 0)
-                << " queries/s, each up to 8 IK seeds and FCL checks); an obvious false-: "
-                << fmt(r.obvious_false_us, 2) << " us per query\n";
-      md << "\nReachability on the Panda: " << r.reached << " of " << r.queries << " workspace targets reached, "
-         << fmt(r.per_query_us, 1) << " us per engine query; an obvious `false-` " << fmt(r.obvious_false_us, 2)
-         << " us per engine query.\n";
+                << fmt(r.per_query_us, 1) << " us per engine query; " << r.solves << " IK solves = "
+                << fmt(r.solves_per_s, 0) << " solves/s on one core; an obvious false-: " << fmt(r.obvious_false_us, 2)
+                << " us per engine query\n";
     } catch (const vantage::InputError& e) {
       std::cerr << "vantage-bench: error: " << e.what() << "\n";
       return 2;
     }
   }
+
   // The targets, each with its status; a scene or measure not run says so.
   std::ostringstream targets;
   auto target = [&](const std::string& what, bool ran, bool met, const std::string& how) {
@@ -525,33 +526,89 @@ int main(int argc, char** argv) {
   };
   {
     const auto m = one_object.find("medium");
-    const bool ran = m != one_object.end();
+    const bool ran = m != one_object.end() && !m->second.naive.samples.empty();
     const double p99 = ran ? m->second.incremental.pct(0.99) : 0, naive = ran ? m->second.naive.pct(0.99) : 0;
     target("3 agents / 100 objects, one object moving: p99 at least 10x faster than the naive baseline", ran,
            ran && naive >= 10 * p99, ran ? fmt(naive / p99, 1) + "x" : "");
-    target("3 agents / 100 objects, one object moving: p99 under 10 ms", ran, ran && p99 < 10, ran ? fmt(p99, 2) + " ms" : "");
-    const double p50 = ran ? m->second.incremental.pct(0.5) : 0, full50 = ran ? m->second.naive.pct(0.5) : 0;
-    target("one object moving costs at most 10% of a full recomputation (medium, p50)", ran, ran && p50 <= 0.1 * full50,
-           ran ? fmt(100 * p50 / full50, 1) + "%" : "");
-    const auto l = one_object.find("large");
-    const bool large = l != one_object.end();
-    const double full99 = large ? l->second.naive.pct(0.99) : 0;
+    target("3 agents / 100 objects, one object moving: p99 under 10 ms", ran, ran && p99 < 10,
+           ran ? fmt(p99, 2) + " ms" + (p99 < 10 ? "" : ", " + fmt(p99 / 10, 2) + "x over") : "");
+    const auto fm = full.find("medium");
+    const bool both = ran && fm != full.end();
+    const double p50 = both ? m->second.incremental.pct(0.5) : 0, full50 = both ? fm->second.pct(0.5) : 0;
+    target("one object moving costs at most 10% of a full recomputation (medium, p50)", both,
+           both && p50 <= 0.1 * full50, both ? fmt(100 * p50 / full50, 1) + "% of the engine's own full recomputation" : "");
+    const auto l = full.find("large");
+    const bool large = l != full.end();
+    const double full99 = large ? l->second.pct(0.99) : 0;
     target("10 agents / 1000 objects: full recomputation p99 under 100 ms", large, large && full99 < 100,
-           large ? fmt(full99, 1) + " ms" : "");
-    target("visibility queries reach 50% of the ray ceiling", false, false, "the bench does not measure it yet");
-    const double per_s = reach ? 1e6 / reach->per_query_us : 0;
-    target("20,000 reachability IK solves a second on the Panda (counted as engine queries)", reach.has_value(),
-           per_s >= 20000, reach ? fmt(per_s, 0) + " queries/s" : "");
+           large ? fmt(full99, 1) + " ms" + (full99 < 100 ? "" : ", " + fmt(full99 / 100, 1) + "x over") : "");
+    const auto e = efficiency.find(scenes.back().name);
+    const bool rays = e != efficiency.end() && e->second.ceiling.packet_mrays_per_s > 0;
+    const double share = rays ? e->second.achieved_mrays / e->second.ceiling.packet_mrays_per_s : 0;
+    target("visibility queries reach 50% of the ray ceiling (" + (rays ? e->first : std::string("-")) +
+               " scene, against packets of 16)",
+           rays, share >= 0.5, rays ? fmt(100 * share, 0) + "%" : "");
+    target("20,000 reachability IK solves a second on one core (Panda)", reach.has_value(),
+           reach && reach->solves_per_s >= 20000,
+           reach ? fmt(reach->solves_per_s, 0) + " solves/s" +
+                       (reach->solves_per_s >= 20000 ? "" : ", " + fmt(20000 / reach->solves_per_s, 1) + "x short")
+                 : "");
     target("an obvious false- in under 5 us", reach.has_value(), reach && reach->obvious_false_us < 5,
            reach ? fmt(reach->obvious_false_us, 2) + " us through the engine" : "");
   }
-  std::cout << "targets:\n" << targets.str();
+  std::cout << "targets:\n" << targets.str() << "peak memory " << peakRssKiB() / 1024 << " MiB\n";
+
+  md << "\nFull recomputation (the engine's own path, every view traced anew) and memory:\n\n" << full_md.str();
+  md << "\nVisibility ray throughput against the ceiling (the same ray-casting scene):\n\n" << rays_md.str();
+  if (!no_accuracy) md << "\nVisibility accuracy against a dense reference (160 x 160 rays a view):\n\n" << accuracy_md.str();
+  if (reach)
+    md << "\nReachability on the Panda: " << reach->reached << " of " << reach->queries << " workspace targets reached, "
+       << fmt(reach->per_query_us, 1) << " us per engine query, " << fmt(reach->solves_per_s, 0)
+       << " IK solves/s; an obvious `false-` " << fmt(reach->obvious_false_us, 2) << " us per engine query.\n";
+  if (!grid.empty()) {
+    md << "\nGrid of sizes (one object moving: p50 of 20 updates; naive run where objects x agents <= 1000):\n\n"
+       << "| objects | agents | facts | engine full (ms) | one object moves (ms) | naive full (ms) | engine heap (MiB) |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- |\n";
+    for (const auto& c : grid)
+      md << "| " << c.objects << " | " << c.agents << " | " << c.facts << " | " << fmt(c.full_ms, 2) << " | "
+         << fmt(c.incremental_ms, 3) << " | " << (c.naive_ms >= 0 ? fmt(c.naive_ms, 1) : "-") << " | "
+         << fmt(c.heap_mib, 1) << " |\n";
+  }
   md << "\nTargets:\n\n" << targets.str();
   if (!report.empty()) {
     std::ofstream out(report);
     out << md.str();
     if (!out) {
       std::cerr << "vantage-bench: cannot write " << report << "\n";
+      return 2;
+    }
+  }
+  if (!plot.empty()) {
+    if (grid.empty()) {
+      std::cerr << "vantage-bench: --plot needs the grid of sizes (not with --smoke, --scene or --no-grid)\n";
+      return 2;
+    }
+    Chart latency{"Update latency against objects", "objects", "ms", {}};
+    Chart memory{"Engine heap against objects", "objects", "MiB", {}};
+    for (int agents : {1, 3, 10}) {
+      Series f{"full, " + std::to_string(agents) + " agents", {}}, i{"one object moves, " + std::to_string(agents) + " agents", {}},
+          nv{"naive full, " + std::to_string(agents) + " agents", {}}, m{std::to_string(agents) + " agents", {}};
+      for (const auto& c : grid) {
+        if (c.agents != agents) continue;
+        f.points.emplace_back(c.objects, c.full_ms);
+        i.points.emplace_back(c.objects, c.incremental_ms);
+        if (c.naive_ms >= 0) nv.points.emplace_back(c.objects, c.naive_ms);
+        m.points.emplace_back(c.objects, std::max(0.01, c.heap_mib));
+      }
+      latency.series.push_back(f);
+      latency.series.push_back(i);
+      if (agents == 3) latency.series.push_back(nv);
+      memory.series.push_back(m);
+    }
+    std::ofstream out(plot);
+    out << svg({latency, memory});
+    if (!out) {
+      std::cerr << "vantage-bench: cannot write " << plot << "\n";
       return 2;
     }
   }

@@ -26,6 +26,30 @@
 namespace vantage {
 
 /// How to build an engine beyond what the deployment says.
+/// How visibility (sees, looksAt, pointsAt) samples a target's projection.
+struct VisibilitySampling {
+  enum class Method {
+    /// A window just covering the target, `samples_per_axis` squared rays over it, a
+    /// half-resolution pass first: the same accuracy at any size and distance.
+    Window,
+    /// The method of the paper: a fixed `grid_width` x `grid_height` pixel grid over the
+    /// view's field, the target's pixels alone against its pixels in the scene. Small or
+    /// distant targets get few pixels; for comparisons.
+    PixelGrid,
+  };
+  Method method = Method::Window;
+  int samples_per_axis = 40;
+  int grid_width = 320;
+  int grid_height = 240;
+};
+
+/// Raw ray throughput of the engine's ray-casting scene (the geometry visibility queries use).
+struct RayThroughput {
+  double single_mrays_per_s = 0;  ///< rtcIntersect1, one ray at a time
+  double packet_mrays_per_s = 0;  ///< rtcIntersect16, coherent packets from one eye
+  std::uint64_t rays = 0;         ///< cast by each of the two
+};
+
 struct EngineOptions {
   /// Searched after the deployment's paths and before VANTAGE_PLUGIN_PATH.
   std::vector<std::string> plugin_paths;
@@ -52,6 +76,8 @@ struct EngineOptions {
     Replay,
   };
   Resume resume = Resume::Continue;
+  /// How visibility samples targets.
+  VisibilitySampling visibility;
 };
 
 /// How ask() answers.
@@ -175,6 +201,14 @@ class Engine {
   std::vector<sdk::Fact> statedFacts() const;
   /// Rays cast by visibility queries since the engine started.
   std::uint64_t raysCast() const;
+  /// Inverse-kinematics solves run by reachability since the engine started.
+  std::uint64_t ikSolves() const;
+  /// Changes how visibility samples targets from the next evaluation on.
+  void setVisibilitySampling(const VisibilitySampling& sampling);
+  /// Casts @p rays rays (in each of the two ways) from the agents' eyes towards points of
+  /// random objects, through the same ray-casting scene the visibility queries use: the
+  /// ceiling their throughput is measured against.
+  RayThroughput measureRayThroughput(std::size_t rays, unsigned seed) const;
 
  private:
   struct Impl;
