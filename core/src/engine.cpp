@@ -555,6 +555,7 @@ std::vector<sdk::Fact> Engine::recomputeAll(Recompute method) const {
 std::vector<sdk::Fact> Engine::statedFacts() const { return sortedFacts(impl_->scheduler.currentFacts()); }
 std::uint64_t Engine::raysCast() const { return impl_->geometry.rays().raysCast(); }
 std::uint64_t Engine::ikSolves() const { return impl_->geometry.ikSolves(); }
+double Engine::ikSeconds() const { return impl_->geometry.ikSeconds(); }
 
 void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
   if (sampling.samples_per_axis < 2 || sampling.samples_per_axis > 4096)

@@ -5,6 +5,7 @@
 #include <fcl/fcl.h>
 
 #include <algorithm>
+#include <chrono>
 #include <set>
 #include <cmath>
 
@@ -624,7 +625,9 @@ sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, dou
     best.solved = true;
     const int seeds = agent.kind == EntityKind::Human ? 4 : 8;
     for (const auto& seed : ikSeeds(chain, seeds)) {
+      const auto started = std::chrono::steady_clock::now();
       const IkSolution s = solveIk(chain, agent.pose, goal, tolerance, seed);
+      ik_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       ++ik_solves_;
       if (s.error > tolerance) {
         if (!have_colliding && s.error < best.distance) {

@@ -40,6 +40,8 @@ class Geometry final : public sdk::GeometryQueries {
   std::set<std::pair<std::string, std::string>> selfContacts(const KinematicChain& chain, const Eigen::VectorXd& q) const;
   // IK solves run since construction, for benchmarks.
   std::uint64_t ikSolves() const { return ik_solves_; }
+  // Time spent inside the IK solver, for benchmarks.
+  double ikSeconds() const { return ik_seconds_; }
 
   // Brings the ray-casting scene up to date; the scheduler calls it before evaluating.
   void sync() const {
@@ -125,6 +127,7 @@ class Geometry final : public sdk::GeometryQueries {
       part_geometry_;
   mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key
   mutable std::uint64_t ik_solves_ = 0;
+  mutable double ik_seconds_ = 0;
   int samples_per_axis_ = 40;
   mutable bool naive_ = false;
   mutable bool from_scratch_ = false;

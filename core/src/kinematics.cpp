@@ -1,5 +1,6 @@
 #include "kinematics.hpp"
 
+#include <array>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -49,41 +50,62 @@ Eigen::MatrixXd positionJacobian(const KinematicChain& chain, const ChainPosture
 
 IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& target, double tolerance,
                    const Eigen::VectorXd& seed) {
+  // Fixed-capacity matrices: no allocation inside the iterations.
+  using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxChainJoints, 1>;
+  using Jacobian = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxChainJoints>;
+  using Pseudo = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxChainJoints, 3>;
   const auto n = static_cast<Eigen::Index>(chain.joints.size());
-  Eigen::VectorXd lower(n), upper(n), comfort(n);
+  if (n > kMaxChainJoints) throw std::invalid_argument("a chain of more than 16 joints");
+  Vector lower(n), upper(n), comfort(n), q(n);
   for (Eigen::Index i = 0; i < n; ++i) {
     const auto& j = chain.joints[static_cast<std::size_t>(i)];
     lower[i] = j.lower;
     upper[i] = j.upper;
     comfort[i] = j.comfort;
   }
+  q = seed.cwiseMax(lower).cwiseMin(upper);
   IkSolution s;
-  s.q = seed.cwiseMax(lower).cwiseMin(upper);
   const double goal = 0.1 * tolerance;  // converge well inside the tolerance
   const int max_iterations = 150;
+  std::array<Pose, kMaxChainJoints> frames;
+  Jacobian jac(3, n);
+  auto tipAt = [&](const Vector& x) {
+    Pose frame = agent * chain.root;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      frame = frame * chain.joints[static_cast<std::size_t>(i)].origin * motion(chain.joints[static_cast<std::size_t>(i)], x[i]);
+      frames[static_cast<std::size_t>(i)] = frame;
+    }
+    return Vec3((frame * chain.tip).translation());
+  };
   for (s.iterations = 0; s.iterations < max_iterations; ++s.iterations) {
-    const ChainPosture posture = forward(chain, agent, s.q);
-    const Vec3 error = target - posture.tip.translation();
+    const Vec3 tip = tipAt(q);
+    const Vec3 error = target - tip;
     s.error = error.norm();
     if (s.error < goal) break;
-    const Eigen::MatrixXd jac = positionJacobian(chain, posture);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Pose& frame = frames[static_cast<std::size_t>(i)];
+      const auto& joint = chain.joints[static_cast<std::size_t>(i)];
+      const Vec3 axis = frame.linear() * joint.axis;
+      jac.col(i) = joint.prismatic ? axis : Vec3(axis.cross(tip - frame.translation()));
+    }
     // Damping grows near singularities (small manipulability), as in Nakamura & Hanafusa.
     const Eigen::Matrix3d jjt = jac * jac.transpose();
     const double manipulability = std::sqrt(std::max(0.0, jjt.determinant()));
     const double lambda = manipulability < 1e-3 ? 0.1 : 0.02;
     const Eigen::Matrix3d inverse = (jjt + lambda * lambda * Eigen::Matrix3d::Identity()).inverse();
-    const Eigen::MatrixXd pseudo = jac.transpose() * inverse;
+    const Pseudo pseudo = jac.transpose() * inverse;
     // Limit the task step so that the linearization holds.
-    const Vec3 step = error.norm() > 0.1 ? Vec3(error * (0.1 / error.norm())) : error;
-    Eigen::VectorXd dq = pseudo * step;
+    const Vec3 step = s.error > 0.1 ? Vec3(error * (0.1 / s.error)) : error;
+    Vector dq = pseudo * step;
     // Secondary task, in the null space of the first: towards the comfortable posture.
-    const Eigen::MatrixXd null_space = Eigen::MatrixXd::Identity(n, n) - pseudo * jac;
-    dq += null_space * (0.1 * (comfort - s.q));
+    const Vector pull = 0.1 * (comfort - q);
+    dq += pull - pseudo * (jac * pull);
     const double largest = dq.cwiseAbs().maxCoeff();
     if (largest > 0.2) dq *= 0.2 / largest;
-    s.q = (s.q + dq).cwiseMax(lower).cwiseMin(upper);
+    q = (q + dq).cwiseMax(lower).cwiseMin(upper);
   }
-  s.error = (target - forward(chain, agent, s.q).tip.translation()).norm();
+  s.error = (target - tipAt(q)).norm();
+  s.q = q;
   return s;
 }
 

@@ -42,6 +42,9 @@ struct KinematicChain {
   std::set<std::pair<std::string, std::string>> touching_at_rest;
 };
 
+// Chains the solver takes: at most this many joints.
+inline constexpr int kMaxChainJoints = 16;
+
 struct ChainPosture {
   std::vector<Pose> frames;  // world frame after each joint's motion
   Pose tip;

@@ -315,7 +315,7 @@ GridCell gridCell(int objects, int agents, const vantage::EngineOptions& options
 struct ReachResult {
   int queries = 0, reached = 0;
   double per_query_us = 0, obvious_false_us = 0;
-  double solves_per_s = 0;  // IK solves over the time of the workspace queries
+  double solves_per_s = 0;  // IK solves over the time spent in the solver
   std::uint64_t solves = 0;
 };
 
@@ -338,6 +338,7 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
   ReachResult r;
   double total_ms = 0;
   const std::uint64_t solves0 = e.ikSolves();
+  const double solver0 = e.ikSeconds();
   for (int i = 0; i < targets; ++i) {
     e.move("TARGET", poseAt({x(rng), y(rng), z(rng)}));
     e.step(1.0 + i);
@@ -350,7 +351,7 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
   }
   r.per_query_us = total_ms * 1000.0 / targets;
   r.solves = e.ikSolves() - solves0;
-  r.solves_per_s = static_cast<double>(r.solves) / (total_ms / 1000.0);
+  r.solves_per_s = static_cast<double>(r.solves) / std::max(1e-9, e.ikSeconds() - solver0);
   const int far_queries = 200;
   const auto t0 = Clock::now();
   for (int i = 0; i < far_queries; ++i) e.query("reachable", "PANDA", "FAR", 1.0 + targets + i);

@@ -203,6 +203,8 @@ class Engine {
   std::uint64_t raysCast() const;
   /// Inverse-kinematics solves run by reachability since the engine started.
   std::uint64_t ikSolves() const;
+  /// Seconds spent inside the IK solver by those solves.
+  double ikSeconds() const;
   /// Changes how visibility samples targets from the next evaluation on.
   void setVisibilitySampling(const VisibilitySampling& sampling);
   /// Casts @p rays rays (in each of the two ways) from the agents' eyes towards points of
