@@ -115,3 +115,34 @@ TEST_CASE("a view kept from its last evaluation follows occluders that move, com
   CHECK(partly > 20);        // the occluders did cross the view
   CHECK(recast_fewer > 20);  // and many motions needed only some of the rays again
 }
+
+TEST_CASE("the paper's fixed pixel grid: right for targets of many pixels, blind to small far ones", "[visibility]") {
+  core::Scene scene;
+  core::Geometry geometry(scene);
+  Entity camera;
+  camera.id = "CAM";
+  camera.kind = EntityKind::Robot;
+  camera.agent_spec = AgentSpec{};
+  scene.add(camera);
+  // A 40 cm box 2 m ahead, its left half behind a wall; a 1 cm bead 8 m away, in the open.
+  scene.add(object("BOX", sdk::BoxShape{Vec3(0.4, 0.4, 0.4)}, sdk::testing::poseAt({2, 0, 1.0})));
+  scene.add(object("WALL", sdk::BoxShape{Vec3(0.02, 0.5, 2.0)}, sdk::testing::poseAt({1.2, 0.25, 1.0})));
+  scene.add(object("BEAD", sdk::SphereShape{0.005}, sdk::testing::poseAt({8, -1.5, 1.0})));
+  geometry.sync();
+  const auto eyes = *geometry.viewpoint("CAM", sdk::ViewKind::Eyes);
+  const auto window = geometry.visibility("CAM", eyes, "BOX", 0.5);
+  geometry.setPixelGrid(320, 240);
+  const auto grid = geometry.visibility("CAM", eyes, "BOX", 0.5);
+  INFO("window " << window.ratio << ", grid " << grid.ratio << " over " << grid.samples << " pixels");
+  CHECK(window.ratio > 0.3);
+  CHECK(window.ratio < 0.7);
+  CHECK(std::abs(grid.ratio - window.ratio) < 0.05);
+  CHECK(grid.samples > 100);
+  CHECK(grid.samples > window.samples);  // a near box covers many pixels; the window gives every target ~1,600 rays
+  const auto bead = geometry.visibility("CAM", eyes, "BEAD", 0.5);
+  CHECK(bead.samples < 3);  // under a pixel: the grid barely sees it
+  geometry.setPixelGrid(0, 0);
+  const auto bead_window = geometry.visibility("CAM", eyes, "BEAD", 0.5);
+  CHECK(bead_window.status == sdk::Visibility::Status::Seen);
+  CHECK(bead_window.samples > 100);  // the window gives it its full share of rays
+}
