@@ -143,6 +143,7 @@ TEST_CASE("models kept up to date change by change equal models closed from scra
   const std::vector<std::string> models{"", "ACHILE", "JIDO"};
   std::map<std::string, std::set<std::array<std::string, 3>>> stated;
   std::map<std::string, std::set<std::string>> shown;  // what the reported changes say each model holds
+  std::map<std::string, std::map<std::array<std::string, 3>, int>> measured;  // last measurement step stated
   auto pick = [&](const auto& v) { return v[std::uniform_int_distribution<std::size_t>(0, v.size() - 1)(rng)]; };
   for (int step = 0; step < 300; ++step) {
     std::vector<BaseChange> changes;
@@ -158,9 +159,19 @@ TEST_CASE("models kept up to date change by change equal models closed from scra
             return c.fact.model == model && c.fact.subject == s && c.fact.predicate == p && c.fact.object == o;
           }))
         continue;
+      if (drop && step % 3 == 0) {
+        // A new measurement of a fact that still holds: no change of truth, none reported.
+        BaseChange update = add(s, p, o, model);
+        update.op = BaseChange::Op::Update;
+        update.fact.measurement = {{"step", static_cast<double>(step)}};
+        measured[model][t] = step;
+        changes.push_back(update);
+        continue;
+      }
       changes.push_back(drop ? del(s, p, o, model) : add(s, p, o, model));
       if (drop) facts.erase(t);
       else facts.insert(t);
+      measured[model].erase(t);
     }
     for (const auto& c : kb.apply(changes, kAgents, step)) {
       const std::string key = c.fact.subject + " " + c.fact.predicate + " " + c.fact.object;
@@ -183,5 +194,15 @@ TEST_CASE("models kept up to date change by change equal models closed from scra
     std::set<std::string> plain;
     for (const auto& f : fresh.facts(agent)) plain.insert(f.subject + " " + f.predicate + " " + f.object);
     CHECK(shown[agent] == plain);
+    // Each stated fact carries its latest measurement (the agent's own statement first).
+    for (const auto& f : kb.facts(agent)) {
+      if (f.inferred) continue;
+      const std::array<std::string, 3> t{f.subject, f.predicate, f.object};
+      const std::string& store = stated[agent].count(t) ? agent : std::string();
+      const auto m = measured[store].find(t);
+      INFO(agent << ": " << f.subject << " " << f.predicate << " " << f.object);
+      if (m == measured[store].end()) CHECK(f.measurement.empty());
+      else CHECK(f.measurement == sdk::Measurement{{"step", static_cast<double>(m->second)}});
+    }
   }
 }

@@ -247,8 +247,9 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
       case BaseChange::Op::Remove: store.erase(t); break;
     }
     // A fact no rule reads or derives can neither support a derivation nor be one: it goes
-    // straight into the models. Any other re-closes its model.
-    if (inert(c.fact.predicate)) direct.push_back({c.fact.model, t});
+    // straight into the models, and so does a new measurement of a fact that still holds.
+    // Any other change re-closes its model.
+    if (c.op == BaseChange::Op::Update || inert(c.fact.predicate)) direct.push_back({c.fact.model, t});
     else touched.insert(c.fact.model);
   }
   return recompute(touched, agents, time, direct, false);
@@ -319,7 +320,8 @@ void KnowledgeBase::applyDirect(const std::string& model, const std::vector<Dire
           if (auto b = s->second.find(t); b != s->second.end()) base = &b->second;
     auto v = visible.find(t);
     if (!base) {
-      if (v != visible.end()) {
+      // A fact rules use leaves through the closure only (here it came as a new measurement).
+      if (v != visible.end() && inert(t[1])) {
         removes.push_back({FactChange::Op::Remove, v->second, time});
         visible.erase(v);
       }
