@@ -23,16 +23,20 @@ Entity object(const std::string& id, Shape shape, const Pose& pose) {
   e.pose = pose;
   return e;
 }
+// A bare robot sensor at the origin, looking along x: the viewer of these tests.
+Entity camera() {
+  Entity e;
+  e.id = "CAM";
+  e.kind = EntityKind::Robot;
+  e.agent_spec = AgentSpec{};
+  return e;
+}
 }  // namespace
 
 TEST_CASE("the default sampling measures the visible ratio within 0.01 of a dense reference", "[visibility]") {
   core::Scene scene;
   core::Geometry geometry(scene);
-  Entity camera;
-  camera.id = "CAM";
-  camera.kind = EntityKind::Robot;
-  camera.agent_spec = AgentSpec{};
-  scene.add(camera);
+  scene.add(camera());
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> unit(0, 1);
   double worst = 0, sum = 0;
@@ -75,11 +79,7 @@ TEST_CASE("a view kept from its last evaluation follows occluders that move, com
   // scratch says.
   core::Scene scene;
   core::Geometry kept(scene);
-  Entity camera;
-  camera.id = "CAM";
-  camera.kind = EntityKind::Robot;
-  camera.agent_spec = AgentSpec{};
-  scene.add(camera);
+  scene.add(camera());
   scene.add(object("T", sdk::BoxShape{Vec3(0.3, 0.3, 0.3)}, sdk::testing::poseAt({3, 0, 1.0})));
   std::mt19937 rng(23);
   std::uniform_real_distribution<double> y(-0.5, 0.5), x(0.8, 2.5);
@@ -119,11 +119,7 @@ TEST_CASE("a view kept from its last evaluation follows occluders that move, com
 TEST_CASE("the paper's fixed pixel grid: right for targets of many pixels, blind to small far ones", "[visibility]") {
   core::Scene scene;
   core::Geometry geometry(scene);
-  Entity camera;
-  camera.id = "CAM";
-  camera.kind = EntityKind::Robot;
-  camera.agent_spec = AgentSpec{};
-  scene.add(camera);
+  scene.add(camera());
   // A 40 cm box 2 m ahead, its left half behind a wall; a 1 cm bead 8 m away, in the open.
   scene.add(object("BOX", sdk::BoxShape{Vec3(0.4, 0.4, 0.4)}, sdk::testing::poseAt({2, 0, 1.0})));
   scene.add(object("WALL", sdk::BoxShape{Vec3(0.02, 0.5, 2.0)}, sdk::testing::poseAt({1.2, 0.25, 1.0})));

@@ -63,6 +63,22 @@ bool unify(const TriplePattern& pattern, const std::array<std::string, 3>& t, Bi
   }
   return true;
 }
+
+// Calls @p scan with what a pattern's predicate can match in @p by_predicate: the facts of
+// that predicate (of its binding, for a bound variable), or every group for a free one.
+template <class Index, class Scan>
+void forCandidates(const Index& by_predicate, const std::string& pattern_predicate, const Bindings& binding,
+                   Scan&& scan) {
+  std::string predicate = pattern_predicate;
+  if (isVariable(predicate))
+    if (auto b = binding.find(predicate); b != binding.end()) predicate = b->second;
+  if (!isVariable(predicate)) {
+    if (auto it = by_predicate.find(predicate); it != by_predicate.end()) scan(it->second);
+  } else {
+    for (const auto& [name, candidates] : by_predicate) scan(candidates);
+  }
+}
+
 }  // namespace
 
 Query parseQuery(const std::string& text) {
@@ -100,14 +116,7 @@ std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model
         for (const auto& v : bound_here) binding.erase(v);
       }
     };
-    std::string predicate = p[1];
-    if (isVariable(predicate))
-      if (auto b = binding.find(predicate); b != binding.end()) predicate = b->second;
-    if (!isVariable(predicate)) {
-      if (auto it = by_predicate.find(predicate); it != by_predicate.end()) scan(it->second);
-    } else {
-      for (const auto& [name, candidates] : by_predicate) scan(candidates);
-    }
+    forCandidates(by_predicate, p[1], binding, scan);
   };
   match(0);
   std::sort(out.begin(), out.end());
@@ -196,14 +205,7 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
             for (const auto& v : bound_here) binding.erase(v);
           }
         };
-        std::string predicate = pattern[1];
-        if (isVariable(predicate))
-          if (auto b = binding.find(predicate); b != binding.end()) predicate = b->second;
-        if (!isVariable(predicate)) {
-          if (auto it = by_predicate.find(predicate); it != by_predicate.end()) scan(it->second);
-        } else {
-          for (const auto& [name, candidates] : by_predicate) scan(candidates);
-        }
+        forCandidates(by_predicate, pattern[1], binding, scan);
       };
       match(0);
     }
