@@ -73,6 +73,7 @@ struct TraceResult {
   std::string scene;
   Trace trace;
   Stats incremental, naive;
+  Stats rays;  // cast by each incremental update
   std::size_t checked = 0;
   std::map<std::string, std::uint64_t> evaluations;  // pairs evaluated over the trace, per relation
 };
@@ -121,9 +122,11 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
   out.trace = trace;
   for (int u = 1; u <= updates; ++u) {
     mover.apply(trace, *engine);
+    const auto rays0 = engine->raysCast();
     const auto a = Clock::now();
     engine->step(0.1 * u);
     out.incremental.samples.push_back(msSince(a));
+    out.rays.samples.push_back(static_cast<double>(engine->raysCast() - rays0));
     for (const auto& [name, n] : engine->lastStepEvaluations()) out.evaluations[name] += n;
     if (u % naive_every != 0) continue;
     const auto b = Clock::now();
@@ -439,7 +442,8 @@ int main(int argc, char** argv) {
         std::cout << spec.name << " (" << spec.agents << " agents, " << spec.objects << " objects), "
                   << traceName(trace) << ", " << n << " updates: engine p50 / p99 / max " << r.incremental.triple()
                   << " ms; naive " << r.naive.triple() << " ms; facts equal on " << r.checked << " updates\n";
-        std::cout << "  pairs evaluated per update:";
+        std::cout << "  rays per update p50 / p99 / max " << fmt(r.rays.pct(0.5), 0) << " / " << fmt(r.rays.pct(0.99), 0)
+                  << " / " << fmt(r.rays.max(), 0) << "; pairs evaluated per update:";
         for (const auto& [name, count] : r.evaluations)
           std::cout << " " << name << " " << fmt(double(count) / std::max<std::size_t>(1, r.incremental.samples.size()), 1);
         std::cout << "\n";
