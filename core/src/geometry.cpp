@@ -284,35 +284,29 @@ Geometry::Tally Geometry::tallyOf(const ViewCache& entry, bool& uniform) {
 }
 
 namespace {
-// Where the ray from @p o along @p d leaves @p box, or a negative value when it misses it.
-double exitDistance(const Vec3& o, const Vec3& d, const sdk::Aabb& box) {
-  double t0 = 0, t1 = std::numeric_limits<double>::infinity();
-  for (int a = 0; a < 3; ++a) {
-    if (std::abs(d[a]) < 1e-15) {
-      if (o[a] < box.min[a] || o[a] > box.max[a]) return -1;
-      continue;
-    }
-    double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
-    if (near > far) std::swap(near, far);
-    t0 = std::max(t0, near), t1 = std::min(t1, far);
-    if (t0 > t1) return -1;
-  }
-  return t1;
-}
-// Whether the segment from @p o to o + length d meets @p box.
-bool segmentMeets(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box) {
+// The stretch [t0, t1] of the segment o + t d, 0 <= t <= @p length, inside @p box (slab
+// test), or nullopt when the segment misses it.
+std::optional<std::pair<double, double>> clipToBox(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box) {
   double t0 = 0, t1 = length;
   for (int a = 0; a < 3; ++a) {
     if (std::abs(d[a]) < 1e-15) {
-      if (o[a] < box.min[a] || o[a] > box.max[a]) return false;
+      if (o[a] < box.min[a] || o[a] > box.max[a]) return std::nullopt;
       continue;
     }
     double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
     if (near > far) std::swap(near, far);
     t0 = std::max(t0, near), t1 = std::min(t1, far);
-    if (t0 > t1) return false;
+    if (t0 > t1) return std::nullopt;
   }
-  return true;
+  return std::pair{t0, t1};
+}
+
+// Whether @p box may lie on a line of sight from @p from to any point of @p target: every
+// such line lies in the capsule of the target's bounding radius around the segment to its
+// centre (a conservative test).
+bool mayCross(const Vec3& from, const sdk::Aabb& target, const sdk::Aabb& box) {
+  return segmentDistance(box.center(), from, target.center()) <=
+         0.5 * target.size().norm() + 0.5 * box.size().norm() + 1e-6;
 }
 }  // namespace
 
@@ -382,14 +376,9 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   // Only the rays a mover blocked before, or whose way to the target it now crosses, can
   // have changed: they alone are cast again.
   const Vec3 eye = from.pose.translation();
-  const double target_radius = 0.5 * box.size().norm();
   std::vector<const sdk::Aabb*> boxes;  // movers now somewhere between the eye and the target
-  for (const auto& id : *movers) {
-    if (!scene_.contains(id)) continue;
-    const sdk::Aabb& b = scene_.entity(id).world_box;
-    if (segmentDistance(b.center(), eye, box.center()) <= target_radius + 0.5 * b.size().norm() + 1e-6)
-      boxes.push_back(&b);
-  }
+  for (const auto& id : *movers)
+    if (scene_.contains(id) && mayCross(eye, box, scene_.entity(id).world_box)) boxes.push_back(&scene_.entity(id).world_box);
   std::vector<std::uint16_t> moved;  // occluder indices of movers
   for (std::size_t k = 0; k < entry.occluders.size(); ++k)
     if (movers->count(entry.occluders[k])) moved.push_back(static_cast<std::uint16_t>(k + 1));
@@ -403,9 +392,11 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
     const Vec3& d = sampling.directions[entry.samples[i]];
     bool recast = std::find(moved.begin(), moved.end(), entry.seen_by[i]) != moved.end();
     if (!recast) {
-      const double length = exitDistance(eye, d, box);
+      // Up to where the ray leaves the target's box: the target is met before that.
+      const auto inside = clipToBox(eye, d, std::numeric_limits<double>::infinity(), box);
+      const double length = inside ? inside->second : -1.0;
       for (const auto* b : boxes)
-        if (segmentMeets(eye, d, length, *b)) {
+        if (length >= 0 && clipToBox(eye, d, length, *b)) {
           recast = true;
           break;
         }
@@ -652,12 +643,7 @@ sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, dou
 bool Geometry::mayLieBetween(const EntityId& a, const EntityId& b, const sdk::Aabb& box) const {
   const Vec3 centre = box.center();
   const double radius = 0.5 * box.size().norm();
-  auto near = [&](const Vec3& from, const sdk::Aabb& target) {
-    // Every line of sight from `from` to the target lies in the capsule of the target's
-    // bounding radius around the segment to its centre.
-    const double target_radius = 0.5 * target.size().norm();
-    return segmentDistance(centre, from, target.center()) <= target_radius + radius + 1e-6;
-  };
+  auto near = [&](const Vec3& from, const sdk::Aabb& target) { return mayCross(from, target, box); };
   const Entity& ea = scene_.entity(a);
   const Entity& eb = scene_.entity(b);
   auto viewsOf = [](const Entity& e) {
