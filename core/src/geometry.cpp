@@ -88,15 +88,38 @@ std::optional<sdk::Viewpoint> Geometry::viewpoint(const EntityId& agent, sdk::Vi
 }
 
 namespace {
-bool inField(const Vec3& local, const sdk::ViewField& field) {
-  const double deg = 180.0 / M_PI;
-  if (field.shape == sdk::ViewField::Shape::Cone) {
-    return std::acos(std::clamp(local.x(), -1.0, 1.0)) * deg <= 0.5 * field.horizontal_deg;
+// Whether a unit direction in the view frame (x forward, y left, z up) is inside a field.
+// The angle bounds are turned into cosine and tangent bounds once per view: no trigonometry
+// per ray.
+class FieldTest {
+ public:
+  explicit FieldTest(const sdk::ViewField& field) {
+    const double rad = M_PI / 180.0;
+    cone_ = field.shape == sdk::ViewField::Shape::Cone;
+    const double half_h = 0.5 * field.horizontal_deg * rad, half_v = 0.5 * field.vertical_deg * rad;
+    cos_half_ = std::cos(std::min(half_h, M_PI));
+    // Beyond a right angle the tangent bound no longer holds: such fields keep atan2.
+    wide_ = half_h >= 0.5 * M_PI;
+    half_h_ = half_h;
+    tan_h_ = wide_ ? 0.0 : std::tan(half_h);
+    all_elevations_ = half_v >= 0.5 * M_PI;
+    tan_v_ = all_elevations_ ? 0.0 : std::tan(half_v);
   }
-  const double azimuth = std::atan2(local.y(), local.x()) * deg;
-  const double elevation = std::atan2(local.z(), std::hypot(local.x(), local.y())) * deg;
-  return std::abs(azimuth) <= 0.5 * field.horizontal_deg && std::abs(elevation) <= 0.5 * field.vertical_deg;
-}
+
+  bool contains(const Vec3& local) const {
+    if (cone_) return local.x() >= cos_half_;
+    if (wide_) {
+      if (std::abs(std::atan2(local.y(), local.x())) > half_h_) return false;
+    } else if (local.x() <= 0 || std::abs(local.y()) > local.x() * tan_h_) {
+      return false;
+    }
+    return all_elevations_ || std::abs(local.z()) <= std::sqrt(local.x() * local.x() + local.y() * local.y()) * tan_v_;
+  }
+
+ private:
+  bool cone_ = false, wide_ = false, all_elevations_ = false;
+  double cos_half_ = 0, half_h_ = 0, tan_h_ = 0, tan_v_ = 0;
+};
 
 // Distance from point p to segment [a, b].
 double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
@@ -206,8 +229,35 @@ struct Geometry::Tally {
   }
 };
 
+namespace {
+// The stretch [t0, t1] of the segment o + t d, 0 <= t <= @p length, inside @p box (slab
+// test), or nullopt when the segment misses it.
+std::optional<std::pair<double, double>> clipToBox(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box) {
+  double t0 = 0, t1 = length;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-15) {
+      if (o[a] < box.min[a] || o[a] > box.max[a]) return std::nullopt;
+      continue;
+    }
+    double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
+    if (near > far) std::swap(near, far);
+    t0 = std::max(t0, near), t1 = std::min(t1, far);
+    if (t0 > t1) return std::nullopt;
+  }
+  return std::pair{t0, t1};
+}
+
+// Whether @p box may lie on a line of sight from @p from to any point of @p target: every
+// such line lies in the capsule of the target's bounding radius around the segment to its
+// centre (a conservative test).
+bool mayCross(const Vec3& from, const sdk::Aabb& target, const sdk::Aabb& box) {
+  return segmentDistance(box.center(), from, target.center()) <=
+         0.5 * target.size().norm() + 0.5 * box.size().norm() + 1e-6;
+}
+}  // namespace
+
 void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
-                            const Sampling& sampling, ViewCache& entry) const {
+                            const sdk::Aabb& box, const Sampling& sampling, ViewCache& entry) const {
   const Vec3 eye = from.pose.translation();
   const Eigen::Matrix3d to_view = from.pose.linear().transpose();
   entry.samples.clear();
@@ -216,15 +266,23 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   entry.occluders.clear();
   entry.outside_weight = 0;
   entry.outside_samples = 0;
+  const FieldTest field(from.field);
   std::vector<std::uint32_t> in_view, out_of_view;
   for (std::uint32_t k = 0; k < sampling.directions.size(); ++k)
-    (inField(to_view * sampling.directions[k], from.field) ? in_view : out_of_view).push_back(k);
+    (field.contains(to_view * sampling.directions[k]) ? in_view : out_of_view).push_back(k);
 
   // In the field, the scene ray comes first: when it meets the target, the target alone is
   // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
   // something else needs the target-alone test.
+  // A ray stopped beyond where it leaves the target's box, or that misses the box, does not
+  // meet the target either.
+  auto exitOf = [&](std::uint32_t k) {
+    const auto inside = clipToBox(eye, sampling.directions[k], std::numeric_limits<double>::infinity(), box);
+    return inside ? inside->second : -1.0;
+  };
   std::vector<const EntityId*> hits;
-  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits);
+  std::vector<float> distances;
+  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits, &distances);
   std::vector<std::uint32_t> blocked;
   std::vector<const EntityId*> blockers;
   for (std::size_t i = 0; i < in_view.size(); ++i) {
@@ -233,10 +291,12 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
       entry.samples.push_back(in_view[i]);
       entry.weights.push_back(sampling.weights[in_view[i]]);
       entry.seen_by.push_back(0);
-    } else {
-      blocked.push_back(in_view[i]);
-      blockers.push_back(hits[i]);
+      continue;
     }
+    const double exit = exitOf(in_view[i]);
+    if (exit < 0 || distances[i] > exit + 1e-4 * (1.0 + exit)) continue;
+    blocked.push_back(in_view[i]);
+    blockers.push_back(hits[i]);
   }
   std::vector<char> alone;
   rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
@@ -246,6 +306,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
     entry.weights.push_back(sampling.weights[blocked[i]]);
     entry.seen_by.push_back(entry.occluderIndex(*blockers[i]));
   }
+  std::erase_if(out_of_view, [&](std::uint32_t k) { return exitOf(k) < 0; });
   rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
   for (std::size_t i = 0; i < out_of_view.size(); ++i) {
     if (!alone[i]) continue;
@@ -283,32 +344,6 @@ Geometry::Tally Geometry::tallyOf(const ViewCache& entry, bool& uniform) {
   return tally;
 }
 
-namespace {
-// The stretch [t0, t1] of the segment o + t d, 0 <= t <= @p length, inside @p box (slab
-// test), or nullopt when the segment misses it.
-std::optional<std::pair<double, double>> clipToBox(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box) {
-  double t0 = 0, t1 = length;
-  for (int a = 0; a < 3; ++a) {
-    if (std::abs(d[a]) < 1e-15) {
-      if (o[a] < box.min[a] || o[a] > box.max[a]) return std::nullopt;
-      continue;
-    }
-    double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
-    if (near > far) std::swap(near, far);
-    t0 = std::max(t0, near), t1 = std::min(t1, far);
-    if (t0 > t1) return std::nullopt;
-  }
-  return std::pair{t0, t1};
-}
-
-// Whether @p box may lie on a line of sight from @p from to any point of @p target: every
-// such line lies in the capsule of the target's bounding radius around the segment to its
-// centre (a conservative test).
-bool mayCross(const Vec3& from, const sdk::Aabb& target, const sdk::Aabb& box) {
-  return segmentDistance(box.center(), from, target.center()) <=
-         0.5 * target.size().norm() + 0.5 * box.size().norm() + 1e-6;
-}
-}  // namespace
 
 sdk::Visibility Geometry::pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from,
                                               const EntityId& target, const sdk::Aabb& box, double threshold) const {
@@ -436,12 +471,13 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   if (naive_) {
     // The baseline: every sample, two rays each (the target alone, then the scene), one at a time.
     const Sampling sampling = samplingDirections(eye, box, samples_per_axis_);
+    const FieldTest field(from.field);
     for (std::size_t k = 0; k < sampling.directions.size(); ++k) {
       const Vec3& d = sampling.directions[k];
       if (!rays_.hitsAlone(target, eye, d)) continue;  // not part of P(O)
       ++tally.samples;
       tally.total += sampling.weights[k];
-      if (!inField(to_view * d, from.field)) continue;
+      if (!field.contains(to_view * d)) continue;
       tally.in_field += sampling.weights[k];
       const auto hit = rays_.cast(eye, d, viewer, from.ignored_parts);
       if (!hit || *hit->entity == target) tally.visible += sampling.weights[k];
@@ -478,12 +514,12 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   const int coarse = std::max(4, samples_per_axis_ / 2);
   if (coarse < samples_per_axis_) {
     entry.samples_per_axis = coarse;
-    traceSamples(viewer, from, target, samplingDirections(eye, box, coarse), entry);
+    traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse), entry);
     tally = tallyOf(entry, uniform);
     if (uniform && tally.samples >= 8) return tally.result(threshold);
   }
   entry.samples_per_axis = samples_per_axis_;
-  traceSamples(viewer, from, target, samplingDirections(eye, box, samples_per_axis_), entry);
+  traceSamples(viewer, from, target, box, samplingDirections(eye, box, samples_per_axis_), entry);
   tally = tallyOf(entry, uniform);
   return tally.result(threshold);
 }

@@ -99,7 +99,7 @@ class Geometry final : public sdk::GeometryQueries {
     int outside_samples = 0;
     std::uint16_t occluderIndex(const EntityId& id);
   };
-  void traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+  void traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
                     const Sampling& sampling, ViewCache& entry) const;
   static Tally tallyOf(const ViewCache& entry, bool& uniform);
   // Brings @p entry up to date by recasting the rays motions may have changed; false when

@@ -351,12 +351,13 @@ std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& dire
 
 void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
                          const EntityId& viewer, const std::vector<std::string>& ignored,
-                         std::vector<const EntityId*>& hits) const {
+                         std::vector<const EntityId*>& hits, std::vector<float>* distances) const {
   const std::vector<unsigned> skipped = ignoredIds(viewer, ignored);
   SkipContext context;
   initContext(context, skipped);
   context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // one origin, neighbouring directions
   hits.assign(which.size(), nullptr);
+  if (distances) distances->assign(which.size(), std::numeric_limits<float>::infinity());
   alignas(64) RTCRayHit16 packet;
   alignas(64) int valid[16];
   for (std::size_t first = 0; first < which.size(); first += 16) {
@@ -373,6 +374,7 @@ void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions
       const unsigned id = packet.hit.instID[0][k];
       if (packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID || id >= by_geom_id_.size() || !by_geom_id_[id]) continue;
       hits[first + static_cast<std::size_t>(k)] = &by_geom_id_[id]->entity;
+      if (distances) (*distances)[first + static_cast<std::size_t>(k)] = packet.ray.tfar[k];
     }
   }
 }

@@ -41,10 +41,11 @@ class RayScene {
 
   // The batch forms of cast() and hitsAlone(): rays from one origin along directions[i] for
   // each i in @p which, traced 16 at a time. cast: hits[k] is the entity the k-th ray meets
-  // first (nullptr for none). hitsAlone: alone[k] is whether the k-th ray meets @p entity.
+  // first (nullptr for none), and distances[k], when asked for, how far along the ray.
+  // hitsAlone: alone[k] is whether the k-th ray meets @p entity.
   void castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
                  const EntityId& viewer, const std::vector<std::string>& ignored,
-                 std::vector<const EntityId*>& hits) const;
+                 std::vector<const EntityId*>& hits, std::vector<float>* distances = nullptr) const;
   void hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
                       const std::vector<std::uint32_t>& which, std::vector<char>& alone) const;
 

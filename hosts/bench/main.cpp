@@ -109,30 +109,45 @@ std::unique_ptr<vantage::Engine> makeEngine(const BuiltScene& s, const vantage::
   return e;
 }
 
-// Runs @p updates updates of @p trace; the baseline is timed (and its facts compared) every
-// @p naive_every updates. Returns false when the baseline's facts differ from the engine's.
+// Runs @p updates updates of @p trace twice over, from the same seed: first the engine alone,
+// as deployed, keeping its facts at every @p naive_every-th update; then the same updates
+// again with the naive baseline timed (and its facts compared) at those updates. The two
+// passes are apart so that the baseline's million rays a run do not evict the engine's
+// caches between its updates. Returns false when the baseline's facts differ.
 bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, int updates, int naive_every,
               const vantage::EngineOptions& options, unsigned seed, TraceResult& out, double& first_full_ms) {
-  auto engine = makeEngine(s, options, withoutReachability());
-  const auto t0 = Clock::now();
-  engine->step(0.0);
-  first_full_ms = msSince(t0);
-  Mover mover(s, seed);
   out.scene = scene_name;
   out.trace = trace;
+  std::map<int, std::set<std::string>> stated;  // by update
+  {
+    auto engine = makeEngine(s, options, withoutReachability());
+    const auto t0 = Clock::now();
+    engine->step(0.0);
+    first_full_ms = msSince(t0);
+    Mover mover(s, seed);
+    for (int u = 1; u <= updates; ++u) {
+      mover.apply(trace, *engine);
+      const auto rays0 = engine->raysCast();
+      const auto a = Clock::now();
+      engine->step(0.1 * u);
+      out.incremental.samples.push_back(msSince(a));
+      out.rays.samples.push_back(static_cast<double>(engine->raysCast() - rays0));
+      for (const auto& [name, n] : engine->lastStepEvaluations()) out.evaluations[name] += n;
+      if (u % naive_every == 0) stated[u] = keys(engine->statedFacts());
+    }
+  }
+  auto engine = makeEngine(s, options, withoutReachability());
+  engine->step(0.0);
+  Mover mover(s, seed);
   for (int u = 1; u <= updates; ++u) {
     mover.apply(trace, *engine);
-    const auto rays0 = engine->raysCast();
-    const auto a = Clock::now();
     engine->step(0.1 * u);
-    out.incremental.samples.push_back(msSince(a));
-    out.rays.samples.push_back(static_cast<double>(engine->raysCast() - rays0));
-    for (const auto& [name, n] : engine->lastStepEvaluations()) out.evaluations[name] += n;
     if (u % naive_every != 0) continue;
     const auto b = Clock::now();
     const auto naive = engine->recomputeAll();
     out.naive.samples.push_back(msSince(b));
-    const auto want = keys(naive), got = keys(engine->statedFacts());
+    const auto want = keys(naive);
+    const auto& got = stated[u];
     if (want != got) {
       std::cerr << "vantage-bench: " << scene_name << ", " << traceName(trace) << ", update " << u
                 << ": the engine's facts differ from the naive baseline's:\n";
