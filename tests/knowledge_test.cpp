@@ -206,3 +206,69 @@ TEST_CASE("models kept up to date change by change equal models closed from scra
     }
   }
 }
+
+TEST_CASE("delete and re-derive: after every change the models equal a fresh closure, recursive rules too", "[kb]") {
+  // Transitive isIn derives facts of a predicate that is also stated, over cycles; a cascade
+  // (contains -> holds) and a join (focusesOn) ride on top. After every step each model must
+  // equal one closure of the statements so far, every inferred fact's premises must hold in
+  // it, and a fact that held on must keep its since time.
+  std::vector<Rule> rules = builtinRules();
+  rules.push_back(parseRule("isIn_transitive", "?a isIn ?b, ?b isIn ?c -> ?a isIn ?c"));
+  rules.push_back(parseRule("holds", "?b contains ?a -> ?b holds ?a"));
+  rules.push_back(parseRule("nearby", "?a isNextTo ?b, ?b isNextTo ?c -> ?a isNear ?c"));
+  KnowledgeBase kb(rules);
+  std::mt19937 rng(11);
+  const std::vector<std::string> things{"CUP", "BOOK", "BOX", "CRATE", "SHELF"};
+  const std::vector<std::string> predicates{"isIn", "isIn", "isNextTo", "looksAt", "pointsAt", "contains"};
+  const std::vector<std::string> models{"", "ACHILE", "JIDO"};
+  std::map<std::string, std::set<std::array<std::string, 3>>> stated;
+  std::map<std::string, std::map<std::string, double>> since;  // by model: fact -> since, as last seen
+  auto pick = [&](const auto& v) { return v[std::uniform_int_distribution<std::size_t>(0, v.size() - 1)(rng)]; };
+  auto text = [](const FactRecord& f) { return f.subject + " " + f.predicate + " " + f.object; };
+  for (int step = 1; step <= 250; ++step) {
+    std::vector<BaseChange> changes;
+    std::set<std::tuple<std::string, std::string, std::string, std::string>> seen;
+    for (int k = 0; k < 4; ++k) {
+      const std::string p = pick(predicates), model = pick(models);
+      const std::string s = p == "looksAt" || p == "pointsAt" ? pick(kAgents) : pick(things);
+      const std::string o = pick(things);
+      if (s == o || !seen.insert({model, s, p, o}).second) continue;
+      const std::array<std::string, 3> t{s, p, o};
+      const bool drop = stated[model].count(t) != 0;
+      changes.push_back(drop ? del(s, p, o, model) : add(s, p, o, model));
+      if (drop) stated[model].erase(t);
+      else stated[model].insert(t);
+    }
+    kb.apply(changes, kAgents, step);
+    KnowledgeBase fresh(rules);
+    std::vector<BaseChange> all;
+    for (const auto& [model, facts] : stated)
+      for (const auto& t : facts) all.push_back(add(t[0], t[1], t[2], model));
+    fresh.apply(all, kAgents, 0);
+    for (const auto& agent : kAgents) {
+      INFO("step " << step << ", model " << agent);
+      std::set<std::string> want, got, holding;
+      for (const auto& f : fresh.facts(agent)) want.insert(text(f) + (f.inferred ? " (inferred)" : ""));
+      const auto facts = kb.facts(agent);
+      for (const auto& f : facts) {
+        got.insert(text(f) + (f.inferred ? " (inferred)" : ""));
+        holding.insert(text(f));
+      }
+      REQUIRE(got == want);
+      std::map<std::string, double> now;
+      for (const auto& f : facts) {
+        INFO(text(f));
+        if (f.inferred) {
+          CHECK_FALSE(f.premises.empty());
+          for (const auto& premise : f.premises) CHECK(holding.count(premise) == 1);
+        }
+        if (auto before = since[agent].find(text(f) + (f.inferred ? "+" : "")); before != since[agent].end())
+          CHECK(f.since == before->second);
+        else
+          CHECK(f.since == step);
+        now[text(f) + (f.inferred ? "+" : "")] = f.since;
+      }
+      since[agent] = std::move(now);
+    }
+  }
+}

@@ -151,45 +151,77 @@ bool outsideField(const sdk::Aabb& box, const Pose& view, const sdk::ViewField& 
 }
 }  // namespace
 
-Geometry::Sampling Geometry::samplingDirections(const Vec3& eye, const sdk::Aabb& box, int n) {
-  // The sampling window: a virtual camera aimed at the target's centre whose image plane
-  // just covers the target's box, so that the target gets ~N^2 rays at any size and distance.
-  Sampling out;
-  Vec3 forward = box.center() - eye;
-  const double distance = forward.norm();
-  out.window = distance > 1e-9;
-  Vec3 u, w;
-  double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
-  if (out.window) {
-    forward /= distance;
-    u = forward.unitOrthogonal();
-    w = forward.cross(u);
-    x0 = y0 = std::numeric_limits<double>::infinity();
-    x1 = y1 = -std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 8 && out.window; ++i) {
-      const Vec3 corner(i & 1 ? box.max.x() : box.min.x(), i & 2 ? box.max.y() : box.min.y(),
-                        i & 4 ? box.max.z() : box.min.z());
-      const Vec3 d = corner - eye;
-      const double z = d.dot(forward);
-      if (z < 1e-3 * distance) out.window = false;  // the eye is at or inside the box's extent
-      x0 = std::min(x0, d.dot(u) / z), x1 = std::max(x1, d.dot(u) / z);
-      y0 = std::min(y0, d.dot(w) / z), y1 = std::max(y1, d.dot(w) / z);
-    }
+Geometry::Window Geometry::windowOf(const Vec3& eye, const sdk::Aabb& box, int n) {
+  // A virtual camera aimed at the target's centre whose image plane just covers the target's
+  // box, so that the target gets ~N^2 rays at any size and distance.
+  Window out;
+  out.n = n;
+  out.forward = box.center() - eye;
+  const double distance = out.forward.norm();
+  out.valid = distance > 1e-9;
+  if (!out.valid) return out;
+  out.forward /= distance;
+  out.u = out.forward.unitOrthogonal();
+  out.w = out.forward.cross(out.u);
+  out.x0 = out.y0 = std::numeric_limits<double>::infinity();
+  out.x1 = out.y1 = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 8 && out.valid; ++i) {
+    const Vec3 corner(i & 1 ? box.max.x() : box.min.x(), i & 2 ? box.max.y() : box.min.y(),
+                      i & 4 ? box.max.z() : box.min.z());
+    const Vec3 d = corner - eye;
+    const double z = d.dot(out.forward);
+    if (z < 1e-3 * distance) out.valid = false;  // the eye is at or inside the box's extent
+    out.x0 = std::min(out.x0, d.dot(out.u) / z), out.x1 = std::max(out.x1, d.dot(out.u) / z);
+    out.y0 = std::min(out.y0, d.dot(out.w) / z), out.y1 = std::max(out.y1, d.dot(out.w) / z);
   }
+  return out;
+}
+
+Vec3 Geometry::Window::direction(int i, int j, double& weight) const {
+  // One ray per cell at a fixed pseudo-random place in it (stratified sampling): edges that
+  // line up with the grid no longer cost a whole row of cells.
+  const auto h = static_cast<std::uint32_t>(i * 73856093u ^ j * 19349663u) * 2654435761u;
+  const double jx = ((h >> 8) & 0xFFFF) / 65536.0, jy = ((h >> 24) | ((h & 0xFF) << 8)) / 65536.0;
+  const double x = x0 + (x1 - x0) * (i + jx) / n, y = y0 + (y1 - y0) * (j + jy) / n;
+  const Vec3 d = forward + x * u + y * w;
+  const double norm = d.norm();
+  weight = 1.0 / (norm * norm * norm);  // solid angle of a plane cell
+  return d / norm;
+}
+
+std::optional<std::array<int, 4>> Geometry::Window::cellsCovering(const Vec3& eye, const sdk::Aabb& box) const {
+  // A ray meets the box in front of the eye only through the box's projection on the image
+  // plane, inside the bounds of its projected corners: the cells over those bounds, with a
+  // cell of margin.
+  if (!valid) return std::nullopt;
+  double bx0 = std::numeric_limits<double>::infinity(), bx1 = -bx0, by0 = bx0, by1 = -bx0;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 corner(c & 1 ? box.max.x() : box.min.x(), c & 2 ? box.max.y() : box.min.y(),
+                      c & 4 ? box.max.z() : box.min.z());
+    const Vec3 d = corner - eye;
+    const double z = d.dot(forward);
+    if (z <= 1e-9) return std::nullopt;  // reaches behind the image plane: any cell
+    bx0 = std::min(bx0, d.dot(u) / z), bx1 = std::max(bx1, d.dot(u) / z);
+    by0 = std::min(by0, d.dot(w) / z), by1 = std::max(by1, d.dot(w) / z);
+  }
+  auto cell = [&](double v, double lo, double hi) {
+    return static_cast<int>(std::floor(std::clamp((v - lo) / (hi - lo), -1.0, 2.0) * n));
+  };
+  return std::array<int, 4>{cell(bx0, x0, x1) - 1, cell(bx1, x0, x1) + 1, cell(by0, y0, y1) - 1, cell(by1, y0, y1) + 1};
+}
+
+Geometry::Sampling Geometry::samplingDirections(const Vec3& eye, const sdk::Aabb& box, int n) {
+  Sampling out;
+  const Window window = windowOf(eye, box, n);
+  out.window = window.valid;
   if (out.window) {
     out.directions.reserve(static_cast<std::size_t>(n * n));
     out.weights.reserve(static_cast<std::size_t>(n * n));
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) {
-        // One ray per cell at a fixed pseudo-random place in it (stratified sampling): edges
-        // that line up with the grid no longer cost a whole row of cells.
-        const auto h = static_cast<std::uint32_t>(i * 73856093u ^ j * 19349663u) * 2654435761u;
-        const double jx = ((h >> 8) & 0xFFFF) / 65536.0, jy = ((h >> 24) | ((h & 0xFF) << 8)) / 65536.0;
-        const double x = x0 + (x1 - x0) * (i + jx) / n, y = y0 + (y1 - y0) * (j + jy) / n;
-        const Vec3 d = forward + x * u + y * w;
-        const double norm = d.norm();
-        out.directions.push_back(d / norm);
-        out.weights.push_back(1.0 / (norm * norm * norm));  // solid angle of a plane cell
+        double weight = 0;
+        out.directions.push_back(window.direction(i, j, weight));
+        out.weights.push_back(weight);
       }
   } else {
     // Too close for a window: directions spread evenly over the whole sphere.
@@ -327,23 +359,24 @@ Geometry::Tally Geometry::tallyOf(const ViewCache& entry, bool& uniform) {
   tally.samples = static_cast<int>(entry.samples.size()) + entry.outside_samples;
   tally.total = entry.outside_weight;
   bool seen = false;
-  std::set<std::uint16_t> hidden;
+  std::vector<double> hidden(entry.occluders.size() + 1, 0.0);  // by occluder index
   for (std::size_t i = 0; i < entry.samples.size(); ++i) {
     const double w = entry.weights[i];
     tally.total += w, tally.in_field += w;
-    if (entry.seen_by[i] == 0) {
-      tally.visible += w;
-      seen = true;
-    } else {
-      tally.hidden_by[entry.occluders[entry.seen_by[i] - 1u]] += w;
-      hidden.insert(entry.seen_by[i]);
-    }
+    hidden[entry.seen_by[i]] += w;
+    seen = seen || entry.seen_by[i] == 0;
   }
-  const int kinds = seen + !hidden.empty() + (entry.outside_samples > 0);
-  uniform = kinds == 1 && hidden.size() <= 1;
+  tally.visible = hidden[0];
+  std::size_t occluders = 0;
+  for (std::size_t k = 1; k < hidden.size(); ++k)
+    if (hidden[k] > 0) {
+      tally.hidden_by[entry.occluders[k - 1]] += hidden[k];
+      ++occluders;
+    }
+  const int kinds = seen + (occluders > 0) + (entry.outside_samples > 0);
+  uniform = kinds == 1 && occluders <= 1;
   return tally;
 }
-
 
 sdk::Visibility Geometry::pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from,
                                               const EntityId& target, const sdk::Aabb& box, double threshold) const {
@@ -421,29 +454,48 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
     return k != 0 && std::find(moved.begin(), moved.end(), k) != moved.end();
   });
   if (boxes.empty() && !blocked_by_mover) return true;
-  const Sampling sampling = samplingDirections(eye, box, entry.samples_per_axis);
-  std::vector<std::uint32_t> again, slots;
+  const int n = entry.samples_per_axis;
+  const Window window = windowOf(eye, box, n);
+  Sampling sphere;  // only when too close for a window
+  if (!window.valid) sphere = samplingDirections(eye, box, n);
+  std::vector<std::array<int, 4>> cells;  // per mover box, the window cells it may cover
+  bool any_cell = !window.valid;
+  for (const auto* b : boxes) {
+    const auto c = window.cellsCovering(eye, *b);
+    any_cell = any_cell || !c;
+    cells.push_back(c.value_or(std::array<int, 4>{0, n, 0, n}));
+  }
+  std::vector<Vec3> again;
+  std::vector<std::uint32_t> slots;
   for (std::size_t i = 0; i < entry.samples.size(); ++i) {
-    const Vec3& d = sampling.directions[entry.samples[i]];
+    const std::uint32_t k = entry.samples[i];
+    const int ci = static_cast<int>(k) / n, cj = static_cast<int>(k) % n;
     bool recast = std::find(moved.begin(), moved.end(), entry.seen_by[i]) != moved.end();
+    const bool maybe = any_cell || std::any_of(cells.begin(), cells.end(), [&](const std::array<int, 4>& c) {
+      return ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3];
+    });
+    if (!recast && !maybe) continue;
+    double weight = 0;
+    const Vec3 d = window.valid ? window.direction(ci, cj, weight) : sphere.directions[k];
     if (!recast) {
       // Up to where the ray leaves the target's box: the target is met before that.
       const auto inside = clipToBox(eye, d, std::numeric_limits<double>::infinity(), box);
       const double length = inside ? inside->second : -1.0;
-      for (const auto* b : boxes)
-        if (length >= 0 && clipToBox(eye, d, length, *b)) {
-          recast = true;
-          break;
-        }
+      for (std::size_t b = 0; b < boxes.size() && length >= 0 && !recast; ++b) {
+        const auto& c = cells[b];
+        if ((ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3]) && clipToBox(eye, d, length, *boxes[b])) recast = true;
+      }
     }
     if (recast) {
-      again.push_back(entry.samples[i]);
+      again.push_back(d);
       slots.push_back(static_cast<std::uint32_t>(i));
     }
   }
   if (again.empty()) return true;
+  std::vector<std::uint32_t> all(again.size());
+  for (std::uint32_t k = 0; k < all.size(); ++k) all[k] = k;
   std::vector<const EntityId*> hits;
-  rays_.castBatch(eye, sampling.directions, again, viewer, from.ignored_parts, hits);
+  rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits);
   for (std::size_t j = 0; j < again.size(); ++j)
     entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target ? 0 : entry.occluderIndex(*hits[j]);
   return true;

@@ -84,6 +84,18 @@ class Geometry final : public sdk::GeometryQueries {
 
  private:
   struct Tally;
+  // The image plane of a sampling window (see samplingDirections): cell (i, j) of n x n.
+  struct Window {
+    bool valid = false;  // false when the eye is inside the box's extent
+    int n = 0;
+    Vec3 forward = Vec3::UnitX(), u = Vec3::UnitY(), w = Vec3::UnitZ();
+    double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+    // The unit direction of cell (i, j)'s sample, and its solid-angle weight.
+    Vec3 direction(int i, int j, double& weight) const;
+    // The cells {i0, i1, j0, j1} whose rays may meet @p box; nullopt for any.
+    std::optional<std::array<int, 4>> cellsCovering(const Vec3& eye, const sdk::Aabb& box) const;
+  };
+  static Window windowOf(const Vec3& eye, const sdk::Aabb& box, int n);
   // What one view of one target showed at its last evaluation: for each sample of the
   // target's projection inside the field, its weight and what it met first.
   struct ViewCache {

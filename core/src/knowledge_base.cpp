@@ -238,6 +238,7 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
                                              const std::vector<std::string>& agents, double time) {
   std::set<std::string> touched;
   std::vector<Direct> direct;
+  Changed changed;
   for (const auto& c : changes) {
     const Triple t{c.fact.subject, c.fact.predicate, c.fact.object};
     auto& store = base_[c.fact.model];
@@ -251,15 +252,20 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
     // A fact no rule reads or derives can neither support a derivation nor be one: it goes
     // straight into the models, and so does a new measurement of a fact that still holds.
     // Any other change re-closes its model.
-    if (c.op == BaseChange::Op::Update || inert(c.fact.predicate)) direct.push_back({c.fact.model, t});
-    else touched.insert(c.fact.model);
+    if (c.op == BaseChange::Op::Update || inert(c.fact.predicate)) {
+      direct.push_back({c.fact.model, t});
+    } else {
+      touched.insert(c.fact.model);
+      changed[c.fact.model].insert(t);
+    }
   }
-  return recompute(touched, agents, time, direct, false);
+  return recompute(touched, agents, time, direct, false, &changed);
 }
 
 std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& touched,
                                                  const std::vector<std::string>& agents, double time,
-                                                 const std::vector<Direct>& direct, bool resync_inert) {
+                                                 const std::vector<Direct>& direct, bool resync_inert,
+                                                 const Changed* changed) {
   const std::set<std::string> wanted(agents.begin(), agents.end());
   std::vector<FactChange> removes, adds;
   // Models of agents that are gone: everything in them goes.
@@ -270,6 +276,7 @@ std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& to
     }
     for (const auto& [t, r] : it->second) removes.push_back({FactChange::Op::Remove, r, time});
     base_.erase(it->first);
+    rule_facts_.erase(it->first);
     it = visible_.erase(it);
   }
   for (const auto& model : wanted) {
@@ -278,6 +285,15 @@ std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& to
       applyDirect(model, direct, time, removes, adds);
       continue;
     }
+    if (!is_new && !resync_inert && changed) {
+      std::set<Triple> mine;
+      for (const std::string& store : {std::string(), model})
+        if (auto c = changed->find(store); c != changed->end()) mine.insert(c->second.begin(), c->second.end());
+      maintain(model, mine, time, removes, adds);
+      applyDirect(model, direct, time, removes, adds);
+      continue;
+    }
+    rule_facts_.erase(model);  // rebuilt from the new closure when next needed
     Visible& old = visible_[model];
     Visible now = closure(model, old, time);
     for (auto it = old.begin(); it != old.end();) {
@@ -307,6 +323,166 @@ std::vector<FactChange> KnowledgeBase::recompute(const std::set<std::string>& to
   removes.insert(removes.end(), std::make_move_iterator(adds.begin()), std::make_move_iterator(adds.end()));
   record(removes);
   return removes;
+}
+
+KnowledgeBase::RuleFacts& KnowledgeBase::ruleFactsOf(const std::string& model) {
+  auto [it, fresh] = rule_facts_.try_emplace(model);
+  if (fresh)
+    for (const auto& [t, r] : visible_[model])
+      if (!inert(t[1])) it->second[t[1]].insert(t);
+  return it->second;
+}
+
+const KnowledgeBase::Base* KnowledgeBase::baseOf(const std::string& model, const Triple& t) const {
+  for (const std::string& store : {model, std::string()})
+    if (auto s = base_.find(store); s != base_.end())
+      if (auto b = s->second.find(t); b != s->second.end()) return &b->second;
+  return nullptr;
+}
+
+bool KnowledgeBase::derivations(const Rule& rule, const std::string& model, int fixed, const Triple& seed,
+                                const RuleFacts& facts,
+                                const std::function<bool(const Triple&, const std::vector<std::string>&)>& found) const {
+  Bindings binding{{kSelf, model}};
+  std::vector<std::string> bound_here;
+  std::vector<std::string> premises(rule.body.size());
+  auto text = [](const Triple& t) { return t[0] + " " + t[1] + " " + t[2]; };
+  if (fixed >= 0) {
+    if (!unify(rule.body[static_cast<std::size_t>(fixed)], seed, binding, bound_here)) return true;
+    premises[static_cast<std::size_t>(fixed)] = text(seed);
+  } else if (fixed == -1 && !unify(rule.head, seed, binding, bound_here)) {
+    return true;
+  }
+  bool go_on = true;
+  std::function<void(std::size_t)> match = [&](std::size_t i) {
+    if (!go_on) return;
+    if (i == rule.body.size()) {
+      Triple head;
+      for (int k = 0; k < 3; ++k) head[k] = isVariable(rule.head[k]) ? binding.at(rule.head[k]) : rule.head[k];
+      go_on = found(head, premises);
+      return;
+    }
+    if (static_cast<int>(i) == fixed) return match(i + 1);
+    const auto& pattern = rule.body[i];
+    auto scan = [&](const std::set<Triple>& candidates) {
+      for (const Triple& t : candidates) {
+        if (!go_on) return;
+        std::vector<std::string> bound;
+        if (unify(pattern, t, binding, bound)) {
+          premises[i] = text(t);
+          match(i + 1);
+        }
+        for (const auto& v : bound) binding.erase(v);
+      }
+    };
+    forCandidates(facts, pattern[1], binding, scan);
+  };
+  match(0);
+  return go_on;
+}
+
+void KnowledgeBase::maintain(const std::string& model, const std::set<Triple>& changed, double time,
+                             std::vector<FactChange>& removes, std::vector<FactChange>& adds) {
+  Visible& visible = visible_[model];
+  RuleFacts& facts = ruleFactsOf(model);
+  auto has = [&](const Triple& t) {
+    auto p = facts.find(t[1]);
+    return p != facts.end() && p->second.count(t) != 0;
+  };
+  // The base facts that went, came, or are stated anew (model or shared store).
+  std::vector<Triple> gone, came;
+  for (const auto& t : changed) {
+    auto v = visible.find(t);
+    const bool was_base = v != visible.end() && !v->second.inferred;
+    const Base* base = baseOf(model, t);
+    if (was_base && !base) gone.push_back(t);
+    else if (base && !was_base) came.push_back(t);
+    else if (base) v->second.source = base->relation, v->second.measurement = base->measurement;
+  }
+
+  // Every derived fact with a derivation through one that went may go: over-delete them...
+  std::set<Triple> doomed(gone.begin(), gone.end());
+  for (std::vector<Triple> frontier = gone; !frontier.empty();) {
+    std::vector<Triple> next;
+    for (const auto& f : frontier)
+      for (const auto& rule : rules_)
+        for (std::size_t i = 0; i < rule.body.size(); ++i)
+          derivations(rule, model, static_cast<int>(i), f, facts, [&](const Triple& head, const std::vector<std::string>&) {
+            auto v = visible.find(head);
+            if (v != visible.end() && v->second.inferred && doomed.insert(head).second) next.push_back(head);
+            return true;
+          });
+    frontier = std::move(next);
+  }
+  for (const auto& t : doomed) facts[t[1]].erase(t);
+  // ...then put back those another derivation from what remains still gives.
+  std::map<Triple, Derivation> derived;
+  std::vector<Triple> frontier;
+  for (const auto& t : doomed) {
+    if (baseOf(model, t)) continue;  // stated again: among the new facts
+    for (const auto& rule : rules_) {
+      const bool searching = derivations(rule, model, -1, t, facts, [&](const Triple& head, const std::vector<std::string>& premises) {
+        if (head != t) return true;
+        derived[t] = {rule.name, premises};
+        return false;
+      });
+      if (!searching) {
+        facts[t[1]].insert(t);
+        frontier.push_back(t);
+        break;
+      }
+    }
+  }
+  // New facts, and what they derive (semi-naive: each round joins only the last round's).
+  for (const auto& t : came)
+    if (facts[t[1]].insert(t).second) frontier.push_back(t);
+  while (!frontier.empty()) {
+    std::vector<std::pair<Triple, Derivation>> heads;
+    for (const auto& f : frontier)
+      for (const auto& rule : rules_)
+        for (std::size_t i = 0; i < rule.body.size(); ++i)
+          derivations(rule, model, static_cast<int>(i), f, facts, [&](const Triple& head, const std::vector<std::string>& premises) {
+            if (!has(head)) heads.push_back({head, {rule.name, premises}});
+            return true;
+          });
+    frontier.clear();
+    for (auto& [head, how] : heads)
+      if (facts[head[1]].insert(head).second) {
+        derived.emplace(head, std::move(how));
+        frontier.push_back(head);
+      }
+  }
+
+  // The model's records follow: what went is removed, what came added, and a fact that
+  // still holds keeps its since time while it is stated, or derived, as before.
+  std::set<Triple> affected(doomed.begin(), doomed.end());
+  affected.insert(came.begin(), came.end());
+  for (const auto& [t, how] : derived) affected.insert(t);
+  for (const auto& t : affected) {
+    auto v = visible.find(t);
+    if (!has(t)) {
+      if (v != visible.end()) {
+        removes.push_back({FactChange::Op::Remove, v->second, time});
+        visible.erase(v);
+      }
+      continue;
+    }
+    FactRecord r{model, t[0], t[1], t[2], false, {}, {}, {}, time};
+    if (const Base* base = baseOf(model, t)) {
+      r.source = base->relation, r.measurement = base->measurement, r.since = base->since;
+    } else {
+      auto how = derived.find(t);
+      if (how == derived.end()) continue;  // derived as before, by a derivation that stays
+      r.inferred = true, r.source = how->second.rule, r.premises = how->second.premises;
+    }
+    if (v == visible.end()) {
+      adds.push_back({FactChange::Op::Add, r, time});
+      visible.emplace(t, std::move(r));
+    } else {
+      if (v->second.inferred == r.inferred) r.since = v->second.since;
+      v->second = std::move(r);
+    }
+  }
 }
 
 void KnowledgeBase::applyDirect(const std::string& model, const std::vector<Direct>& direct, double time,
@@ -385,6 +561,7 @@ std::vector<FactChange> KnowledgeBase::reconcile(const std::vector<BaseChange>& 
 void KnowledgeBase::restore(const std::vector<FactChange>& journal) {
   base_.clear();
   visible_.clear();
+  rule_facts_.clear();
   history_.clear();
   for (const auto& c : journal) {
     const Triple t{c.fact.subject, c.fact.predicate, c.fact.object};

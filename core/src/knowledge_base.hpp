@@ -1,6 +1,8 @@
 #pragma once
 // The embedded knowledge base: one model per agent, facts as deltas, forward-chained rules
-// with truth maintenance (a derived fact holds exactly while a derivation of it does).
+// with truth maintenance (a derived fact holds exactly while a derivation of it does). A
+// change is maintained incrementally (delete and re-derive); new models and reconciles are
+// closed from scratch.
 
 #include <functional>
 #include <map>
@@ -63,13 +65,37 @@ class KnowledgeBase {
 
   // A change of a fact no rule reads or derives, to apply without re-closing (model, triple).
   using Direct = std::pair<std::string, Triple>;
+  // A model's facts that rules read or derive, by predicate: what rule bodies are matched
+  // against while maintaining it.
+  using RuleFacts = std::map<std::string, std::set<Triple>>;
+  // Rule-read base facts that changed, by store ("" = every model).
+  using Changed = std::map<std::string, std::set<Triple>>;
+  // How a fact was derived: the rule and its premises.
+  struct Derivation {
+    std::string rule;
+    std::vector<std::string> premises;
+  };
 
   Visible closure(const std::string& model, const Visible& previous, double time) const;
   // Re-closes the touched models (and new ones) over the facts rules use, and applies the
   // direct changes to the others; with @p resync_inert, every model's other facts are made
   // those of the statements again.
   std::vector<FactChange> recompute(const std::set<std::string>& touched, const std::vector<std::string>& agents,
-                                    double time, const std::vector<Direct>& direct, bool resync_inert);
+                                    double time, const std::vector<Direct>& direct, bool resync_inert,
+                                    const Changed* changed = nullptr);
+  // Brings the closure of an existing model up to date with the rule-read base facts in
+  // @p changed: derivations that used a fact that went are deleted, those with another
+  // derivation re-derived, and new facts propagated (semi-naive).
+  void maintain(const std::string& model, const std::set<Triple>& changed, double time,
+                std::vector<FactChange>& removes, std::vector<FactChange>& adds);
+  RuleFacts& ruleFactsOf(const std::string& model);
+  // The base record of @p t in @p model (its own statement before the shared one), or null.
+  const Base* baseOf(const std::string& model, const Triple& t) const;
+  // Calls @p found(head, premises) for each way @p rule derives a head from @p facts with
+  // body pattern @p fixed matched to @p seed (all patterns from @p facts when @p fixed < 0,
+  // and the head given in @p seed when @p fixed is -1). @p found returns false to stop.
+  bool derivations(const Rule& rule, const std::string& model, int fixed, const Triple& seed, const RuleFacts& facts,
+                   const std::function<bool(const Triple&, const std::vector<std::string>&)>& found) const;
   void syncInert(const std::string& model, double time, std::vector<FactChange>& removes,
                  std::vector<FactChange>& adds);
   bool inertByRules(const std::string& predicate) const;
@@ -82,6 +108,7 @@ class KnowledgeBase {
   mutable std::map<std::string, bool> inert_;  // by predicate
   std::map<std::string, std::map<Triple, Base>> base_;  // "" = every agent's model
   std::map<std::string, Visible> visible_;
+  std::map<std::string, RuleFacts> rule_facts_;  // by model, built on first use
   std::map<std::string, std::map<Triple, std::vector<FactInterval>>> history_;
 };
 
