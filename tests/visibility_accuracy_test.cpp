@@ -73,6 +73,35 @@ TEST_CASE("the default sampling measures the visible ratio within 0.01 of a dens
   CHECK(sum / cases < 0.003);
 }
 
+TEST_CASE("the full grid reuses the coarse pass's rays and measures what every sample of it measures", "[visibility]") {
+  // A target half behind an occluder: the 20 x 20 pass disagrees, so the 40 x 40 grid is
+  // traced; the coarse samples are samples of that grid, so it costs fewer scene rays than
+  // the 1,600 of its cells, and its ratio is the one the naive trace of all 1,600 gives.
+  core::Scene scene;
+  core::Geometry geometry(scene);
+  scene.add(camera());
+  scene.add(object("T", sdk::BoxShape{Vec3(0.3, 0.3, 0.3)}, sdk::testing::poseAt({3, 0, 1.0})));
+  scene.add(object("OCC", sdk::BoxShape{Vec3(0.1, 0.4, 1.0)}, sdk::testing::poseAt({1.5, -0.2, 1.0})));
+  geometry.sync();
+  geometry.setSamplesPerAxis(40);
+  const auto eyes = *geometry.viewpoint("CAM", sdk::ViewKind::Eyes);
+  geometry.setFromScratch(true);
+  const std::uint64_t before = geometry.rays().raysCast();
+  const auto v = geometry.visibility("CAM", eyes, "T", 0.5);
+  const std::uint64_t cast = geometry.rays().raysCast() - before;
+  geometry.setNaive(true);
+  const auto want = geometry.visibility("CAM", eyes, "T", 0.5);
+  INFO("ratio " << v.ratio << " over " << v.samples << " samples, naive " << want.ratio << " over " << want.samples
+                << "; " << cast << " rays");
+  REQUIRE(want.ratio > 0.2);
+  REQUIRE(want.ratio < 0.8);
+  CHECK(v.samples == want.samples);  // the full grid's samples of the target
+  CHECK(std::abs(v.ratio - want.ratio) < 1e-9);
+  // 400 coarse rays, then at most the 1,200 cells the coarse pass left, plus target-alone tests
+  // for the rays the occluder stopped (the hidden share of the target), give or take a row.
+  CHECK(cast <= 400 + 1200 + static_cast<std::uint64_t>((1.0 - want.ratio) * want.samples) + 40);
+}
+
 TEST_CASE("a view kept from its last evaluation follows occluders that move, come and go", "[visibility]") {
   // Occluders wander across the line of sight, one or two at a time, and sometimes leave the
   // scene or come back; after each motion the kept view must say what a view traced from

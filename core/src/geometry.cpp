@@ -151,11 +151,12 @@ bool outsideField(const sdk::Aabb& box, const Pose& view, const sdk::ViewField& 
 }
 }  // namespace
 
-Geometry::Window Geometry::windowOf(const Vec3& eye, const sdk::Aabb& box, int n) {
+Geometry::Window Geometry::windowOf(const Vec3& eye, const sdk::Aabb& box, int n, int fine) {
   // A virtual camera aimed at the target's centre whose image plane just covers the target's
   // box, so that the target gets ~N^2 rays at any size and distance.
   Window out;
   out.n = n;
+  out.fine = fine;
   out.forward = box.center() - eye;
   const double distance = out.forward.norm();
   out.valid = distance > 1e-9;
@@ -177,12 +178,30 @@ Geometry::Window Geometry::windowOf(const Vec3& eye, const sdk::Aabb& box, int n
   return out;
 }
 
+std::pair<int, int> Geometry::Window::nestedChild(int i, int j) {
+  const auto h = static_cast<std::uint32_t>(i * 2246822519u ^ j * 3266489917u) * 668265263u;
+  return {(h >> 13) & 1, (h >> 17) & 1};
+}
+
+std::uint32_t Geometry::Window::fineIndex(std::uint32_t k) const {
+  const int i = static_cast<int>(k) / n, j = static_cast<int>(k) % n;
+  const auto [a, b] = nestedChild(i, j);
+  return static_cast<std::uint32_t>((2 * i + a) * fine + 2 * j + b);
+}
+
 Vec3 Geometry::Window::direction(int i, int j, double& weight) const {
   // One ray per cell at a fixed pseudo-random place in it (stratified sampling): edges that
-  // line up with the grid no longer cost a whole row of cells.
-  const auto h = static_cast<std::uint32_t>(i * 73856093u ^ j * 19349663u) * 2654435761u;
+  // line up with the grid no longer cost a whole row of cells. A grid nested in one twice as
+  // fine takes the sample of one of its cell's four children, so that the fine pass after it
+  // reuses its rays.
+  int gi = i, gj = j, gn = n;
+  if (fine == 2 * n) {
+    const auto [a, b] = nestedChild(i, j);
+    gi = 2 * i + a, gj = 2 * j + b, gn = fine;
+  }
+  const auto h = static_cast<std::uint32_t>(gi * 73856093u ^ gj * 19349663u) * 2654435761u;
   const double jx = ((h >> 8) & 0xFFFF) / 65536.0, jy = ((h >> 24) | ((h & 0xFF) << 8)) / 65536.0;
-  const double x = x0 + (x1 - x0) * (i + jx) / n, y = y0 + (y1 - y0) * (j + jy) / n;
+  const double x = x0 + (x1 - x0) * (gi + jx) / gn, y = y0 + (y1 - y0) * (gj + jy) / gn;
   const Vec3 d = forward + x * u + y * w;
   const double norm = d.norm();
   weight = 1.0 / (norm * norm * norm);  // solid angle of a plane cell
@@ -210,9 +229,9 @@ std::optional<std::array<int, 4>> Geometry::Window::cellsCovering(const Vec3& ey
   return std::array<int, 4>{cell(bx0, x0, x1) - 1, cell(bx1, x0, x1) + 1, cell(by0, y0, y1) - 1, cell(by1, y0, y1) + 1};
 }
 
-Geometry::Sampling Geometry::samplingDirections(const Vec3& eye, const sdk::Aabb& box, int n) {
+Geometry::Sampling Geometry::samplingDirections(const Vec3& eye, const sdk::Aabb& box, int n, int fine) {
   Sampling out;
-  const Window window = windowOf(eye, box, n);
+  const Window window = windowOf(eye, box, n, fine);
   out.window = window.valid;
   if (out.window) {
     out.directions.reserve(static_cast<std::size_t>(n * n));
@@ -289,7 +308,8 @@ bool mayCross(const Vec3& from, const sdk::Aabb& target, const sdk::Aabb& box) {
 }  // namespace
 
 void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
-                            const sdk::Aabb& box, const Sampling& sampling, ViewCache& entry) const {
+                            const sdk::Aabb& box, const Sampling& sampling, ViewCache& entry, const Known* known,
+                            std::vector<std::uint32_t>* outside) const {
   const Vec3 eye = from.pose.translation();
   const Eigen::Matrix3d to_view = from.pose.linear().transpose();
   entry.samples.clear();
@@ -300,8 +320,20 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   entry.outside_samples = 0;
   const FieldTest field(from.field);
   std::vector<std::uint32_t> in_view, out_of_view;
-  for (std::uint32_t k = 0; k < sampling.directions.size(); ++k)
-    (field.contains(to_view * sampling.directions[k]) ? in_view : out_of_view).push_back(k);
+  for (std::uint32_t k = 0; k < sampling.directions.size(); ++k) {
+    const int was = known ? known->result[k] : Known::kUnknown;
+    if (was == Known::kUnknown) {
+      (field.contains(to_view * sampling.directions[k]) ? in_view : out_of_view).push_back(k);
+    } else if (was == Known::kOutside) {
+      ++entry.outside_samples;
+      entry.outside_weight += sampling.weights[k];
+      if (outside) outside->push_back(k);
+    } else if (was >= 0) {
+      entry.samples.push_back(k);
+      entry.weights.push_back(sampling.weights[k]);
+      entry.seen_by.push_back(was == 0 ? 0 : entry.occluderIndex(known->occluders[static_cast<std::size_t>(was) - 1]));
+    }
+  }
 
   // In the field, the scene ray comes first: when it meets the target, the target alone is
   // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
@@ -344,6 +376,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
     if (!alone[i]) continue;
     ++entry.outside_samples;
     entry.outside_weight += sampling.weights[out_of_view[i]];
+    if (outside) outside->push_back(out_of_view[i]);
   }
 }
 
@@ -455,7 +488,7 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   });
   if (boxes.empty() && !blocked_by_mover) return true;
   const int n = entry.samples_per_axis;
-  const Window window = windowOf(eye, box, n);
+  const Window window = windowOf(eye, box, n, entry.full_axis);
   Sampling sphere;  // only when too close for a window
   if (!window.valid) sphere = samplingDirections(eye, box, n);
   std::vector<std::array<int, 4>> cells;  // per mover box, the window cells it may cover
@@ -564,14 +597,28 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   // entity, or all out of the field) its shares stand, as a finer grid could only find
   // details smaller than a coarse cell. Otherwise the full grid is traced.
   const int coarse = std::max(4, samples_per_axis_ / 2);
+  Known known;
   if (coarse < samples_per_axis_) {
     entry.samples_per_axis = coarse;
-    traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse), entry);
+    const Window window = windowOf(eye, box, coarse, samples_per_axis_);
+    std::vector<std::uint32_t> outside;
+    traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse, samples_per_axis_), entry, nullptr,
+                 &outside);
     tally = tallyOf(entry, uniform);
     if (uniform && tally.samples >= 8) return tally.result(threshold);
+    if (window.valid && 2 * coarse == samples_per_axis_) {
+      // The coarse samples are samples of the full grid too: what they met stands.
+      known.result.assign(static_cast<std::size_t>(samples_per_axis_ * samples_per_axis_), Known::kUnknown);
+      for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(coarse * coarse); ++k)
+        known.result[window.fineIndex(k)] = Known::kNotTarget;
+      for (std::size_t i = 0; i < entry.samples.size(); ++i) known.result[window.fineIndex(entry.samples[i])] = entry.seen_by[i];
+      for (const auto k : outside) known.result[window.fineIndex(k)] = Known::kOutside;
+      known.occluders = entry.occluders;
+    }
   }
   entry.samples_per_axis = samples_per_axis_;
-  traceSamples(viewer, from, target, box, samplingDirections(eye, box, samples_per_axis_), entry);
+  traceSamples(viewer, from, target, box, samplingDirections(eye, box, samples_per_axis_), entry,
+               known.result.empty() ? nullptr : &known);
   tally = tallyOf(entry, uniform);
   return tally.result(threshold);
 }
@@ -729,11 +776,13 @@ sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, dou
 }
 
 bool Geometry::mayLieBetween(const EntityId& a, const EntityId& b, const sdk::Aabb& box) const {
+  return mayLieBetween(scene_.entity(a), scene_.entity(b), box);
+}
+
+bool Geometry::mayLieBetween(const Entity& ea, const Entity& eb, const sdk::Aabb& box) {
   const Vec3 centre = box.center();
   const double radius = 0.5 * box.size().norm();
   auto near = [&](const Vec3& from, const sdk::Aabb& target) { return mayCross(from, target, box); };
-  const Entity& ea = scene_.entity(a);
-  const Entity& eb = scene_.entity(b);
   auto viewsOf = [](const Entity& e) {
     std::vector<Vec3> origins{e.body->eyes.pose.translation()};
     if (e.body->pointing) origins.push_back(e.body->pointing->pose.translation());

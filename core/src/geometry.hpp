@@ -51,6 +51,7 @@ class Geometry final : public sdk::GeometryQueries {
   // Whether something with world box @p box may hide part of one argument from the other
   // (a conservative test: false means it cannot).
   bool mayLieBetween(const EntityId& a, const EntityId& b, const sdk::Aabb& box) const;
+  static bool mayLieBetween(const Entity& a, const Entity& b, const sdk::Aabb& box);
 
   // Rays per axis of the sampling window around a target: the target's projection gets
   // about this squared many rays, whatever its size and distance.
@@ -80,7 +81,8 @@ class Geometry final : public sdk::GeometryQueries {
     std::vector<Vec3> directions;
     std::vector<double> weights;
   };
-  static Sampling samplingDirections(const Vec3& eye, const sdk::Aabb& box, int samples_per_axis);
+  // With @p fine twice @p samples_per_axis, each sample is one of the @p fine grid's.
+  static Sampling samplingDirections(const Vec3& eye, const sdk::Aabb& box, int samples_per_axis, int fine = 0);
 
  private:
   struct Tally;
@@ -88,14 +90,27 @@ class Geometry final : public sdk::GeometryQueries {
   struct Window {
     bool valid = false;  // false when the eye is inside the box's extent
     int n = 0;
+    int fine = 0;  // when twice n, the grid is nested in that one (see direction)
     Vec3 forward = Vec3::UnitX(), u = Vec3::UnitY(), w = Vec3::UnitZ();
     double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
     // The unit direction of cell (i, j)'s sample, and its solid-angle weight.
     Vec3 direction(int i, int j, double& weight) const;
+    // Of a nested grid: which child (0 or 1 per axis) of cell (i, j) holds its sample, and
+    // the index in the fine grid of sample k.
+    static std::pair<int, int> nestedChild(int i, int j);
+    std::uint32_t fineIndex(std::uint32_t k) const;
     // The cells {i0, i1, j0, j1} whose rays may meet @p box; nullopt for any.
     std::optional<std::array<int, 4>> cellsCovering(const Vec3& eye, const sdk::Aabb& box) const;
   };
-  static Window windowOf(const Vec3& eye, const sdk::Aabb& box, int n);
+  static Window windowOf(const Vec3& eye, const sdk::Aabb& box, int n, int fine = 0);
+  // What some samples of a grid met already, by sample: kUnknown, kNotTarget (not part of
+  // the target's projection), kOutside (part of it, out of the field), or the sample's
+  // seen_by code into `occluders`.
+  struct Known {
+    static constexpr int kUnknown = -1, kNotTarget = -2, kOutside = -3;
+    std::vector<int> result;
+    std::vector<EntityId> occluders;
+  };
   // What one view of one target showed at its last evaluation: for each sample of the
   // target's projection inside the field, its weight and what it met first.
   struct ViewCache {
@@ -111,8 +126,11 @@ class Geometry final : public sdk::GeometryQueries {
     int outside_samples = 0;
     std::uint16_t occluderIndex(const EntityId& id);
   };
+  // Traces the samples of @p sampling but those @p known gives; @p outside receives the
+  // indices of the samples of the target's projection outside the field.
   void traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
-                    const Sampling& sampling, ViewCache& entry) const;
+                    const Sampling& sampling, ViewCache& entry, const Known* known = nullptr,
+                    std::vector<std::uint32_t>* outside = nullptr) const;
   static Tally tallyOf(const ViewCache& entry, bool& uniform);
   // Brings @p entry up to date by recasting the rays motions may have changed; false when
   // the viewer or the target changed (or the change log no longer reaches back), and the

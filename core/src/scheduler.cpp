@@ -176,11 +176,17 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
       if (auto it = changes.previous_boxes.find(id); it != changes.previous_boxes.end()) movers.emplace_back(id, it->second);
   }
   if (!movers.empty()) {
-    for (const auto& a : subjects)
-      for (const auto& b : objects) {
-        if (!validPair(d, a, b)) continue;
+    // Subjects and objects are candidates of their kinds already: only the pair's own
+    // conditions are left to check, with the entities looked up once each.
+    std::vector<const Entity*> subject_entities, object_entities;
+    for (const auto& a : subjects) subject_entities.push_back(&scene_.entity(a));
+    for (const auto& b : objects) object_entities.push_back(&scene_.entity(b));
+    for (std::size_t i = 0; i < subjects.size(); ++i)
+      for (std::size_t j = 0; j < objects.size(); ++j) {
+        const EntityId &a = subjects[i], &b = objects[j];
+        if (a == b || (d.symmetric && !(a < b))) continue;
         for (const auto& [id, box] : movers)
-          if (id != a && id != b && geometry_.mayLieBetween(a, b, box)) {
+          if (id != a && id != b && Geometry::mayLieBetween(*subject_entities[i], *object_entities[j], box)) {
             out.emplace(a, b);
             break;
           }
