@@ -98,14 +98,18 @@ RTCRayHit makeRay(const Vec3& o, const Vec3& d, float tnear) {
 
 // A ray query's context that also carries the viewer's parts to see through: Embree hands
 // the context back to the filter, which rejects hits on those instances.
+// Every query passes one: the filter on agents' body parts reads it.
 struct SkipContext {
   RTCIntersectContext base;  // first, so that a pointer to it is a pointer to the whole
   const unsigned* skipped = nullptr;
   std::size_t count = 0;
 };
 
+// The filter of the prototypes of agents' body parts (the parts a viewpoint may ignore): only
+// rays meeting such a part pay for it, not every candidate hit in the scene.
 void skipIgnoredParts(const RTCFilterFunctionNArguments* args) {
   const auto* context = reinterpret_cast<const SkipContext*>(args->context);
+  if (context->count == 0) return;
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] != -1) continue;
     const unsigned instance = RTCHitN_instID(args->hit, args->N, i, 0);
@@ -117,13 +121,10 @@ void skipIgnoredParts(const RTCFilterFunctionNArguments* args) {
   }
 }
 
-void initContext(SkipContext& c, const std::vector<unsigned>& skipped) {
+void initContext(SkipContext& c, const std::vector<unsigned>& skipped = {}) {
   rtcInitIntersectContext(&c.base);
-  if (!skipped.empty()) {
-    c.base.filter = skipIgnoredParts;
-    c.skipped = skipped.data();
-    c.count = skipped.size();
-  }
+  c.skipped = skipped.data();
+  c.count = skipped.size();
 }
 
 void setRay16(RTCRay16& r, int k, const Vec3& o, const Vec3& d) {
@@ -173,7 +174,7 @@ RayScene::RayScene() {
   top_ = rtcNewScene(device_);
   // Instances move every update: favour fast rebuilds of the top level over its quality.
   // The context filter lets a viewer see through its own ignored parts.
-  rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+  rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
   rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
 }
 
@@ -189,8 +190,16 @@ std::size_t RayScene::instances() const {
   return n;
 }
 
-RTCScene RayScene::prototypeFor(const std::string& key, const Shape& shape) {
+RTCScene RayScene::prototypeFor(const std::string& key, const Shape& shape, bool body_part) {
   Prototype& p = prototypes_[key];
+  if (p.scene && body_part && !p.filtered) {
+    // Shared with an object so far: now a viewpoint may ignore it too.
+    RTCGeometry g = rtcGetGeometry(p.scene, 0);
+    rtcSetGeometryIntersectFilterFunction(g, skipIgnoredParts);
+    rtcCommitGeometry(g);
+    rtcCommitScene(p.scene);
+    p.filtered = true;
+  }
   if (!p.scene) {
     const Triangles t = tessellate(shape);
     p.scene = rtcNewScene(device_);
@@ -203,10 +212,11 @@ RTCScene RayScene::prototypeFor(const std::string& key, const Shape& shape) {
                                                                3 * sizeof(unsigned), t.triangles.size()));
     for (std::size_t i = 0; i < t.triangles.size(); ++i)
       for (int k = 0; k < 3; ++k) idx[3 * i + k] = t.triangles[i][k];
+    if (body_part) rtcSetGeometryIntersectFilterFunction(g, skipIgnoredParts);
+    p.filtered = body_part;
     rtcCommitGeometry(g);
     rtcAttachGeometry(p.scene, g);
     rtcReleaseGeometry(g);
-    rtcSetSceneFlags(p.scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);  // needed in instanced scenes too
     rtcSetSceneBuildQuality(p.scene, RTC_BUILD_QUALITY_MEDIUM);
     rtcCommitScene(p.scene);
   }
@@ -289,7 +299,7 @@ void RayScene::sync(const Scene& scene) {
       inst->entity = id;
       inst->part = part;
       inst->key = shapeKey(*shape_pose.first);
-      inst->prototype = prototypeFor(inst->key, *shape_pose.first);
+      inst->prototype = prototypeFor(inst->key, *shape_pose.first, entity.body != nullptr);
       RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
       rtcSetGeometryInstancedScene(g, inst->prototype);
       rtcSetGeometryTimeStepCount(g, 1);
@@ -384,8 +394,9 @@ void RayScene::hitsAloneBatch(const EntityId& entity, const Vec3& origin, const 
   alone.assign(which.size(), 0);
   auto it = instances_.find(entity);
   if (it == instances_.end()) return;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+  SkipContext skip;
+  initContext(skip);
+  RTCIntersectContext& context = skip.base;
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   alignas(64) RTCRay16 packet;
   alignas(64) int valid[16];
@@ -413,8 +424,9 @@ void RayScene::hitsAloneBatch(const EntityId& entity, const Vec3& origin, const 
 bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const {
   auto it = instances_.find(entity);
   if (it == instances_.end()) return false;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+  SkipContext skip;
+  initContext(skip);
+  RTCIntersectContext& context = skip.base;
   for (const auto& inst : it->second) {
     // Into the instance's frame: a rigid transform keeps distances.
     RTCRayHit rh = makeRay(inst->inverse * origin, inst->inverse.linear() * direction, 0.0f);
@@ -444,8 +456,9 @@ std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, co
   }
   using Clock = std::chrono::steady_clock;
   std::uint64_t hits = 0;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+  SkipContext skip;
+  initContext(skip);
+  RTCIntersectContext& context = skip.base;
   auto t0 = Clock::now();
   for (std::size_t i = 0; i < origins.size(); ++i) {
     RTCRayHit rh = makeRay(origins[i], directions[i], 0.0f);

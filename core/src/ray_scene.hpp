@@ -72,6 +72,7 @@ class RayScene {
   struct Prototype {
     RTCScene scene = nullptr;
     int users = 0;
+    bool filtered = false;  // has the ignored-parts filter
   };
   struct Instance {
     EntityId entity;
@@ -90,7 +91,8 @@ class RayScene {
   };
 
   std::vector<unsigned> ignoredIds(const EntityId& viewer, const std::vector<std::string>& ignored) const;
-  RTCScene prototypeFor(const std::string& key, const Shape& shape);
+  // The prototype of @p shape; a body part's gets the filter that skips ignored parts.
+  RTCScene prototypeFor(const std::string& key, const Shape& shape, bool body_part);
   void releasePrototype(const std::string& key);
   void place(Instance& instance, const Pose& pose);
   void removeEntity(const EntityId& id);
