@@ -14,7 +14,8 @@ add_library(vantage_core STATIC
   src/replay.cpp
   src/scenario.cpp
   src/scene.cpp
-  src/scheduler.cpp)
+  src/scheduler.cpp
+  src/worker_pool.cpp)
 add_library(vantage::core ALIAS vantage_core)
 target_include_directories(vantage_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

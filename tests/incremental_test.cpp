@@ -1,7 +1,10 @@
 // Incremental evaluation equals full recomputation, over seeded random perception.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <random>
+#include <sstream>
+#include <variant>
 #include <set>
 
 #include "test_support.hpp"
@@ -104,4 +107,63 @@ TEST_CASE("incremental evaluation equals recomputation after every step of rando
       REQUIRE(allFacts(engine) == fromScratch(w));
     }
   }
+}
+
+TEST_CASE("on several threads the engine states what it states on one, measurements included", "[incremental][threads]") {
+  // sees, looksAt and pointsAt declare themselves concurrent: their pairs are spread over the
+  // threads. More threads than cores interleave them as much as they can be.
+  auto single = realPlugins(), several = realPlugins();
+  single.threads = 1;
+  several.threads = 4;
+  Engine one({}, single), four({}, several);
+  REQUIRE(one.threads() == 1);
+  REQUIRE(four.threads() == 4);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> xy(-0.6, 0.6), z(0.75, 1.0), yaw(-180, 180), size(0.04, 0.3);
+  std::vector<std::string> ids;
+  for (Engine* e : {&one, &four}) {
+    e->addAgent(human("ACHILE", {0.9, 0, 0}, 180));
+    e->addAgent(human("BOB", {0, 0.9, 0}, -90));
+    e->addAgent(robot("JIDO", {-0.9, 0, 0}));
+    e->addObject(box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+  }
+  for (int i = 0; i < 24; ++i) {
+    const ObjectSpec o = box("O" + std::to_string(i), {size(rng), size(rng), size(rng)}, {xy(rng), xy(rng), z(rng)});
+    ids.push_back(o.id);
+    one.addObject(o);
+    four.addObject(o);
+  }
+  auto render = [](const std::vector<sdk::Fact>& facts) {
+    std::vector<std::string> out;
+    for (const auto& f : facts) {
+      std::ostringstream line;
+      line << f.model << "|" << f.subject << " " << f.predicate << " " << f.object;
+      for (const auto& [name, value] : f.measurement)
+        if (const double* number = std::get_if<double>(&value)) line << " " << name << "=" << *number;
+      out.push_back(line.str());
+    }
+    return out;
+  };
+  std::size_t visible = 0;
+  for (int step = 0; step < 30; ++step) {
+    const std::string& id = ids[rng() % ids.size()];
+    const Pose p = sdk::testing::poseAt({xy(rng), xy(rng), z(rng)}, {0, 0, yaw(rng)});
+    one.move(id, p);
+    four.move(id, p);
+    if (step % 5 == 4) {
+      const Pose walk = sdk::testing::poseAt({xy(rng) * 2, 1.0 + xy(rng), 0}, {0, 0, -90 + yaw(rng) / 6});
+      one.move("BOB", walk);
+      four.move("BOB", walk);
+    }
+    one.step(step + 1.0);
+    four.step(step + 1.0);
+    INFO("step " << step);
+    const auto a = render(one.statedFacts()), b = render(four.statedFacts());
+    REQUIRE(a == b);
+    visible += static_cast<std::size_t>(std::count_if(a.begin(), a.end(), [](const std::string& f) {
+      return f.find("isVisible true") != std::string::npos;
+    }));
+  }
+  CHECK(visible > 30);  // the agents did see things
+  CHECK(render(one.recomputeAll(Engine::Recompute::Culled)) == render(four.recomputeAll(Engine::Recompute::Culled)));
 }

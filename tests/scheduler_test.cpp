@@ -1,6 +1,12 @@
 // The change-triggered scheduler, seen through the embedding API with relations linked in.
 #include <catch2/catch.hpp>
 
+#include <chrono>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <thread>
+
 #include "test_support.hpp"
 #include "vantage/error.hpp"
 
@@ -157,4 +163,55 @@ TEST_CASE("bad perception input is refused and the scene stays as it was", "[sch
   CHECK_THROWS_WITH(e.addObject(mug), Catch::Contains("/nonexistent/mug.obj") && Catch::Contains("not found"));
   CHECK(e.step(1).empty());
   CHECK(hasFact(e.facts("ACHILE"), "O0", "isSeenBy", "ACHILE"));
+}
+
+namespace {
+// A concurrent relation that takes a while per pair, notes which thread ran it, and fails for
+// one object.
+std::mutex threads_mutex;
+std::set<std::thread::id> threads_seen;
+class SlowWatch final : public sdk::Relation {
+ public:
+  static sdk::RelationDescriptor describe() {
+    sdk::RelationDescriptor d = Watch::describe();
+    d.name = "slowWatch";
+    d.concurrent = true;
+    return d;
+  }
+  void evaluate(const sdk::EvaluationContext& c, const sdk::EntityId& o, const sdk::EntityId& a,
+                sdk::FactSink& out) const override {
+    {
+      std::lock_guard lock(threads_mutex);
+      threads_seen.insert(std::this_thread::get_id());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    if (o == "O3") throw std::runtime_error("no view of O3");
+    out.state({o, "isSeenBy", a, a, {{"x", c.scene.pose(o).translation().x()}}});
+  }
+};
+}  // namespace
+
+TEST_CASE("a concurrent relation's pairs run on several threads, with each failure kept for its pair", "[scheduler][threads]") {
+  EngineOptions o;
+  o.search_plugins = false;
+  o.threads = 3;
+  o.linked_relations = {{SlowWatch::describe(), [] { return std::unique_ptr<sdk::Relation>(std::make_unique<SlowWatch>()); }}};
+  Engine engine({}, o);
+  scene(engine, 12);
+  threads_seen.clear();
+  engine.step(0);
+  CHECK(threads_seen.size() > 1);
+  // Every pair but O3's stated its fact, in the agent's model, with its own measurement.
+  for (int i = 0; i < 12; ++i)
+    for (const std::string agent : {"ACHILE", "JIDO"}) {
+      const std::string id = "O" + std::to_string(i);
+      INFO(id << " " << agent);
+      CHECK(hasFact(engine.facts(agent), id, "isSeenBy", agent) == (i != 3));
+    }
+  REQUIRE(engine.failures().size() == 2);
+  for (const auto& f : engine.failures()) {
+    CHECK(f.relation == "slowWatch");
+    CHECK(f.subject == "O3");
+    CHECK(f.message.find("no view of O3") != std::string::npos);
+  }
 }

@@ -1,6 +1,7 @@
 #include "vantage/engine.hpp"
 
 #include <algorithm>
+#include <thread>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -105,6 +106,7 @@ struct Engine::Impl {
 
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
   setVisibilitySampling(options.visibility);
+  impl_->scheduler.setThreads(options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency()));
   impl_->configure(deployment, options);
   impl_->openJournal(options);
 }
@@ -554,6 +556,7 @@ std::vector<sdk::Fact> Engine::recomputeAll(Recompute method) const {
 }
 std::vector<sdk::Fact> Engine::statedFacts() const { return sortedFacts(impl_->scheduler.currentFacts()); }
 std::uint64_t Engine::raysCast() const { return impl_->geometry.rays().raysCast(); }
+unsigned Engine::threads() const { return impl_->scheduler.threads(); }
 std::uint64_t Engine::ikSolves() const { return impl_->geometry.ikSolves(); }
 double Engine::ikSeconds() const { return impl_->geometry.ikSeconds(); }
 
@@ -579,7 +582,8 @@ RayThroughput Engine::measureRayThroughput(std::size_t rays, unsigned seed) cons
     }
   }
   if (eyes.empty() || targets_min.empty()) return {};
-  const auto [single, packet] = impl_->geometry.rays().throughput(eyes, targets_min, targets_max, rays, seed);
+  const auto [single, packet] = impl_->geometry.rays().throughput(eyes, targets_min, targets_max, rays, seed,
+                                                                 impl_->scheduler.threads());
   return {single, packet, static_cast<std::uint64_t>(rays)};
 }
 

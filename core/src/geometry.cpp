@@ -580,9 +580,14 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   std::string ignored;
   for (const auto& part : from.ignored_parts) ignored += part + "\n";
   ViewCache scratch;
-  ViewCache& entry = from_scratch_ ? scratch
-                                   : view_cache_[{viewer, target, static_cast<int>(from.field.shape),
-                                                  from.field.horizontal_deg, from.field.vertical_deg, ignored}];
+  ViewCache* kept = &scratch;
+  if (!from_scratch_) {
+    // Entries stay where they are when others are added; each is used by one query at a time.
+    std::lock_guard lock(view_cache_mutex_);
+    kept = &view_cache_[{viewer, target, static_cast<int>(from.field.shape), from.field.horizontal_deg,
+                         from.field.vertical_deg, ignored}];
+  }
+  ViewCache& entry = *kept;
   bool uniform = false;
   if (entry.epoch != 0 && entry.full_axis == samples_per_axis_ && entry.view.matrix() == from.pose.matrix() &&
       refresh(viewer, from, target, box, entry)) {

@@ -3,6 +3,7 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <string>
 #include <tuple>
@@ -143,6 +144,7 @@ class Geometry final : public sdk::GeometryQueries {
   // By viewer, target, field shape and extents, and ignored parts.
   using ViewKey = std::tuple<EntityId, EntityId, int, double, double, std::string>;
   mutable std::map<ViewKey, ViewCache> view_cache_;
+  mutable std::mutex view_cache_mutex_;  // visibility queries of distinct views run concurrently
   struct Cached {
     std::uint64_t shape_revision = 0;
     std::shared_ptr<fcl::CollisionGeometry<double>> geometry;

@@ -1,5 +1,9 @@
 #include "ray_scene.hpp"
 
+#include <functional>
+
+#include <thread>
+
 #include <algorithm>
 #include <cmath>
 #include <chrono>
@@ -438,8 +442,8 @@ bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3&
 }
 
 std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, const std::vector<Vec3>& box_min,
-                                               const std::vector<Vec3>& box_max, std::size_t rays,
-                                               unsigned seed) const {
+                                               const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed,
+                                               unsigned threads) const {
   std::mt19937 rng(seed);
   std::uniform_int_distribution<std::size_t> eye(0, eyes.size() - 1), box(0, box_min.size() - 1);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -455,32 +459,48 @@ std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, co
     }
   }
   using Clock = std::chrono::steady_clock;
-  std::uint64_t hits = 0;
-  SkipContext skip;
-  initContext(skip);
-  RTCIntersectContext& context = skip.base;
-  auto t0 = Clock::now();
-  for (std::size_t i = 0; i < origins.size(); ++i) {
-    RTCRayHit rh = makeRay(origins[i], directions[i], 0.0f);
-    rtcIntersect1(top_, &context, &rh);
-    hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-  }
-  const double single_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  alignas(64) RTCRayHit16 packet;
-  alignas(64) int valid[16];
-  t0 = Clock::now();
-  for (std::size_t p = 0; p < packets; ++p) {
-    for (int k = 0; k < 16; ++k) {
-      valid[k] = -1;
-      setRay16(packet.ray, k, origins[16 * p + k], directions[16 * p + k]);
-      packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-      packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+  threads = std::max(1u, threads);
+  std::atomic<std::uint64_t> hits{0};
+  // Packets [first, last) on each thread, all at once: the ceiling of as many threads as the
+  // engine's queries use.
+  auto onThreads = [&](const std::function<void(std::size_t, std::size_t)>& run) {
+    const auto t0 = Clock::now();
+    std::vector<std::thread> pool;
+    for (unsigned k = 1; k < threads; ++k) pool.emplace_back(run, packets * k / threads, packets * (k + 1) / threads);
+    run(0, packets / threads);
+    for (auto& t : pool) t.join();
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  const double single_s = onThreads([&](std::size_t first, std::size_t last) {
+    SkipContext skip;
+    initContext(skip);
+    std::uint64_t mine = 0;
+    for (std::size_t i = 16 * first; i < 16 * last; ++i) {
+      RTCRayHit rh = makeRay(origins[i], directions[i], 0.0f);
+      rtcIntersect1(top_, &skip.base, &rh);
+      mine += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     }
-    rtcIntersect16(valid, top_, &context, &packet);
-    for (int k = 0; k < 16; ++k) hits += packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-  }
-  const double packet_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    hits += mine;
+  });
+  const double packet_s = onThreads([&](std::size_t first, std::size_t last) {
+    SkipContext skip;
+    initContext(skip);
+    skip.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    std::uint64_t mine = 0;
+    for (std::size_t p = first; p < last; ++p) {
+      for (int k = 0; k < 16; ++k) {
+        valid[k] = -1;
+        setRay16(packet.ray, k, origins[16 * p + k], directions[16 * p + k]);
+        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+      }
+      rtcIntersect16(valid, top_, &skip.base, &packet);
+      for (int k = 0; k < 16; ++k) mine += packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+    }
+    hits += mine;
+  });
   if (hits == 0) return {0.0, 0.0};
   const double n = static_cast<double>(origins.size());
   return {n / single_s / 1e6, n / packet_s / 1e6};

@@ -5,6 +5,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <deque>
@@ -58,13 +59,15 @@ class RayScene {
   // Who changed in the latest epoch.
   const std::vector<EntityId>& lastChanged() const;
 
-  // Mrays/s of the top-level scene cast one at a time and in packets of 16: each packet from
-  // one of @p eyes towards random points of one box (min, max); not counted in raysCast().
+  // Mrays/s of the top-level scene cast one at a time and in packets of 16, on @p threads
+  // threads at once: each packet from one of @p eyes towards random points of one box (min,
+  // max); not counted in raysCast().
   std::pair<double, double> throughput(const std::vector<Vec3>& eyes, const std::vector<Vec3>& box_min,
-                                       const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed) const;
+                                       const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed,
+                                       unsigned threads = 1) const;
 
   // Rays cast since construction (both kinds), for benchmarks.
-  std::uint64_t raysCast() const { return rays_; }
+  std::uint64_t raysCast() const { return rays_.load(std::memory_order_relaxed); }
   std::size_t prototypes() const { return prototypes_.size(); }
   std::size_t instances() const;
 
@@ -107,7 +110,7 @@ class RayScene {
   std::uint64_t epoch_ = 0;
   std::deque<std::pair<std::uint64_t, std::vector<EntityId>>> log_;
   bool dirty_ = true;
-  mutable std::uint64_t rays_ = 0;
+  mutable std::atomic<std::uint64_t> rays_{0};  // queries may run on several threads
 };
 
 // A key equal for equal shapes: primitives by their dimensions, meshes by identity.

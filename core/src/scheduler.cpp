@@ -267,21 +267,46 @@ std::vector<sdk::Fact> Scheduler::evaluate(const State& s, const EntityId& subje
   return std::move(sink.facts);
 }
 
+Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair) const {
+  try {
+    return {evaluate(s, pair.first, pair.second), std::nullopt};
+  } catch (const std::exception& e) {
+    return {{}, std::string(e.what())};
+  } catch (...) {
+    return {{}, std::string("a non-standard exception")};
+  }
+}
+
+std::vector<Scheduler::Outcome> Scheduler::attemptAll(const State& s, const std::vector<Pair>& pairs,
+                                                      bool parallel) const {
+  std::vector<Outcome> out(pairs.size());
+  if (parallel && pool_ && s.slot.descriptor.concurrent && !audit_) {
+    pool_->forEach(pairs.size(), [&](std::size_t i) { out[i] = attempt(s, pairs[i]); });
+  } else {
+    for (std::size_t i = 0; i < pairs.size(); ++i) out[i] = attempt(s, pairs[i]);
+  }
+  return out;
+}
+
 void Scheduler::evaluateInto(State& s, const Pair& pair, double time, std::vector<BaseChange>& out) {
-  std::vector<sdk::Fact> fresh;
+  record(s, pair, attempt(s, pair), time, out);
+}
+
+void Scheduler::evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out) {
+  const std::vector<Pair> ordered(pairs.begin(), pairs.end());
+  auto outcomes = attemptAll(s, ordered);
+  for (std::size_t i = 0; i < ordered.size(); ++i) record(s, ordered[i], std::move(outcomes[i]), time, out);
+}
+
+void Scheduler::record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out) {
   ++s.stats.evaluations;
   ++s.stats.last_step_evaluations;
-  try {
-    fresh = evaluate(s, pair.first, pair.second);
-  } catch (const std::exception& e) {
+  if (outcome.failure) {
     ++s.stats.failures;
-    failures_.push_back({s.slot.descriptor.name, pair.first, pair.second, e.what(), time});
+    failures_.push_back({s.slot.descriptor.name, pair.first, pair.second, *outcome.failure, time});
     return;  // the pair keeps what it stated last
-  } catch (...) {
-    ++s.stats.failures;
-    failures_.push_back({s.slot.descriptor.name, pair.first, pair.second, "a non-standard exception", time});
-    return;
   }
+  std::vector<sdk::Fact> fresh = std::move(outcome.facts);
   auto& old = s.stated[pair];
   std::map<FactKey, const sdk::Fact*> before;
   for (const auto& f : old) before.emplace(keyOf(f), &f);
@@ -332,7 +357,7 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
     switch (s.slot.trigger) {
       case sdk::Trigger::OnDemand: break;
       case sdk::Trigger::OnChange:
-        for (const auto& pair : pairsToEvaluate(s, changes)) evaluateInto(s, pair, time, out);
+        evaluateAll(s, pairsToEvaluate(s, changes), time, out);
         break;
       case sdk::Trigger::Periodic:
         if (time - s.last_run >= s.slot.period) {
@@ -340,7 +365,7 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
           std::set<Pair> pairs;
           for (auto& p : candidatePairs(s)) pairs.insert(std::move(p));
           for (const auto& [pair, facts] : s.stated) pairs.insert(pair);
-          for (const auto& pair : pairs) evaluateInto(s, pair, time, out);
+          evaluateAll(s, pairs, time, out);
         }
         break;
     }
@@ -385,13 +410,11 @@ std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
   geometry_.setFromScratch(true);
   for (const auto& [name, s] : states_) {
     if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
-    for (const auto& [a, b] : naive ? allPairs(s.slot.descriptor) : candidatePairs(s)) {
-      try {
-        for (auto& f : evaluate(s, a, b)) out.push_back(std::move(f));
-      } catch (const std::exception&) {
-        // Failures are reported by the incremental path; here they simply state nothing.
-      }
-    }
+    // The naive baseline runs on one thread; failures are reported by the incremental path,
+    // here they simply state nothing.
+    const auto pairs = naive ? allPairs(s.slot.descriptor) : candidatePairs(s);
+    for (auto& outcome : attemptAll(s, pairs, !naive))
+      for (auto& f : outcome.facts) out.push_back(std::move(f));
   }
   return out;
 }

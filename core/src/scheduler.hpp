@@ -13,6 +13,7 @@
 
 #include "geometry.hpp"
 #include "scene.hpp"
+#include "worker_pool.hpp"
 #include "vantage/plugins.hpp"
 #include "vantage/sdk/relation.hpp"
 
@@ -73,6 +74,11 @@ class Scheduler {
   // When on, every evaluation records what it read, and reads of undeclared dependencies
   // are kept as contract violations.
   void setAudit(bool on) { audit_ = on; }
+
+  // Threads that evaluate the pairs of relations declaring themselves concurrent (1: all on
+  // the caller). Audited evaluations always run on the caller.
+  void setThreads(unsigned threads) { pool_ = threads > 1 ? std::make_unique<WorkerPool>(threads) : nullptr; }
+  unsigned threads() const { return pool_ ? pool_->threads() : 1; }
   const std::vector<std::string>& auditViolations() const { return violations_; }
 
   const std::vector<RuntimeFailure>& failures() const { return failures_; }
@@ -99,6 +105,17 @@ class Scheduler {
   bool validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const;
   // Evaluates one pair; throws (with the plugin's message) on failure or contract breach.
   std::vector<sdk::Fact> evaluate(const State& s, const EntityId& subject, const EntityId& object) const;
+  // What evaluating one pair gave: its facts, or why it failed.
+  struct Outcome {
+    std::vector<sdk::Fact> facts;
+    std::optional<std::string> failure;
+  };
+  Outcome attempt(const State& s, const Pair& pair) const;
+  // Every pair's outcome, in order; spread over the pool when the relation is concurrent.
+  std::vector<Outcome> attemptAll(const State& s, const std::vector<Pair>& pairs, bool parallel = true) const;
+  // Turns a pair's outcome into fact changes against what it stated last.
+  void record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out);
+  void evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out);
   void evaluateInto(State& s, const Pair& pair, double time, std::vector<BaseChange>& out);
 
   const Scene& scene_;
@@ -107,6 +124,7 @@ class Scheduler {
   bool audit_ = false;
   mutable std::vector<std::string> violations_;
   std::vector<RuntimeFailure> failures_;
+  std::unique_ptr<WorkerPool> pool_;
 };
 
 }  // namespace vantage::core

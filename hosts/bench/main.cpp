@@ -7,6 +7,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <thread>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -384,6 +385,7 @@ int main(int argc, char** argv) {
   bool smoke = false, no_grid = false, no_accuracy = false;
   unsigned seed = 7;
   int updates = 300, large_updates = 30, baseline_every = 0;
+  unsigned threads = 0;
   std::string report, plot, only, only_trace, urdf;
   std::vector<std::string> plugin_paths;
   app.add_option("--panda", urdf, "the Panda URDF, for the reachability figures (examples/robots/panda/panda_arm.urdf)");
@@ -400,10 +402,15 @@ int main(int argc, char** argv) {
   app.add_option("--report", report, "write the results as Markdown to this file");
   app.add_option("--plot", plot, "write the scaling curves of the grid as SVG to this file");
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
+  app.add_option("--threads", threads, "the engine's threads (0: one per core; the naive baseline always runs on one)");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
   options.plugin_paths = plugin_paths;
+  options.threads = threads;
+  const unsigned engine_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  std::cout << "vantage-bench: the engine on " << engine_threads << " thread" << (engine_threads == 1 ? "" : "s")
+            << " (" << std::thread::hardware_concurrency() << " cores here); the naive baseline on one\n";
   std::vector<SceneSpec> scenes{{"table", 2, 6, false}, {"medium", 3, 100, false}, {"large", 10, 1000, true}};
   if (smoke) {
     scenes.resize(1);
@@ -597,7 +604,9 @@ int main(int argc, char** argv) {
   md << "\nTargets:\n\n" << targets.str();
   if (!report.empty()) {
     std::ofstream out(report);
-    out << md.str();
+    out << "The engine on " << engine_threads << " thread" << (engine_threads == 1 ? "" : "s") << " ("
+        << std::thread::hardware_concurrency() << " cores), the naive baseline on one; ray ceilings on the engine's threads.\n\n"
+        << md.str();
     if (!out) {
       std::cerr << "vantage-bench: cannot write " << report << "\n";
       return 2;

@@ -43,7 +43,8 @@ struct VisibilitySampling {
   int grid_height = 240;
 };
 
-/// Raw ray throughput of the engine's ray-casting scene (the geometry visibility queries use).
+/// Raw ray throughput of the engine's ray-casting scene (the geometry visibility queries use),
+/// on as many threads at once as the engine evaluates with.
 struct RayThroughput {
   double single_mrays_per_s = 0;  ///< rtcIntersect1, one ray at a time
   double packet_mrays_per_s = 0;  ///< rtcIntersect16, coherent packets from one eye
@@ -78,6 +79,10 @@ struct EngineOptions {
   Resume resume = Resume::Continue;
   /// How visibility samples targets.
   VisibilitySampling visibility;
+  /// Threads evaluating the pairs of concurrent relations (sees, looksAt, pointsAt; see
+  /// sdk::RelationDescriptor::concurrent), the calling thread included: 0 = one per core,
+  /// 1 = everything on the thread that calls step().
+  unsigned threads = 0;
 };
 
 /// How ask() answers.
@@ -192,7 +197,7 @@ class Engine {
   /// How recomputeAll() works.
   enum class Recompute {
     Naive,   ///< every pair; visibility two rays a sample, one ray at a time, nothing culled
-    Culled,  ///< the engine's own path: pair and field culling, packets of rays
+    Culled,  ///< the engine's own path: pair and field culling, packets of rays, its threads
   };
   /// Every pair of every on-change and periodic relation evaluated from scratch, leaving the
   /// incremental state alone, sorted: the baselines of benchmarks.
@@ -201,6 +206,8 @@ class Engine {
   std::vector<sdk::Fact> statedFacts() const;
   /// Rays cast by visibility queries since the engine started.
   std::uint64_t raysCast() const;
+  /// Threads evaluating concurrent relations (EngineOptions::threads, resolved).
+  unsigned threads() const;
   /// Inverse-kinematics solves run by reachability since the engine started.
   std::uint64_t ikSolves() const;
   /// Seconds spent inside the IK solver by those solves.
@@ -209,7 +216,7 @@ class Engine {
   void setVisibilitySampling(const VisibilitySampling& sampling);
   /// Casts @p rays rays (in each of the two ways) from the agents' eyes towards points of
   /// random objects, through the same ray-casting scene the visibility queries use: the
-  /// ceiling their throughput is measured against.
+  /// ceiling their throughput is measured against. Runs on the engine's threads() at once.
   RayThroughput measureRayThroughput(std::size_t rays, unsigned seed) const;
 
  private:

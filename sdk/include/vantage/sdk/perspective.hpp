@@ -44,6 +44,7 @@ inline RelationDescriptor descriptor(std::string name, std::string summary, std:
   d.object = ArgumentKind::Agent;
   d.cost = CostClass::Moderate;
   d.trigger = Trigger::OnChange;
+  d.concurrent = true;  // stateless: each pair is one visibility query
   d.dependencies = dependencies();
   d.predicates = {std::move(predicate)};
   d.parameters = {thresholdParameter()};

@@ -77,6 +77,10 @@ struct RelationDescriptor {
   CostClass cost = CostClass::Cheap;
   Trigger trigger = Trigger::OnChange;
   double period = 0.0;  ///< seconds, for Trigger::Periodic
+  /// evaluate() may run for several pairs at once, on several threads: it keeps no state of
+  /// its own between calls and uses only its context (whose queries are thread-safe). The
+  /// scheduler then spreads a step's pairs over the engine's threads.
+  bool concurrent = false;
   std::vector<Dependency> dependencies;
   std::vector<std::string> predicates;  ///< every predicate its facts may use
   std::vector<ParameterSpec> parameters;
