@@ -330,7 +330,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
       if (outside) outside->push_back(k);
     } else if (was >= 0) {
       entry.samples.push_back(k);
-      entry.weights.push_back(sampling.weights[k]);
+      entry.weights.push_back(static_cast<float>(sampling.weights[k]));
       entry.seen_by.push_back(was == 0 ? 0 : entry.occluderIndex(known->occluders[static_cast<std::size_t>(was) - 1]));
     }
   }
@@ -353,7 +353,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
     if (!hits[i]) continue;
     if (*hits[i] == target) {
       entry.samples.push_back(in_view[i]);
-      entry.weights.push_back(sampling.weights[in_view[i]]);
+      entry.weights.push_back(static_cast<float>(sampling.weights[in_view[i]]));
       entry.seen_by.push_back(0);
       continue;
     }
@@ -367,7 +367,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   for (std::size_t i = 0; i < blocked.size(); ++i) {
     if (!alone[i]) continue;
     entry.samples.push_back(blocked[i]);
-    entry.weights.push_back(sampling.weights[blocked[i]]);
+    entry.weights.push_back(static_cast<float>(sampling.weights[blocked[i]]));
     entry.seen_by.push_back(entry.occluderIndex(*blockers[i]));
   }
   std::erase_if(out_of_view, [&](std::uint32_t k) { return exitOf(k) < 0; });

@@ -120,7 +120,7 @@ class Geometry final : public sdk::GeometryQueries {
     int full_axis = 0;         // samples per axis configured then
     int samples_per_axis = 0;  // of the grid traced (the coarse one when it sufficed)
     std::vector<std::uint32_t> samples;  // indices into the grid's directions
-    std::vector<double> weights;
+    std::vector<float> weights;          // relative solid angles: float is ample, and small
     std::vector<std::uint16_t> seen_by;  // 0: the target itself; k: occluders[k - 1]
     std::vector<EntityId> occluders;
     double outside_weight = 0;  // of the samples of the projection outside the field
