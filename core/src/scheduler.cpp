@@ -224,14 +224,15 @@ std::vector<sdk::Fact> Scheduler::evaluate(const State& s, const EntityId& subje
   const auto& d = s.slot.descriptor;
   CollectingSink sink;
   AuditRecorder recorder;
+  // Audited evaluations run one at a time (attemptAll): only they touch the scene's recorder.
   if (audit_) scene_.setRecorder(&recorder);
   try {
     s.slot.relation->evaluate(sdk::EvaluationContext{scene_, geometry_}, subject, object, sink);
   } catch (...) {
-    scene_.setRecorder(nullptr);
+    if (audit_) scene_.setRecorder(nullptr);
     throw;
   }
-  scene_.setRecorder(nullptr);
+  if (audit_) scene_.setRecorder(nullptr);
 
   if (audit_) {
     for (const auto& [id, aspect] : recorder.reads) {
