@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <map>
+#include <memory>
 #include <random>
 #include <set>
 
@@ -24,6 +25,17 @@ BaseChange del(std::string s, std::string p, std::string o, std::string model = 
 const std::vector<std::string> kAgents{"ACHILE", "JIDO"};
 using vantage::testing::changed;
 using vantage::testing::hasFact;
+
+// A knowledge base told @p stated (facts by store) in one update: the closure from scratch.
+std::unique_ptr<KnowledgeBase> closedFromScratch(const std::vector<Rule>& rules,
+                                                 const std::map<std::string, std::set<std::array<std::string, 3>>>& stated) {
+  auto fresh = std::make_unique<KnowledgeBase>(rules);
+  std::vector<BaseChange> all;
+  for (const auto& [model, facts] : stated)
+    for (const auto& t : facts) all.push_back(add(t[0], t[1], t[2], model));
+  fresh->apply(all, kAgents, 0);
+  return fresh;
+}
 }  // namespace
 
 TEST_CASE("shared facts appear in every model, agent facts in their own", "[kb]") {
@@ -180,11 +192,8 @@ TEST_CASE("models kept up to date change by change equal models closed from scra
       else CHECK(shown[c.fact.model].erase(key) == 1);
     }
   }
-  KnowledgeBase fresh(rules);
-  std::vector<BaseChange> all;
-  for (const auto& [model, facts] : stated)
-    for (const auto& t : facts) all.push_back(add(t[0], t[1], t[2], model));
-  fresh.apply(all, kAgents, 0);
+  const auto fresh_kb = closedFromScratch(rules, stated);
+  const KnowledgeBase& fresh = *fresh_kb;
   for (const auto& agent : kAgents) {
     std::set<std::string> want, got;
     for (const auto& f : fresh.facts(agent)) want.insert(f.subject + " " + f.predicate + " " + f.object + (f.inferred ? " (inferred)" : ""));
@@ -240,15 +249,11 @@ TEST_CASE("delete and re-derive: after every change the models equal a fresh clo
       else stated[model].insert(t);
     }
     kb.apply(changes, kAgents, step);
-    KnowledgeBase fresh(rules);
-    std::vector<BaseChange> all;
-    for (const auto& [model, facts] : stated)
-      for (const auto& t : facts) all.push_back(add(t[0], t[1], t[2], model));
-    fresh.apply(all, kAgents, 0);
+    const auto fresh = closedFromScratch(rules, stated);
     for (const auto& agent : kAgents) {
       INFO("step " << step << ", model " << agent);
       std::set<std::string> want, got, holding;
-      for (const auto& f : fresh.facts(agent)) want.insert(text(f) + (f.inferred ? " (inferred)" : ""));
+      for (const auto& f : fresh->facts(agent)) want.insert(text(f) + (f.inferred ? " (inferred)" : ""));
       const auto facts = kb.facts(agent);
       for (const auto& f : facts) {
         got.insert(text(f) + (f.inferred ? " (inferred)" : ""));
