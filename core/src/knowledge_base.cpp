@@ -350,7 +350,7 @@ bool KnowledgeBase::derivations(const Rule& rule, const std::string& model, int 
   if (fixed >= 0) {
     if (!unify(rule.body[static_cast<std::size_t>(fixed)], seed, binding, bound_here)) return true;
     premises[static_cast<std::size_t>(fixed)] = text(seed);
-  } else if (fixed == -1 && !unify(rule.head, seed, binding, bound_here)) {
+  } else if (!unify(rule.head, seed, binding, bound_here)) {
     return true;
   }
   bool go_on = true;

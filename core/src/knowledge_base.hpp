@@ -91,9 +91,10 @@ class KnowledgeBase {
   RuleFacts& ruleFactsOf(const std::string& model);
   // The base record of @p t in @p model (its own statement before the shared one), or null.
   const Base* baseOf(const std::string& model, const Triple& t) const;
-  // Calls @p found(head, premises) for each way @p rule derives a head from @p facts with
-  // body pattern @p fixed matched to @p seed (all patterns from @p facts when @p fixed < 0,
-  // and the head given in @p seed when @p fixed is -1). @p found returns false to stop.
+  // Calls @p found(head, premises) for each way @p rule derives a head from @p facts: with
+  // @p fixed >= 0, body pattern @p fixed matched to @p seed and the others to @p facts; with
+  // @p fixed = -1, the head matched to @p seed and every body pattern to @p facts. @p found
+  // returns false to stop; so does the call then.
   bool derivations(const Rule& rule, const std::string& model, int fixed, const Triple& seed, const RuleFacts& facts,
                    const std::function<bool(const Triple&, const std::vector<std::string>&)>& found) const;
   void syncInert(const std::string& model, double time, std::vector<FactChange>& removes,
