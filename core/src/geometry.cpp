@@ -504,9 +504,8 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
     const std::uint32_t k = entry.samples[i];
     const int ci = static_cast<int>(k) / n, cj = static_cast<int>(k) % n;
     bool recast = std::find(moved.begin(), moved.end(), entry.seen_by[i]) != moved.end();
-    const bool maybe = any_cell || std::any_of(cells.begin(), cells.end(), [&](const std::array<int, 4>& c) {
-      return ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3];
-    });
+    auto covers = [&](const std::array<int, 4>& c) { return ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3]; };
+    const bool maybe = any_cell || std::any_of(cells.begin(), cells.end(), covers);
     if (!recast && !maybe) continue;
     double weight = 0;
     const Vec3 d = window.valid ? window.direction(ci, cj, weight) : sphere.directions[k];
@@ -515,8 +514,7 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
       const auto inside = clipToBox(eye, d, std::numeric_limits<double>::infinity(), box);
       const double length = inside ? inside->second : -1.0;
       for (std::size_t b = 0; b < boxes.size() && length >= 0 && !recast; ++b) {
-        const auto& c = cells[b];
-        if ((ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3]) && clipToBox(eye, d, length, *boxes[b])) recast = true;
+        if (covers(cells[b]) && clipToBox(eye, d, length, *boxes[b])) recast = true;
       }
     }
     if (recast) {
