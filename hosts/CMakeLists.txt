@@ -1,2 +1,3 @@
+add_subdirectory(serve)
 add_subdirectory(cli)
 add_subdirectory(bench)

@@ -55,10 +55,6 @@ double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& se
   return value;
 }
 
-void checkPose(const Pose& pose, const std::string& what) {
-  if (!pose.matrix().allFinite()) throw InputError("", 0, what + ": the pose is not finite");
-}
-
 bool isId(const std::string& s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
     return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
@@ -330,26 +326,35 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
   }
 }
 
-void Engine::addObject(const ObjectSpec& object) {
-  if (!isId(object.id)) throw InputError("", 0, "object id '" + object.id + "' is not an id (letters, digits and _)");
-  if (impl_->scene.contains(object.id)) throw InputError("", 0, "object '" + object.id + "' is already in the scene");
-  checkPose(object.pose, "object '" + object.id + "'");
+namespace {
+
+// An entity built from a spec and checked, ready to enter the scene: meshes loaded, a
+// robot's model read and matched against what the spec names.
+core::Entity prepareObject(const ObjectSpec& object, const std::string& field) {
+  if (!isId(object.id)) throw UpdateError(field + ".id", "object id '" + object.id + "' is not an id (letters, digits and _)");
+  if (!object.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "object '" + object.id + "': the pose is not finite");
   core::Entity e;
   e.id = object.id;
   e.kind = EntityKind::Object;
   e.pose = object.pose;
   e.movable = object.movable;
   e.shape = object.shape;
-  if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty())
-    e.shape = core::loadMesh(mesh->path, mesh->scale);  // throws naming the file
-  impl_->scene.add(std::move(e));
+  if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty()) {
+    try {
+      e.shape = core::loadMesh(mesh->path, mesh->scale);
+    } catch (const InputError& error) {
+      throw UpdateError(field + ".shape", error.what());
+    }
+  }
+  return e;
 }
 
-void Engine::addAgent(const AgentSpec& agent) {
-  if (!isId(agent.id)) throw InputError("", 0, "agent id '" + agent.id + "' is not an id (letters, digits and _)");
-  if (!sdk::isAgent(agent.kind)) throw InputError("", 0, "agent '" + agent.id + "' must be a human or a robot");
-  if (impl_->scene.contains(agent.id)) throw InputError("", 0, "agent '" + agent.id + "' is already in the scene");
-  checkPose(agent.pose, "agent '" + agent.id + "'");
+core::Entity prepareAgent(const AgentSpec& agent, const std::string& field) {
+  if (!isId(agent.id)) throw UpdateError(field + ".id", "agent id '" + agent.id + "' is not an id (letters, digits and _)");
+  if (!sdk::isAgent(agent.kind)) throw UpdateError(field + ".kind", "agent '" + agent.id + "' must be a human or a robot");
+  if (!agent.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "agent '" + agent.id + "': the pose is not finite");
+  if (!std::isfinite(agent.state.height) || agent.state.height <= 0.0)
+    throw UpdateError(field + ".height", "agent '" + agent.id + "': the height must be a positive number of metres");
   core::Entity e;
   e.id = agent.id;
   e.kind = agent.kind;
@@ -358,49 +363,170 @@ void Engine::addAgent(const AgentSpec& agent) {
   e.agent = agent.state;
   e.agent_spec = agent;
   if (agent.kind == EntityKind::Robot && !agent.urdf.empty()) {
-    e.robot = core::RobotModel::load(agent.urdf);  // throws naming the file and element
-    core::checkRobotSpec(*e.robot, agent);
+    try {
+      e.robot = core::RobotModel::load(agent.urdf);  // throws naming the file and element
+    } catch (const InputError& error) {
+      throw UpdateError(field + ".urdf", error.what());
+    }
+    try {
+      core::checkRobotSpec(*e.robot, agent);
+    } catch (const std::invalid_argument& error) {
+      throw UpdateError(field, std::string(agent.urdf) + ": " + error.what());
+    }
   }
-  impl_->scene.add(std::move(e));
+  return e;
+}
+
+std::string itemField(const std::string& given, const char* list, std::size_t index) {
+  return given.empty() ? std::string(list) + "[" + std::to_string(index) + "]" : given;
+}
+
+}  // namespace
+
+void Engine::addObject(const ObjectSpec& object) {
+  PerceptionUpdate u;
+  u.add_objects.push_back({object, "object '" + object.id + "'"});
+  apply(u);
+}
+
+void Engine::addAgent(const AgentSpec& agent) {
+  PerceptionUpdate u;
+  u.add_agents.push_back({agent, "agent '" + agent.id + "'"});
+  apply(u);
 }
 
 void Engine::move(const EntityId& id, const Pose& pose) {
-  if (!impl_->scene.contains(id)) throw InputError("", 0, "move: no entity '" + id + "' in the scene");
-  checkPose(pose, "move '" + id + "'");
-  impl_->scene.setPose(id, pose);
+  PerceptionUpdate u;
+  u.moves.push_back({{id, pose}, "move '" + id + "'"});
+  apply(u);
 }
 
 void Engine::remove(const EntityId& id) {
-  if (!impl_->scene.contains(id)) throw InputError("", 0, "remove: no entity '" + id + "' in the scene");
-  impl_->scene.remove(id);
+  PerceptionUpdate u;
+  u.remove.push_back({id, "remove '" + id + "'"});
+  apply(u);
 }
 
 void Engine::setGaze(const EntityId& agent, std::optional<Vec3> target) {
-  if (!impl_->scene.contains(agent) || !sdk::isAgent(impl_->scene.kind(agent)))
-    throw InputError("", 0, "gaze: no agent '" + agent + "' in the scene");
-  if (target && !target->allFinite()) throw InputError("", 0, "gaze of '" + agent + "': target is not finite");
-  impl_->scene.setGaze(agent, target);
+  PerceptionUpdate u;
+  AgentUpdate a;
+  a.id = agent;
+  a.gaze_set = true;
+  a.gaze = target;
+  u.agents.push_back({a, "gaze of '" + agent + "'"});
+  apply(u);
 }
 
 void Engine::setPointing(const EntityId& agent, std::optional<sdk::Pointing> pointing) {
-  if (!impl_->scene.contains(agent) || !sdk::isAgent(impl_->scene.kind(agent)))
-    throw InputError("", 0, "pointing: no agent '" + agent + "' in the scene");
-  if (pointing && !pointing->target.allFinite())
-    throw InputError("", 0, "pointing of '" + agent + "': target is not finite");
-  impl_->scene.setPointing(agent, std::move(pointing));
+  PerceptionUpdate u;
+  AgentUpdate a;
+  a.id = agent;
+  a.pointing_set = true;
+  a.pointing = std::move(pointing);
+  u.agents.push_back({a, "pointing of '" + agent + "'"});
+  apply(u);
 }
 
 void Engine::setJoints(const EntityId& robot, const std::map<std::string, double>& joints) {
-  if (!impl_->scene.contains(robot) || impl_->scene.kind(robot) != EntityKind::Robot)
-    throw InputError("", 0, "joints: no robot '" + robot + "' in the scene");
-  const core::Entity& e = impl_->scene.entity(robot);
-  for (const auto& [name, value] : joints) {
-    if (!e.robot || !e.robot->hasJoint(name))
-      throw InputError("", 0, "joints of '" + robot + "': no joint '" + name + "' in its model");
-    if (!std::isfinite(value)) throw InputError("", 0, "joints of '" + robot + "': '" + name + "' is not finite");
-  }
-  impl_->scene.setJoints(robot, joints);
+  PerceptionUpdate u;
+  AgentUpdate a;
+  a.id = robot;
+  a.joints = joints;
+  u.agents.push_back({a, "joints of '" + robot + "'"});
+  apply(u);
 }
+
+void Engine::apply(const PerceptionUpdate& update) {
+  core::Scene& scene = impl_->scene;
+  // What the scene will hold after each stage, to check later items against earlier ones.
+  std::map<EntityId, EntityKind> present;
+  std::map<EntityId, const core::RobotModel*> robots;
+  for (const auto& [id, e] : scene.all()) {
+    present[id] = e.kind;
+    robots[id] = e.robot.get();
+  }
+  for (std::size_t i = 0; i < update.remove.size(); ++i) {
+    const auto& item = update.remove[i];
+    const std::string field = itemField(item.field, "remove", i);
+    if (!present.erase(item.value)) throw UpdateError(field, "no entity '" + item.value + "' in the scene");
+  }
+  std::vector<core::Entity> added;
+  auto admit = [&](core::Entity e, const std::string& field) {
+    if (present.count(e.id)) throw UpdateError(field + ".id", "'" + e.id + "' is already in the scene");
+    present[e.id] = e.kind;
+    robots[e.id] = e.robot.get();
+    added.push_back(std::move(e));
+  };
+  for (std::size_t i = 0; i < update.add_agents.size(); ++i) {
+    const std::string field = itemField(update.add_agents[i].field, "add", i);
+    admit(prepareAgent(update.add_agents[i].value, field), field);
+  }
+  for (std::size_t i = 0; i < update.add_objects.size(); ++i) {
+    const std::string field = itemField(update.add_objects[i].field, "add", update.add_agents.size() + i);
+    admit(prepareObject(update.add_objects[i].value, field), field);
+  }
+  for (std::size_t i = 0; i < update.moves.size(); ++i) {
+    const auto& [id, pose] = update.moves[i].value;
+    const std::string field = itemField(update.moves[i].field, "move", i);
+    if (!present.count(id)) throw UpdateError(field, "no entity '" + id + "' in the scene");
+    if (!pose.matrix().allFinite()) throw UpdateError(field, "the pose of '" + id + "' is not finite");
+  }
+  for (std::size_t i = 0; i < update.agents.size(); ++i) {
+    const AgentUpdate& a = update.agents[i].value;
+    const std::string field = itemField(update.agents[i].field, "agents", i);
+    auto it = present.find(a.id);
+    if (it == present.end() || !sdk::isAgent(it->second)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
+    if (a.gaze_set && a.gaze && !a.gaze->allFinite())
+      throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' is not finite");
+    if (a.pointing_set && a.pointing && !a.pointing->target.allFinite())
+      throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' is not finite");
+    if (!a.joints.empty() && it->second != EntityKind::Robot)
+      throw UpdateError(field + ".joints", "'" + a.id + "' is not a robot: it has no joints");
+    for (const auto& [name, value] : a.joints) {
+      const core::RobotModel* model = robots[a.id];
+      if (!model || !model->hasJoint(name))
+        throw UpdateError(field + ".joints." + name, "no joint '" + name + "' in the model of '" + a.id + "'");
+      if (!std::isfinite(value)) throw UpdateError(field + ".joints." + name, "the value is not finite");
+    }
+  }
+  // Everything is checked: nothing below throws for this update's input.
+  for (const auto& item : update.remove) scene.remove(item.value);
+  for (auto& e : added) scene.add(std::move(e));
+  for (const auto& item : update.moves) scene.setPose(item.value.first, item.value.second);
+  for (const auto& item : update.agents) {
+    const AgentUpdate& a = item.value;
+    if (a.gaze_set) scene.setGaze(a.id, a.gaze);
+    if (a.pointing_set) scene.setPointing(a.id, a.pointing);
+    if (!a.joints.empty()) scene.setJoints(a.id, a.joints);
+  }
+}
+
+std::vector<EntityState> Engine::sceneState() const {
+  std::vector<EntityState> out;
+  out.reserve(impl_->scene.all().size());
+  for (const auto& [id, e] : impl_->scene.all()) {
+    EntityState s;
+    s.id = id;
+    s.kind = e.kind;
+    s.pose = e.pose;
+    s.shape = &e.shape;
+    s.movable = e.movable;
+    s.box = e.world_box;
+    s.revision = e.revision;
+    s.shape_revision = e.shape_revision;
+    if (e.body) {
+      s.agent = e.agent;
+      for (const auto& p : e.body->parts) s.parts.push_back({p.name, p.shape, p.pose});
+      s.eyes = e.body->eyes;
+      s.attention = e.body->attention;
+      s.pointing = e.body->pointing;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+double Engine::lastTime() const { return impl_->last_time; }
 
 std::vector<FactChange> Engine::step(double time) {
   const core::ChangeSet changes = impl_->scene.takeChanges();

@@ -14,6 +14,7 @@
 #include "vantage/rdf.hpp"
 #include "vantage/replay.hpp"
 #include "vantage/scenario.hpp"
+#include "server.hpp"
 
 std::string sdk_arg(const vantage::sdk::RelationDescriptor& d);
 
@@ -324,6 +325,29 @@ int main(int argc, char** argv) {
   auto* plugins_cmd = app.add_subcommand("plugins", "list the loaded relations and any load failures");
   plugins_cmd->add_option("--deployment", deployment, "deployment config to apply");
 
+  vantage::serve::ServeOptions serve;
+  std::size_t max_message_mib = 16, send_queue_mib = 64;
+  auto* serve_cmd = app.add_subcommand(
+      "serve", "run the live host: perception in and facts out over WebSocket (vantage.v1, foxglove.websocket.v1)");
+  serve_cmd->add_option("--bind", serve.bind, "address to listen on (anything but loopback needs a token)")
+      ->capture_default_str();
+  serve_cmd->add_option("--port", serve.port, "port to listen on (0: any free one, printed)")->capture_default_str();
+  serve_cmd->add_option("--token", serve.token, "token clients must present (Authorization: Bearer, or ?token=)")
+      ->envname("VANTAGE_TOKEN");
+  serve_cmd->add_option("--deployment", serve.deployment, "deployment config (without --scenario)");
+  serve_cmd->add_option("--scenario", serve.scenario, "start from this scenario's scene");
+  serve_cmd->add_flag("--replay", serve.replay, "play the scenario's steps in scene time");
+  serve_cmd->add_option("--rate", serve.rate, "replay speed (2: twice as fast)")->capture_default_str();
+  serve_cmd->add_option("--journal", serve.journal, "journal every update to this SQLite file (resumed when it exists)");
+  serve_cmd->add_option("--max-clients", serve.max_clients, "connections served at once")->capture_default_str();
+  serve_cmd->add_option("--max-message-mib", max_message_mib, "largest frame a client may send, MiB")->capture_default_str();
+  serve_cmd->add_option("--send-queue-mib", send_queue_mib, "unsent data after which a slow client is dropped, MiB")
+      ->capture_default_str();
+  serve_cmd->add_option("--ring", serve.ring_size, "deltas kept in memory for resuming clients (without a journal)")
+      ->capture_default_str();
+  serve_cmd->add_option("--frame", serve.frames.world, "name of the world frame in poses")->capture_default_str();
+  serve_cmd->add_option("--web-root", serve.web_root, "folder of static files served at /");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return run(scenario, plugin_paths, run_options);
@@ -331,7 +355,23 @@ int main(int argc, char** argv) {
     if (*journal_cmd) return journalInfo(journal_path);
     if (*check_cmd) return check(scenario, plugin_paths);
     if (*plugins_cmd) return plugins(deployment, plugin_paths);
+    if (*serve_cmd) {
+      serve.max_message_bytes = max_message_mib << 20;
+      serve.send_queue_bytes = send_queue_mib << 20;
+      vantage::EngineOptions options;
+      options.plugin_paths = plugin_paths;
+      vantage::serve::Server server(serve, options);
+      server.stopOnSignals();
+      server.start();
+      // One line a script can wait for and read the port from.
+      std::cout << "vantage serve: listening on ws://" << serve.bind << ":" << server.port() << "/" << std::endl;
+      server.wait();
+      return 0;
+    }
   } catch (const vantage::InputError& e) {
+    std::cerr << "vantage: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
     std::cerr << "vantage: error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

@@ -20,6 +20,8 @@
 #include "vantage/entities.hpp"
 #include "vantage/journal.hpp"
 #include "vantage/knowledge.hpp"
+#include "vantage/perception.hpp"
+#include "vantage/scene_state.hpp"
 #include "vantage/plugins.hpp"
 #include "vantage/sdk/plugin.hpp"
 
@@ -127,7 +129,16 @@ class Engine {
   /// A robot's joint values, as in scenarios (degrees for revolute joints, metres for
   /// prismatic ones); joints not named keep their values.
   void setJoints(const EntityId& robot, const std::map<std::string, double>& joints);
+  /// Applies a whole perception report, or nothing: every item is checked (ids, kinds,
+  /// finite poses, shapes and meshes, URDFs, joints) before the scene changes. Throws
+  /// UpdateError naming the item's field and what is wrong; the scene is then as it was.
+  void apply(const PerceptionUpdate& update);
   ///@}
+
+  /// Every entity as the engine holds it now, sorted by id: what a host draws or streams.
+  std::vector<EntityState> sceneState() const;
+  /// Scene time of the last update (0 before any).
+  double lastTime() const;
 
   /// Evaluates what the updates since the last step affect, at scene time @p time, and
   /// returns every model's fact changes (removals first). Subscribers see them too.

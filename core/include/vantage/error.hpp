@@ -1,6 +1,7 @@
 #pragma once
 /// @file error.hpp
-/// @brief The one exception type the engine throws for bad input: it names where.
+/// @brief The engine's two exception types: bad input from a file (InputError names the file
+/// and line) and a bad call of the embedding API (UpdateError names the field).
 
 #include <stdexcept>
 #include <string>
@@ -25,6 +26,25 @@ class InputError : public std::runtime_error {
   }
   std::string file_;
   int line_;
+};
+
+/// A perception update or request the engine refuses (an unknown entity, a pose that is not
+/// finite, a joint the robot does not have): `field: what is wrong`. Nothing was changed.
+/// Hosts map it to their protocol's errors.
+class UpdateError : public std::invalid_argument {
+ public:
+  UpdateError(std::string field, const std::string& message)
+      : std::invalid_argument(field.empty() ? message : field + ": " + message),
+        field_(std::move(field)),
+        message_(message) {}
+  /// The field at fault (`add[1].pose`), "" when the update as a whole is.
+  const std::string& field() const { return field_; }
+  /// What is wrong, without the field.
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string field_;
+  std::string message_;
 };
 
 }  // namespace vantage

@@ -8,19 +8,9 @@
 
 #include "vantage/deployment.hpp"
 #include "vantage/entities.hpp"
+#include "vantage/perception.hpp"
 
 namespace vantage {
-
-/// A change to an agent reported in a step. `*_set` says the key was present; a present key
-/// with no value (`gaze: null`) resets to the default.
-struct AgentUpdate {
-  EntityId id;
-  bool gaze_set = false;
-  std::optional<Vec3> gaze;
-  bool pointing_set = false;
-  std::optional<sdk::Pointing> pointing;
-  std::map<std::string, double> joints;
-};
 
 /// An on-demand question asked in a step.
 struct QuerySpec {

@@ -1,0 +1,59 @@
+#pragma once
+// The vantage.v1 protocol's JSON: perception updates in (poses in the layout of
+// geometry_msgs/TransformStamped), facts, answers and deltas out. Parsing errors are
+// vantage::UpdateError naming the JSON path of the field at fault.
+
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+
+#include "vantage/engine.hpp"
+#include "vantage/error.hpp"
+
+namespace vantage::serve {
+
+using Json = nlohmann::ordered_json;
+
+/// How poses are read.
+struct FrameConvention {
+  std::string world = "world";  ///< the fixed frame; "" is taken as it too
+  double quaternion_tolerance = 1e-3;  ///< |norm - 1| above this is an error, below it is normalized
+  double scene_bound = 1e4;  ///< metres: a translation beyond this on any axis is an error
+};
+
+/// A parsed `update` message.
+struct ParsedUpdate {
+  PerceptionUpdate update;
+  std::optional<double> time;   ///< the message's `time`
+  std::optional<double> stamp;  ///< the latest header stamp, when any is non-zero
+  std::string tag;
+};
+
+/// Reads an `update` message against the engine's current scene (frames may name entities).
+/// Relative paths (meshes, URDFs) are resolved against @p base_dir.
+ParsedUpdate parseUpdate(const Json& message, const Engine& engine, const FrameConvention& frames,
+                         const std::string& base_dir);
+
+/// geometry_msgs/Transform (`{translation{x,y,z}, rotation{x,y,z,w}}`) to a pose.
+Pose parseTransform(const Json& transform, const std::string& field, const FrameConvention& frames);
+/// A pose as geometry_msgs/Transform.
+Json transformJson(const Pose& pose);
+
+/// A fact as the protocol carries it.
+Json factJson(const FactRecord& fact);
+/// One fact change: the fact with its `op`.
+Json changeJson(const FactChange& change);
+/// A query answer: model, bindings (variable names without `?`), matched facts.
+Json answerJson(const QueryAnswer& answer);
+/// The `facts` delta of one update; @p prev is the seq of the delta before it (0: none).
+Json deltaJson(const FactUpdate& update, std::uint64_t prev);
+
+/// A required member of @p object of the given JSON type, else UpdateError naming it.
+const Json& member(const Json& object, const std::string& key, const std::string& field, Json::value_t type);
+/// A number that must be finite.
+double finiteNumber(const Json& value, const std::string& field);
+/// A string member, when present (else nullopt); UpdateError when present but not a string.
+std::optional<std::string> optionalString(const Json& object, const std::string& key, const std::string& field);
+
+}  // namespace vantage::serve

@@ -1,0 +1,1186 @@
+#include "server.hpp"
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <future>
+#include <random>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "foxglove_scene.hpp"
+#include "foxglove_schemas.hpp"
+#include "vantage/replay.hpp"
+#include "vantage/scenario.hpp"
+#include "vantage/sdk/version.hpp"
+
+namespace vantage::serve {
+namespace {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+constexpr const char* kVantageProtocol = "vantage.v1";
+constexpr const char* kFoxgloveProtocol = "foxglove.websocket.v1";
+
+enum class Protocol { Vantage, Foxglove };
+
+/// One frame to send: text, or binary as a small header followed by a shared payload (the
+/// same payload goes to every subscriber).
+struct Outgoing {
+  std::shared_ptr<const std::string> head;
+  std::shared_ptr<const std::string> body;
+  bool binary = false;
+  std::size_t size() const { return (head ? head->size() : 0) + (body ? body->size() : 0); }
+};
+
+Outgoing text(std::string s) { return {nullptr, std::make_shared<const std::string>(std::move(s)), false}; }
+
+bool isLoopback(const std::string& address) {
+  boost::system::error_code ec;
+  const auto a = net::ip::make_address(address, ec);
+  return !ec && a.is_loopback();
+}
+
+// `a=1&b=2` of a request target, percent-decoded.
+std::map<std::string, std::string> queryParameters(std::string_view target) {
+  std::map<std::string, std::string> out;
+  const auto q = target.find('?');
+  if (q == std::string_view::npos) return out;
+  std::string_view rest = target.substr(q + 1);
+  auto decode = [](std::string_view s) {
+    std::string r;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+          std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+        r += static_cast<char>(std::stoi(std::string(s.substr(i + 1, 2)), nullptr, 16));
+        i += 2;
+      } else {
+        r += s[i] == '+' ? ' ' : s[i];
+      }
+    }
+    return r;
+  };
+  while (!rest.empty()) {
+    const auto amp = rest.find('&');
+    const std::string_view pair = rest.substr(0, amp);
+    const auto eq = pair.find('=');
+    out[decode(pair.substr(0, eq))] = eq == std::string_view::npos ? "" : decode(pair.substr(eq + 1));
+    if (amp == std::string_view::npos) break;
+    rest = rest.substr(amp + 1);
+  }
+  return out;
+}
+
+std::string_view pathOf(std::string_view target) { return target.substr(0, target.find('?')); }
+
+std::string contentType(const std::filesystem::path& p) {
+  const std::string ext = p.extension().string();
+  if (ext == ".html") return "text/html; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".json") return "application/json";
+  if (ext == ".png") return "image/png";
+  if (ext == ".svg") return "image/svg+xml";
+  return "application/octet-stream";
+}
+
+void putLe(std::string& out, std::uint64_t v, int bytes) {
+  for (int i = 0; i < bytes; ++i) out += static_cast<char>((v >> (8 * i)) & 0xff);
+}
+
+std::uint64_t nanoseconds(double time) { return time <= 0 ? 0 : static_cast<std::uint64_t>(std::llround(time * 1e9)); }
+
+}  // namespace
+
+class Session;
+
+struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
+  ServeOptions options;
+  EngineOptions engine_options;
+  std::function<void(const std::string&)> log;
+
+  // Network side.
+  net::io_context net_context{1};
+  std::optional<tcp::acceptor> acceptor;
+  std::atomic<std::uint16_t> bound_port{0};
+  std::atomic<std::size_t> live_clients{0};
+  std::atomic<bool> stopping{false};
+  std::thread net_thread;
+
+  // The engine's own thread: everything below is touched there only.
+  net::io_context engine_context{1};
+  std::optional<net::executor_work_guard<net::io_context::executor_type>> engine_work;
+  std::thread engine_thread;
+  std::unique_ptr<ScenarioReplay> replay;
+  std::unique_ptr<Engine> own_engine;
+  Engine* engine = nullptr;
+  std::size_t next_step = 0;
+  std::optional<net::steady_timer> replay_timer;
+  std::chrono::steady_clock::time_point replay_start;
+
+  struct Client {
+    std::weak_ptr<Session> session;
+    Protocol protocol = Protocol::Vantage;
+    std::uint64_t first_live = 1;                  // the first seq sent to it live
+    std::map<int, int> queries;                    // vantage: our subscription id -> engine's
+    int next_query = 1;
+    std::map<std::uint32_t, std::uint32_t> channels;  // foxglove: subscription id -> channel id
+  };
+  std::map<std::uint64_t, Client> clients;
+  std::uint64_t next_client = 1;
+
+  struct RingEntry {
+    std::uint64_t seq, prev;
+    std::shared_ptr<const std::string> message;
+  };
+  std::deque<RingEntry> ring;
+  std::uint64_t last_delta = 0;  // seq of the last delta published
+  std::chrono::steady_clock::time_point last_update_clock = std::chrono::steady_clock::now();
+  std::string server_id;
+
+  FoxgloveScene fox_scene;
+  std::map<std::string, std::uint32_t> fact_channels;  // model -> channel id, never reused
+  std::set<std::string> advertised_models;
+  std::uint32_t next_channel = 3;  // 1 /scene, 2 /tf
+  std::set<std::string> models_changed;  // by the update being published
+
+  // Read from other threads.
+  mutable std::mutex stats_mutex;
+  ServerStats stats;
+  std::vector<double> engine_seconds;
+
+  std::mutex stop_mutex;
+  std::condition_variable stopped_cv;
+  bool stopped = false;
+  std::optional<net::signal_set> signals;
+
+  void build();
+  void accept();
+  void runEngineStartup();
+  void scheduleReplay();
+
+  // Engine-thread handlers.
+  void attach(std::uint64_t id, const std::shared_ptr<Session>& session, Protocol protocol,
+              std::optional<std::uint64_t> resume_from);
+  void detach(std::uint64_t id);
+  void onMessage(std::uint64_t id, const std::string& data, bool binary);
+  void onVantage(std::uint64_t id, Client& client, const std::string& data);
+  void onFoxglove(std::uint64_t id, Client& client, const std::string& data);
+  void onUpdate(const FactUpdate& update);
+  void afterEngineWork();
+  void publishScene();
+  void advertiseModels();
+  void sendTo(Client& client, Outgoing message);
+  void sendChannel(std::uint32_t channel, const std::string& payload, double time);
+  void sendError(Client& client, const Json& id, const std::string& code, const std::string& message,
+                 const std::string& field = "");
+  void resume(Client& client, std::uint64_t from, const Json& request_id);
+  Json snapshotJson(const std::string& model) const;
+  Json channelList() const;
+  std::string health() const;
+  double sceneClock() const;
+
+  std::atomic<std::uint64_t> session_ids{1};
+  std::uint64_t next_session_id() { return session_ids++; }
+  std::mutex sessions_mutex;
+  std::vector<std::weak_ptr<Session>> sessions;  // every connection, for a forced close
+  bool stop_requested = false;
+  void count(std::uint64_t ServerStats::*field, std::int64_t delta = 1) {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    stats.*field += delta;
+  }
+};
+
+// One connection: an HTTP request, then maybe a WebSocket. Lives on its strand.
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket socket, std::shared_ptr<Server::Impl> server)
+      : stream_(std::move(socket)), server_(std::move(server)) {
+    beast::error_code ec;
+    const auto ep = stream_.socket().remote_endpoint(ec);
+    peer_ = ec ? std::string("?") : ep.address().to_string() + ":" + std::to_string(ep.port());
+  }
+
+  // Any thread: drops the connection at once (the server is going down).
+  void forceClose() {
+    auto executor = ws_ ? ws_->get_executor() : stream_.get_executor();
+    net::post(executor, [self = shared_from_this()] {
+      beast::error_code ignored;
+      if (self->ws_) beast::get_lowest_layer(*self->ws_).socket().close(ignored);
+      else self->stream_.socket().close(ignored);
+    });
+  }
+
+  void run() {
+    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->readRequest(); });
+  }
+
+  // Any thread: queues a frame; a client whose queue overflows is dropped.
+  void send(Outgoing message) {
+    net::post(ws_->get_executor(), [self = shared_from_this(), message = std::move(message)]() mutable {
+      self->enqueue(std::move(message));
+    });
+  }
+
+  // Any thread: sends what is queued, then closes with @p code and @p reason.
+  void close(websocket::close_code code, std::string reason) {
+    net::post(ws_->get_executor(), [self = shared_from_this(), code, reason = std::move(reason)] {
+      if (self->closing_) return;
+      self->closing_ = true;
+      self->close_reason_ = websocket::close_reason(code, reason);
+      if (!self->writing_) self->doClose();
+    });
+  }
+
+  std::uint64_t id() const { return id_; }
+
+ private:
+  void readRequest() {
+    parser_.emplace();
+    parser_->body_limit(64 * 1024);
+    stream_.expires_after(std::chrono::seconds(30));
+    http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;  // the client went away or sent garbage: nothing to answer
+      self->onRequest(self->parser_->release());
+    });
+  }
+
+  void respond(http::status status, std::string body, const std::string& type, bool keep_alive) {
+    auto res = std::make_shared<http::response<http::string_body>>(status, 11);
+    res->set(http::field::server, "vantage/" VANTAGE_VERSION_STRING);
+    res->set(http::field::content_type, type);
+    res->set(http::field::cache_control, "no-store");
+    res->keep_alive(keep_alive);
+    res->body() = std::move(body);
+    res->prepare_payload();
+    http::async_write(stream_, *res, [self = shared_from_this(), res, keep_alive](beast::error_code ec, std::size_t) {
+      if (ec || !keep_alive) {
+        beast::error_code ignored;
+        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+        return;
+      }
+      self->readRequest();
+    });
+  }
+
+  void onRequest(http::request<http::string_body> req) {
+    auto& server = *server_;
+    const std::string target(req.target());
+    const auto params = queryParameters(target);
+    if (websocket::is_upgrade(req)) return upgrade(std::move(req), params);
+    if (req.method() != http::verb::get && req.method() != http::verb::head)
+      return respond(http::status::method_not_allowed, "only GET\n", "text/plain", false);
+    const std::string path(pathOf(target));
+    if (path == "/health") {
+      // The engine's state is read on its thread; the answer comes back here.
+      net::post(server.engine_context, [self = shared_from_this(), keep = req.keep_alive()] {
+        std::string body = self->server_->health();
+        net::post(self->stream_.get_executor(), [self, body = std::move(body), keep]() mutable {
+          self->respond(http::status::ok, std::move(body), "application/json", keep);
+        });
+      });
+      return;
+    }
+    if (!server.options.web_root.empty()) {
+      namespace fs = std::filesystem;
+      std::string rel = path == "/" ? "index.html" : path.substr(1);
+      const fs::path root = fs::weakly_canonical(server.options.web_root);
+      const fs::path file = fs::weakly_canonical(root / rel);
+      const auto [r, f] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
+      std::error_code ec;
+      if (r == root.end() && fs::is_regular_file(file, ec)) {
+        std::ifstream in(file, std::ios::binary);
+        std::ostringstream body;
+        body << in.rdbuf();
+        return respond(http::status::ok, body.str(), contentType(file), req.keep_alive());
+      }
+    }
+    respond(http::status::not_found, "not found: " + path + "\n", "text/plain", req.keep_alive());
+  }
+
+  void refuse(http::status status, const std::string& why) {
+    server_->count(&ServerStats::rejected);
+    server_->log("refused a connection from " + peer() + ": " + why);
+    respond(status, why + "\n", "text/plain", false);
+  }
+
+  const std::string& peer() const { return peer_; }
+
+  void upgrade(http::request<http::string_body> req, const std::map<std::string, std::string>& params) {
+    auto& server = *server_;
+    if (!server.options.token.empty()) {
+      std::string given;
+      const auto auth = req[http::field::authorization];
+      if (auth.starts_with("Bearer ")) given = std::string(auth.substr(7));
+      else if (auto it = params.find("token"); it != params.end()) given = it->second;
+      if (given != server.options.token)
+        return refuse(http::status::unauthorized, given.empty() ? "a token is required" : "wrong token");
+    }
+    // The subprotocol picks the protocol; without one, vantage.v1.
+    std::optional<Protocol> protocol;
+    std::string chosen;
+    const std::string offered(req[http::field::sec_websocket_protocol]);
+    if (offered.empty()) {
+      protocol = Protocol::Vantage;
+    } else {
+      std::stringstream list(offered);
+      for (std::string p; std::getline(list, p, ',');) {
+        p.erase(0, p.find_first_not_of(' '));
+        p.erase(p.find_last_not_of(' ') + 1);
+        if (p == kVantageProtocol || p == kFoxgloveProtocol) {
+          protocol = p == kVantageProtocol ? Protocol::Vantage : Protocol::Foxglove;
+          chosen = p;
+          break;
+        }
+      }
+      if (!protocol)
+        return refuse(http::status::bad_request, "no supported subprotocol in '" + offered + "' (supported: " +
+                                                     kVantageProtocol + ", " + kFoxgloveProtocol + ")");
+    }
+    std::optional<std::uint64_t> resume_from;
+    if (auto it = params.find("resume_from"); it != params.end()) {
+      try {
+        std::size_t used = 0;
+        resume_from = std::stoull(it->second, &used);
+        if (used != it->second.size()) throw std::invalid_argument("trailing");
+      } catch (const std::exception&) {
+        return refuse(http::status::bad_request, "resume_from must be a sequence number, not '" + it->second + "'");
+      }
+    }
+    protocol_ = *protocol;
+    ws_.emplace(std::move(stream_));
+    ws_->read_message_max(server.options.max_message_bytes);
+    beast::get_lowest_layer(*ws_).expires_never();
+    ws_->set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_->set_option(websocket::stream_base::decorator([chosen](websocket::response_type& res) {
+      res.set(http::field::server, "vantage/" VANTAGE_VERSION_STRING);
+      if (!chosen.empty()) res.set(http::field::sec_websocket_protocol, chosen);
+    }));
+    const bool admitted = ++server.live_clients <= server.options.max_clients && !server.stopping;
+    ws_->async_accept(req, [self = shared_from_this(), admitted, resume_from](beast::error_code ec) {
+      if (ec) {
+        --self->server_->live_clients;
+        return;
+      }
+      self->accepted_ = true;
+      if (!admitted) {
+        self->server_->count(&ServerStats::rejected);
+        self->server_->log("refused " + self->peer() + ": too many clients (" +
+                           std::to_string(self->server_->options.max_clients) + ")");
+        Json error{{"op", "error"}, {"code", "too_many_clients"},
+                   {"message", "the server has its maximum of " + std::to_string(self->server_->options.max_clients) +
+                                   " clients; try again later"}};
+        if (self->protocol_ == Protocol::Foxglove)
+          error = Json{{"op", "status"}, {"level", 2}, {"message", error["message"]}};
+        self->enqueue(text(error.dump()));
+        self->closing_ = true;
+        self->close_reason_ = websocket::close_reason(websocket::close_code::try_again_later, "too many clients");
+        self->counted_ = false;
+        --self->server_->live_clients;
+        return;
+      }
+      self->counted_ = true;
+      self->server_->count(&ServerStats::connections);
+      self->server_->count(&ServerStats::clients);
+      self->id_ = self->server_->next_session_id();
+      net::post(self->server_->engine_context, [self, resume_from] {
+        self->server_->attach(self->id_, self, self->protocol_, resume_from);
+      });
+      self->read();
+    });
+  }
+
+  void read() {
+    ws_->async_read(in_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->ended(ec);
+      std::string data = beast::buffers_to_string(self->in_.data());
+      self->in_.consume(self->in_.size());
+      const bool binary = !self->ws_->got_text();
+      if (binary && self->protocol_ == Protocol::Vantage) {
+        // Text frames only: a binary frame means the peer speaks something else.
+        self->close(websocket::close_code::unknown_data, "vantage.v1 takes JSON text frames only");
+        return self->read();
+      }
+      net::post(self->server_->engine_context, [self, data = std::move(data), binary] {
+        self->server_->onMessage(self->id_, data, binary);
+      });
+      self->read();
+    });
+  }
+
+  void ended(beast::error_code ec) {
+    if (ended_) return;
+    ended_ = true;
+    if (ec == websocket::error::message_too_big)
+      server_->log("closed " + peer() + ": a frame over " + std::to_string(server_->options.max_message_bytes) + " bytes");
+    if (counted_) {
+      --server_->live_clients;
+      server_->count(&ServerStats::clients, -1);
+      net::post(server_->engine_context, [server = server_, id = id_] { server->detach(id); });
+    }
+    queue_.clear();
+    queued_bytes_ = 0;
+  }
+
+  void enqueue(Outgoing message) {
+    if (ended_ || close_sent_) return;
+    queued_bytes_ += message.size();
+    queue_.push_back(std::move(message));
+    const std::size_t limit = server_->options.send_queue_bytes;
+    if (queued_bytes_ > limit) {
+      server_->count(&ServerStats::slow_disconnects);
+      server_->log("disconnected " + peer() + ": its send queue holds " + std::to_string(queued_bytes_) +
+                   " bytes, over the limit of " + std::to_string(limit));
+      queue_.clear();
+      queued_bytes_ = 0;
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws_).socket().close(ignored);
+      ended(websocket::error::closed);
+      return;
+    }
+    if (queued_bytes_ > limit / 2 && !warned_) {
+      warned_ = true;
+      const std::string why = "this client reads too slowly: " + std::to_string(queued_bytes_) +
+                              " bytes wait to be sent; at " + std::to_string(limit) + " it is disconnected";
+      Json w = protocol_ == Protocol::Foxglove ? Json{{"op", "status"}, {"level", 1}, {"message", why}, {"id", "slow"}}
+                                               : Json{{"op", "status"}, {"level", "warning"}, {"code", "slow_client"},
+                                                      {"message", why}};
+      Outgoing warning = text(w.dump());
+      queued_bytes_ += warning.size();
+      // Next after the frame being written, so that it arrives as soon as anything does.
+      queue_.insert(queue_.begin() + (writing_ ? 1 : 0), std::move(warning));
+    }
+    if (!writing_) write();
+  }
+
+  void write() {
+    if (queue_.empty()) {
+      writing_ = false;
+      if (closing_) doClose();
+      return;
+    }
+    writing_ = true;
+    const Outgoing& m = queue_.front();
+    ws_->binary(m.binary);
+    std::array<net::const_buffer, 2> buffers{
+        m.head ? net::buffer(*m.head) : net::const_buffer(), m.body ? net::buffer(*m.body) : net::const_buffer()};
+    ws_->async_write(buffers, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) {
+        self->writing_ = false;
+        return self->ended(ec);
+      }
+      if (!self->queue_.empty()) {
+        self->queued_bytes_ -= self->queue_.front().size();
+        self->queue_.pop_front();
+      }
+      if (self->queued_bytes_ < self->server_->options.send_queue_bytes / 4) self->warned_ = false;
+      self->write();
+    });
+  }
+
+  void doClose() {
+    if (ended_ || close_sent_ || !accepted_) return;
+    close_sent_ = true;
+    ws_->async_close(close_reason_, [self = shared_from_this()](beast::error_code) {
+      // The read loop ends with the peer's answer (or the timeout).
+    });
+  }
+
+  beast::tcp_stream stream_;
+  std::optional<websocket::stream<beast::tcp_stream>> ws_;
+  std::shared_ptr<Server::Impl> server_;
+  beast::flat_buffer buffer_;
+  beast::flat_buffer in_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  Protocol protocol_ = Protocol::Vantage;
+  std::uint64_t id_ = 0;
+  std::deque<Outgoing> queue_;
+  std::size_t queued_bytes_ = 0;
+  bool writing_ = false, warned_ = false, closing_ = false, close_sent_ = false, ended_ = false;
+  bool accepted_ = false, counted_ = false;
+  std::string peer_;
+  websocket::close_reason close_reason_;
+
+  friend struct Server::Impl;
+};
+
+// ---------------------------------------------------------------------------------------
+// The engine's side.
+
+void Server::Impl::build() {
+  log = options.log ? options.log : [](const std::string& line) { std::cerr << "vantage serve: " << line << std::endl; };
+  boost::system::error_code ec;
+  net::ip::make_address(options.bind, ec);
+  if (ec) throw std::invalid_argument("--bind " + options.bind + ": not an IP address");
+  if (!isLoopback(options.bind) && options.token.empty())
+    throw std::invalid_argument("refusing to listen on " + options.bind +
+                                " without a token: give --token or VANTAGE_TOKEN (loopback addresses need none)");
+  if (!(options.rate > 0) || !std::isfinite(options.rate)) throw std::invalid_argument("--rate must be a positive number");
+  if (options.max_clients == 0) throw std::invalid_argument("--max-clients must be at least 1");
+  engine_options.journal_path = options.journal;
+  engine_options.resume = EngineOptions::Resume::Continue;
+  if (!options.scenario.empty()) {
+    Scenario scenario = loadScenario(options.scenario);
+    if (options.base_dir == ".") options.base_dir = std::filesystem::path(scenario.file).parent_path().string();
+    replay = std::make_unique<ScenarioReplay>(std::move(scenario), engine_options);
+    engine = &replay->engine();
+  } else {
+    const Deployment d = options.deployment.empty() ? Deployment{} : loadDeployment(options.deployment);
+    own_engine = std::make_unique<Engine>(d, engine_options);
+    engine = own_engine.get();
+  }
+  for (const auto& p : engine->loadReport().problems)
+    log("plugin " + p.library + ": " + toString(p.failure) + ": " + p.reason);
+  for (const auto& n : engine->notices()) log(n);
+  if (const Journal* j = engine->journal()) {
+    for (const auto& u : j->updates())
+      if (!u.changes.empty()) last_delta = u.number;
+    if (j->lastUpdate() > 0)
+      log("journal " + j->path() + ": recovered " + std::to_string(j->lastUpdate()) + " update(s); deltas resume after seq " +
+          std::to_string(last_delta));
+  }
+  engine->subscribeUpdates([this](const FactUpdate& u) { onUpdate(u); });
+  std::random_device rd;
+  char id[17];
+  std::snprintf(id, sizeof id, "%08x%08x", rd(), rd());
+  server_id = id;
+}
+
+void Server::Impl::accept() {
+  acceptor->async_accept(net::make_strand(net_context), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    if (self->stopping) return;
+    if (!ec) {
+      auto session = std::make_shared<Session>(std::move(socket), self);
+      {
+        std::lock_guard<std::mutex> lock(self->sessions_mutex);
+        std::erase_if(self->sessions, [](const std::weak_ptr<Session>& w) { return w.expired(); });
+        self->sessions.push_back(session);
+      }
+      session->run();
+    }
+    self->accept();
+  });
+}
+
+void Server::Impl::runEngineStartup() {
+  if (replay) {
+    try {
+      replay->run(0);
+    } catch (const std::exception& e) {
+      log(std::string("scenario step 1: ") + e.what());
+    }
+    next_step = 1;
+    afterEngineWork();
+    if (options.replay) {
+      replay_start = std::chrono::steady_clock::now();
+      replay_timer.emplace(engine_context);
+      scheduleReplay();
+    }
+  }
+}
+
+void Server::Impl::scheduleReplay() {
+  if (next_step >= replay->size()) {
+    log("replay of " + options.scenario + " finished; serving on");
+    return;
+  }
+  const auto& steps = replay->steps();
+  const double delay = (steps[next_step].at - steps[0].at) / options.rate;
+  replay_timer->expires_at(replay_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                              std::chrono::duration<double>(std::max(0.0, delay))));
+  replay_timer->async_wait([this](beast::error_code ec) {
+    if (ec || stopping) return;
+    try {
+      replay->run(next_step);
+    } catch (const std::exception& e) {
+      log("scenario step " + std::to_string(next_step + 1) + ": " + e.what());
+    }
+    ++next_step;
+    afterEngineWork();
+    scheduleReplay();
+  });
+}
+
+double Server::Impl::sceneClock() const {
+  const double since = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_update_clock).count();
+  return engine->lastTime() + since;
+}
+
+void Server::Impl::sendTo(Client& client, Outgoing message) {
+  if (auto session = client.session.lock()) session->send(std::move(message));
+}
+
+void Server::Impl::sendError(Client& client, const Json& id, const std::string& code, const std::string& message,
+                             const std::string& field) {
+  Json e{{"op", "error"}};
+  if (!id.is_null()) e["id"] = id;
+  e["code"] = code;
+  if (!field.empty()) e["field"] = field;
+  e["message"] = message;
+  sendTo(client, text(e.dump()));
+}
+
+Json Server::Impl::channelList() const {
+  Json channels = Json::array();
+  channels.push_back({{"id", 1}, {"topic", "/scene"}, {"encoding", "json"}, {"schemaName", "foxglove.SceneUpdate"},
+                      {"schema", foxgloveSchema("SceneUpdate")}, {"schemaEncoding", "jsonschema"}});
+  channels.push_back({{"id", 2}, {"topic", "/tf"}, {"encoding", "json"}, {"schemaName", "foxglove.FrameTransforms"},
+                      {"schema", foxgloveSchema("FrameTransforms")}, {"schemaEncoding", "jsonschema"}});
+  for (const auto& model : advertised_models)
+    channels.push_back({{"id", fact_channels.at(model)}, {"topic", "/facts/" + model}, {"encoding", "json"},
+                        {"schemaName", "vantage.Facts"}, {"schema", vantageSchema("facts-channel")},
+                        {"schemaEncoding", "jsonschema"}});
+  return channels;
+}
+
+Json Server::Impl::snapshotJson(const std::string& model) const {
+  Json models = Json::object();
+  for (const auto& m : engine->models()) {
+    if (!model.empty() && m != model) continue;
+    Json facts = Json::array();
+    for (const auto& f : engine->facts(m)) facts.push_back(factJson(f));
+    models[m] = std::move(facts);
+  }
+  return Json{{"op", "snapshot"}, {"seq", last_delta}, {"time", engine->lastTime()}, {"models", std::move(models)}};
+}
+
+std::string Server::Impl::health() const {
+  std::size_t vantage_clients = 0, foxglove_clients = 0;
+  for (const auto& [id, c] : clients) (c.protocol == Protocol::Vantage ? vantage_clients : foxglove_clients)++;
+  Json relations = Json::array();
+  for (const auto& r : engine->relations()) relations.push_back(r.descriptor.name);
+  Json j{{"status", stopping ? "stopping" : "ok"},
+         {"version", VANTAGE_VERSION_STRING},
+         {"server_id", server_id},
+         {"seq", last_delta},
+         {"updates", engine->updateCount()},
+         {"time", engine->lastTime()},
+         {"clients", {{"vantage", vantage_clients}, {"foxglove", foxglove_clients}}},
+         {"entities", engine->sceneState().size()},
+         {"models", engine->models()},
+         {"relations", std::move(relations)},
+         {"failures", engine->failures().size()},
+         {"journal", engine->journal() ? Json(engine->journal()->path()) : Json(nullptr)}};
+  if (replay) j["replay"] = {{"scenario", options.scenario}, {"step", next_step}, {"steps", replay->size()}};
+  return j.dump();
+}
+
+void Server::Impl::attach(std::uint64_t id, const std::shared_ptr<Session>& session, Protocol protocol,
+                          std::optional<std::uint64_t> resume_from) {
+  Client& c = clients[id];
+  c.session = session;
+  c.protocol = protocol;
+  c.first_live = engine->updateCount() + 1;
+  if (protocol == Protocol::Vantage) {
+    Json welcome{{"op", "welcome"}, {"protocol", kVantageProtocol}, {"server", "vantage"},
+                 {"version", VANTAGE_VERSION_STRING}, {"server_id", server_id}, {"seq", last_delta},
+                 {"time", engine->lastTime()}, {"models", engine->models()}, {"world_frame", options.frames.world},
+                 {"journal", engine->journal() != nullptr}};
+    sendTo(c, text(welcome.dump()));
+    if (resume_from) resume(c, *resume_from, Json(nullptr));
+    return;
+  }
+  Json info{{"op", "serverInfo"}, {"name", "vantage " VANTAGE_VERSION_STRING}, {"capabilities", Json::array()},
+            {"supportedEncodings", Json::array({"json"})}, {"metadata", {{"server_id", server_id}}},
+            {"sessionId", server_id}};
+  sendTo(c, text(info.dump()));
+  sendTo(c, text(Json{{"op", "advertise"}, {"channels", channelList()}}.dump()));
+}
+
+void Server::Impl::detach(std::uint64_t id) {
+  auto it = clients.find(id);
+  if (it == clients.end()) return;
+  for (const auto& [local, engine_id] : it->second.queries) engine->unsubscribe(engine_id);
+  clients.erase(it);
+}
+
+void Server::Impl::resume(Client& client, std::uint64_t from, const Json& request_id) {
+  const std::uint64_t upto = client.first_live - 1;  // later deltas reached it live
+  std::vector<std::shared_ptr<const std::string>> replayed;
+  std::string gap;
+  auto mark = [](const std::string& message) {
+    // `{"op":"facts",...` -> `{"op":"facts","replayed":true,...`
+    static const std::string head = R"({"op":"facts",)";
+    return std::make_shared<const std::string>(head + R"("replayed":true,)" + message.substr(head.size()));
+  };
+  if (from > engine->updateCount()) {
+    gap = "seq " + std::to_string(from) + " is ahead of this server (at " + std::to_string(engine->updateCount()) +
+          "): it restarted without a journal";
+  } else if (from < upto) {
+    if (const Journal* j = engine->journal()) {
+      std::uint64_t prev = 0;
+      for (const auto& u : j->updates()) {
+        if (u.changes.empty()) continue;
+        if (u.number > from && u.number <= upto) replayed.push_back(mark(deltaJson(u, prev).dump()));
+        prev = u.number;
+      }
+    } else {
+      auto first = std::find_if(ring.begin(), ring.end(), [&](const RingEntry& e) { return e.seq > from; });
+      const bool none_missed = first == ring.end() ? last_delta <= from : first->prev <= from;
+      if (!none_missed) {
+        gap = "deltas after seq " + std::to_string(from) + " up to " +
+              std::to_string(first == ring.end() ? last_delta : first->prev) + " are no longer held (the ring keeps " +
+              std::to_string(options.ring_size) + "; configure a journal to keep them all)";
+      } else {
+        for (auto it = first; it != ring.end() && it->seq <= upto; ++it) replayed.push_back(mark(*it->message));
+      }
+    }
+  }
+  if (!gap.empty()) {
+    sendTo(client, text(Json{{"op", "gap"}, {"from", from}, {"to", last_delta}, {"message", gap}}.dump()));
+    sendTo(client, text(snapshotJson("").dump()));
+  }
+  for (auto& m : replayed) sendTo(client, {nullptr, m, false});
+  Json done{{"op", "resumed"}};
+  if (!request_id.is_null()) done["id"] = request_id;
+  done["from"] = from;
+  done["to"] = upto;
+  done["replayed"] = replayed.size();
+  done["gap"] = !gap.empty();
+  sendTo(client, text(done.dump()));
+}
+
+void Server::Impl::onUpdate(const FactUpdate& u) {
+  count(&ServerStats::updates);
+  last_update_clock = std::chrono::steady_clock::now();  // the scene clock runs on from here
+  if (u.changes.empty()) return;
+  auto message = std::make_shared<const std::string>(deltaJson(u, last_delta).dump());
+  ring.push_back({u.number, last_delta, message});
+  while (ring.size() > options.ring_size) ring.pop_front();
+  last_delta = u.number;
+  count(&ServerStats::deltas);
+  for (auto& [id, c] : clients)
+    if (c.protocol == Protocol::Vantage && u.number >= c.first_live) sendTo(c, {nullptr, message, false});
+  for (const auto& change : u.changes) models_changed.insert(change.fact.model);
+}
+
+void Server::Impl::sendChannel(std::uint32_t channel, const std::string& payload, double time) {
+  std::shared_ptr<const std::string> body;
+  for (auto& [id, c] : clients) {
+    if (c.protocol != Protocol::Foxglove) continue;
+    for (const auto& [sub, ch] : c.channels) {
+      if (ch != channel) continue;
+      if (!body) body = std::make_shared<const std::string>(payload);
+      std::string head;
+      head += static_cast<char>(1);  // message data
+      putLe(head, sub, 4);
+      putLe(head, nanoseconds(time), 8);
+      sendTo(c, {std::make_shared<const std::string>(std::move(head)), body, true});
+    }
+  }
+}
+
+void Server::Impl::advertiseModels() {
+  const std::vector<std::string> now = engine->models();
+  const std::set<std::string> current(now.begin(), now.end());
+  std::vector<std::string> added;
+  std::vector<std::uint32_t> removed;
+  for (const auto& m : current)
+    if (!advertised_models.count(m)) added.push_back(m);
+  for (const auto& m : advertised_models)
+    if (!current.count(m)) removed.push_back(fact_channels.at(m));
+  if (added.empty() && removed.empty()) return;
+  for (const auto& m : added)
+    if (!fact_channels.count(m)) fact_channels[m] = next_channel++;
+  advertised_models = current;
+  // The channels of the new models, by id.
+  Json channels = Json::array();
+  for (const auto& ch : channelList())
+    for (const auto& m : added)
+      if (ch["id"] == fact_channels.at(m)) channels.push_back(ch);
+  for (auto& [id, c] : clients) {
+    if (c.protocol != Protocol::Foxglove) continue;
+    if (!removed.empty()) {
+      sendTo(c, text(Json{{"op", "unadvertise"}, {"channelIds", removed}}.dump()));
+      std::erase_if(c.channels, [&](const auto& kv) {
+        return std::find(removed.begin(), removed.end(), kv.second) != removed.end();
+      });
+    }
+    if (!channels.empty()) sendTo(c, text(Json{{"op", "advertise"}, {"channels", channels}}.dump()));
+  }
+}
+
+void Server::Impl::publishScene() {
+  bool scene_wanted = false, tf_wanted = false;
+  for (const auto& [id, c] : clients)
+    for (const auto& [sub, ch] : c.channels) {
+      scene_wanted |= ch == 1;
+      tf_wanted |= ch == 2;
+    }
+  if (!scene_wanted && !tf_wanted) return;
+  const auto scene = engine->sceneState();
+  const double time = engine->lastTime();
+  if (scene_wanted)
+    if (auto update = fox_scene.sceneChanges(scene, time)) sendChannel(1, update->dump(), time);
+  if (tf_wanted)
+    if (auto frames = fox_scene.transformChanges(scene, time)) sendChannel(2, frames->dump(), time);
+}
+
+void Server::Impl::afterEngineWork() {
+  advertiseModels();
+  publishScene();
+  for (const auto& model : models_changed) {
+    auto it = fact_channels.find(model);
+    if (it == fact_channels.end() || !advertised_models.count(model)) continue;
+    Json facts = Json::array();
+    for (const auto& f : engine->facts(model)) facts.push_back(factJson(f));
+    const Json payload{{"model", model}, {"seq", last_delta}, {"time", engine->lastTime()}, {"facts", std::move(facts)}};
+    sendChannel(it->second, payload.dump(), engine->lastTime());
+  }
+  models_changed.clear();
+}
+
+void Server::Impl::onMessage(std::uint64_t id, const std::string& data, bool binary) {
+  auto it = clients.find(id);
+  if (it == clients.end()) return;
+  if (it->second.protocol == Protocol::Vantage) onVantage(id, it->second, data);
+  else if (binary) {
+    sendTo(it->second, text(Json{{"op", "status"}, {"level", 2}, {"message", "this server takes no client publishing"}}.dump()));
+  } else {
+    onFoxglove(id, it->second, data);
+  }
+  afterEngineWork();
+}
+
+void Server::Impl::onFoxglove(std::uint64_t, Client& c, const std::string& data) {
+  auto status = [&](int level, const std::string& message) {
+    sendTo(c, text(Json{{"op", "status"}, {"level", level}, {"message", message}}.dump()));
+  };
+  Json msg;
+  try {
+    msg = Json::parse(data);
+  } catch (const std::exception& e) {
+    return status(2, std::string("malformed JSON: ") + e.what());
+  }
+  if (!msg.is_object() || !msg.contains("op") || !msg["op"].is_string())
+    return status(2, "a message is a JSON object with an 'op'");
+  const std::string op = msg["op"];
+  if (op == "subscribe") {
+    if (!msg.contains("subscriptions") || !msg["subscriptions"].is_array())
+      return status(2, "subscribe: 'subscriptions' must be an array of {id, channelId}");
+    for (const auto& s : msg["subscriptions"]) {
+      if (!s.is_object() || !s.contains("id") || !s["id"].is_number_unsigned() || !s.contains("channelId") ||
+          !s["channelId"].is_number_unsigned()) {
+        status(2, "subscribe: each subscription is {id, channelId} with unsigned integers");
+        continue;
+      }
+      const auto sub = s["id"].get<std::uint32_t>();
+      const auto channel = s["channelId"].get<std::uint32_t>();
+      std::string model;
+      for (const auto& [m, ch] : fact_channels)
+        if (ch == channel && advertised_models.count(m)) model = m;
+      if (channel != 1 && channel != 2 && model.empty()) {
+        status(2, "subscribe: no channel " + std::to_string(channel));
+        continue;
+      }
+      if (c.channels.count(sub)) {
+        status(2, "subscribe: subscription id " + std::to_string(sub) + " is already in use");
+        continue;
+      }
+      c.channels[sub] = channel;
+      // A new subscriber gets the current state at once.
+      const double time = engine->lastTime();
+      std::string payload;
+      if (channel == 1) payload = fox_scene.fullScene(engine->sceneState(), time).dump();
+      else if (channel == 2) payload = fox_scene.allTransforms(engine->sceneState(), time).dump();
+      else {
+        Json facts = Json::array();
+        for (const auto& f : engine->facts(model)) facts.push_back(factJson(f));
+        payload = Json{{"model", model}, {"seq", last_delta}, {"time", time}, {"facts", std::move(facts)}}.dump();
+      }
+      std::string head;
+      head += static_cast<char>(1);
+      putLe(head, sub, 4);
+      putLe(head, nanoseconds(time), 8);
+      sendTo(c, {std::make_shared<const std::string>(std::move(head)), std::make_shared<const std::string>(std::move(payload)), true});
+    }
+    return;
+  }
+  if (op == "unsubscribe") {
+    if (!msg.contains("subscriptionIds") || !msg["subscriptionIds"].is_array())
+      return status(2, "unsubscribe: 'subscriptionIds' must be an array");
+    for (const auto& s : msg["subscriptionIds"])
+      if (s.is_number_unsigned()) c.channels.erase(s.get<std::uint32_t>());
+    return;
+  }
+  status(1, "unsupported operation '" + op + "' (this server supports subscribe and unsubscribe)");
+}
+
+void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::string& data) {
+  Json msg;
+  try {
+    msg = Json::parse(data);
+  } catch (const std::exception& e) {
+    return sendError(c, nullptr, "bad_json", std::string("malformed JSON: ") + e.what());
+  }
+  if (!msg.is_object()) return sendError(c, nullptr, "bad_request", "a message is a JSON object with an 'op'");
+  Json rid = nullptr;
+  if (msg.contains("id")) {
+    if (!msg["id"].is_string() && !msg["id"].is_number_integer())
+      return sendError(c, nullptr, "bad_request", "expected a string or an integer", "id");
+    rid = msg["id"];
+  }
+  if (!msg.contains("op") || !msg["op"].is_string())
+    return sendError(c, rid, "bad_request", msg.contains("op") ? "expected a string" : "missing", "op");
+  const std::string op = msg["op"];
+  auto reply = [&](Json j) {
+    Json out{{"op", j["op"]}};
+    if (!rid.is_null()) out["id"] = rid;
+    for (auto& [k, v] : j.items())
+      if (k != "op") out[k] = v;
+    sendTo(c, text(out.dump()));
+  };
+  auto parseQueryField = [&](const char* key) {
+    const std::string& text = member(msg, key, "", Json::value_t::string).get_ref<const std::string&>();
+    try {
+      return parseQuery(text);
+    } catch (const std::invalid_argument& e) {
+      throw UpdateError(key, e.what());
+    }
+  };
+  auto checkModel = [&](const std::string& model, bool allow_past) {
+    if (model.empty()) return;
+    const auto models = engine->models();
+    if (std::find(models.begin(), models.end(), model) != models.end()) return;
+    if (allow_past && !engine->history(model, {"?s", "?p", "?o"}).empty()) return;
+    std::string list;
+    for (const auto& m : models) list += (list.empty() ? "" : ", ") + m;
+    throw UpdateError("model", "no model '" + model + "' (models: " + (list.empty() ? "none" : list) + ")");
+  };
+  try {
+    if (op == "update") {
+      const auto started = std::chrono::steady_clock::now();
+      ParsedUpdate p = parseUpdate(msg, *engine, options.frames, options.base_dir);
+      const double time = p.time ? *p.time : p.stamp ? *p.stamp : sceneClock();
+      if (time < engine->lastTime()) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "scene time %.9g is before the last update's (%.9g): time only goes forward",
+                      time, engine->lastTime());
+        throw UpdateError(p.time ? "time" : "transforms", buf);
+      }
+      engine->apply(p.update);  // all or nothing
+      engine->setUpdateTag(p.tag.empty() ? "update" : p.tag);
+      const auto changes = engine->step(time);
+      last_update_clock = std::chrono::steady_clock::now();
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        engine_seconds.push_back(std::chrono::duration<double>(last_update_clock - started).count());
+      }
+      reply({{"op", "updated"}, {"seq", engine->updateCount()}, {"time", time}, {"changes", changes.size()}});
+    } else if (op == "query") {
+      const Query q = parseQueryField("query");
+      AskOptions o;
+      o.model = optionalString(msg, "model", "").value_or("");
+      if (msg.contains("at")) o.at = finiteNumber(msg["at"], "at");
+      if (msg.contains("on_demand")) o.compute_on_demand = member(msg, "on_demand", "", Json::value_t::boolean).get<bool>();
+      checkModel(o.model, o.at.has_value());
+      engine->setUpdateTag("query");
+      Json answers = Json::array();
+      for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
+      reply({{"op", "answers"}, {"seq", last_delta}, {"answers", std::move(answers)}});
+    } else if (op == "subscribe") {
+      const Query q = parseQueryField("query");
+      const std::string model = optionalString(msg, "model", "").value_or("");
+      checkModel(model, false);
+      const int local = c.next_query++;
+      const int engine_id = engine->subscribe(q, model, [this, client_id, local](const AnswerChange& change) {
+        auto it = clients.find(client_id);
+        if (it == clients.end()) return;
+        Json j{{"op", "answer"}, {"subscription", local}, {"seq", engine->updateCount()}, {"time", change.time},
+               {"change", change.op == FactChange::Op::Add ? "add" : "remove"}, {"answer", answerJson(change.answer)}};
+        sendTo(it->second, text(j.dump()));
+      });
+      c.queries[local] = engine_id;
+      AskOptions o;
+      o.model = model;
+      o.compute_on_demand = false;
+      Json answers = Json::array();
+      for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
+      reply({{"op", "subscribed"}, {"subscription", local}, {"seq", last_delta}, {"answers", std::move(answers)}});
+    } else if (op == "unsubscribe") {
+      const Json& sub = member(msg, "subscription", "", Json::value_t::number_float);
+      auto it = sub.is_number_integer() ? c.queries.find(sub.get<int>()) : c.queries.end();
+      if (it == c.queries.end()) throw UpdateError("subscription", "no subscription " + sub.dump() + " on this connection");
+      engine->unsubscribe(it->second);
+      c.queries.erase(it);
+      reply({{"op", "unsubscribed"}, {"subscription", sub}});
+    } else if (op == "history") {
+      const std::string model = member(msg, "model", "", Json::value_t::string).get<std::string>();
+      checkModel(model, true);
+      const Query q = parseQueryField("pattern");
+      if (q.size() != 1) throw UpdateError("pattern", "a history pattern is one triple pattern, not " + std::to_string(q.size()));
+      if (msg.contains("at")) {
+        AskOptions o;
+        o.model = model;
+        o.at = finiteNumber(msg["at"], "at");
+        Json facts = Json::array();
+        for (const auto& a : engine->ask(q, o))
+          for (const auto& f : a.facts) facts.push_back(factJson(f));
+        reply({{"op", "history"}, {"model", model}, {"at", *o.at}, {"facts", std::move(facts)}});
+      } else {
+        Json intervals = Json::array();
+        for (const auto& i : engine->history(model, q[0])) {
+          Json j{{"fact", factJson(i.fact)}, {"from", i.from}};
+          j["to"] = i.to ? Json(*i.to) : Json(nullptr);
+          intervals.push_back(std::move(j));
+        }
+        reply({{"op", "history"}, {"model", model}, {"intervals", std::move(intervals)}});
+      }
+    } else if (op == "snapshot") {
+      const std::string model = optionalString(msg, "model", "").value_or("");
+      checkModel(model, false);
+      reply(snapshotJson(model));
+    } else if (op == "resume") {
+      const Json& from = member(msg, "resume_from", "", Json::value_t::number_float);
+      if (!from.is_number_unsigned()) throw UpdateError("resume_from", "expected a sequence number (an integer >= 0)");
+      resume(c, from.get<std::uint64_t>(), rid);
+    } else if (op == "ping") {
+      reply({{"op", "pong"}, {"seq", last_delta}, {"time", engine->lastTime()}});
+    } else {
+      sendError(c, rid, "unknown_op",
+                "unknown op '" + op + "' (ops: update, query, subscribe, unsubscribe, history, snapshot, resume, ping)",
+                "op");
+    }
+  } catch (const UpdateError& e) {
+    sendError(c, rid, op == "update" ? "bad_update" : "bad_request", e.message(), e.field());
+  } catch (const InputError& e) {
+    sendError(c, rid, op == "update" ? "bad_update" : "bad_request", e.what());
+  } catch (const std::invalid_argument& e) {
+    sendError(c, rid, "bad_request", e.what());
+  } catch (const std::exception& e) {
+    log("op " + op + " failed: " + e.what());
+    sendError(c, rid, "internal", e.what());
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+
+Server::Server(ServeOptions options, EngineOptions engine_options) : impl_(std::make_shared<Impl>()) {
+  impl_->options = std::move(options);
+  impl_->engine_options = std::move(engine_options);
+  impl_->build();
+}
+
+Server::~Server() { stop(); }
+
+void Server::start() {
+  Impl& s = *impl_;
+  const auto address = net::ip::make_address(s.options.bind);
+  s.acceptor.emplace(s.net_context);
+  beast::error_code ec;
+  const tcp::endpoint endpoint(address, s.options.port);
+  s.acceptor->open(endpoint.protocol(), ec);
+  if (!ec) s.acceptor->set_option(net::socket_base::reuse_address(true), ec);
+  if (!ec) s.acceptor->bind(endpoint, ec);
+  if (!ec) s.acceptor->listen(net::socket_base::max_listen_connections, ec);
+  if (ec)
+    throw std::runtime_error("cannot listen on " + s.options.bind + ":" + std::to_string(s.options.port) + ": " +
+                             ec.message());
+  s.bound_port = s.acceptor->local_endpoint().port();
+  s.accept();
+  s.engine_work.emplace(s.engine_context.get_executor());
+  net::post(s.engine_context, [impl = impl_.get()] { impl->runEngineStartup(); });
+  s.engine_thread = std::thread([impl = impl_.get()] { impl->engine_context.run(); });
+  s.net_thread = std::thread([impl = impl_.get()] { impl->net_context.run(); });
+  s.log("listening on " + s.options.bind + ":" + std::to_string(s.bound_port.load()) + " (vantage.v1, " +
+        kFoxgloveProtocol + ", GET /health)");
+}
+
+std::uint16_t Server::port() const { return impl_->bound_port; }
+
+void Server::stopOnSignals() {
+  Impl& s = *impl_;
+  s.signals.emplace(s.net_context, SIGINT, SIGTERM);
+  s.signals->async_wait([impl = impl_.get()](beast::error_code ec, int signal) {
+    if (ec) return;
+    impl->log(std::string("received ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": stopping");
+    std::lock_guard<std::mutex> lock(impl->stop_mutex);
+    impl->stop_requested = true;
+    impl->stopped_cv.notify_all();
+  });
+}
+
+void Server::wait() {
+  Impl& s = *impl_;
+  {
+    std::unique_lock<std::mutex> lock(s.stop_mutex);
+    s.stopped_cv.wait(lock, [&] { return s.stop_requested || s.stopped; });
+  }
+  stop();
+}
+
+void Server::stop() {
+  Impl& s = *impl_;
+  if (s.stopping.exchange(true)) {
+    std::unique_lock<std::mutex> lock(s.stop_mutex);
+    s.stopped_cv.wait(lock, [&] { return s.stopped; });
+    return;
+  }
+  if (s.net_thread.joinable()) {
+    net::post(s.net_context, [impl = impl_.get()] {
+      beast::error_code ignored;
+      if (impl->acceptor) impl->acceptor->close(ignored);
+      if (impl->signals) impl->signals->cancel(ignored);
+    });
+    // The update in progress finishes (and is journaled) first; then clients are told.
+    std::promise<void> told;
+    net::post(s.engine_context, [impl = impl_.get(), &told] {
+      if (impl->replay_timer) impl->replay_timer->cancel();
+      for (auto& [id, c] : impl->clients)
+        if (auto session = c.session.lock()) session->close(websocket::close_code::going_away, "server stopping");
+      told.set_value();
+    });
+    told.get_future().wait_for(std::chrono::seconds(10));
+    for (int i = 0; i < 200 && s.live_clients > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    {
+      std::lock_guard<std::mutex> lock(s.sessions_mutex);
+      for (auto& w : s.sessions)
+        if (auto session = w.lock()) session->forceClose();
+      s.sessions.clear();
+    }
+    s.net_thread.join();  // returns once every connection's operations have ended
+    s.engine_work.reset();
+    s.engine_thread.join();
+    // Handlers still queued hold connections, which hold the server: let them run out.
+    for (int round = 0; round < 100; ++round) {
+      s.net_context.restart();
+      s.engine_context.restart();
+      if (s.net_context.poll() + s.engine_context.poll() == 0) break;
+    }
+    s.clients.clear();
+    s.log("stopped");
+  }
+  std::lock_guard<std::mutex> lock(s.stop_mutex);
+  s.stopped = true;
+  s.stopped_cv.notify_all();
+}
+
+ServerStats Server::stats() const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  return impl_->stats;
+}
+
+std::vector<double> Server::engineUpdateSeconds() const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  return impl_->engine_seconds;
+}
+
+}  // namespace vantage::serve

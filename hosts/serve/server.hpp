@@ -1,0 +1,101 @@
+#pragma once
+/// @file server.hpp
+/// @brief `vantage serve`: the engine behind one HTTP + WebSocket port. Perception comes in
+/// and facts go out over the `vantage.v1` protocol; the scene, frames and each agent's model
+/// stream over the Foxglove WebSocket protocol (`foxglove.websocket.v1`); `GET /health`
+/// answers with the engine's state.
+///
+/// One thread owns the engine: messages from every client are applied in arrival order, and
+/// the network never waits for it (each client has a bounded send queue).
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "protocol.hpp"
+#include "vantage/engine.hpp"
+
+namespace vantage::serve {
+
+/// How the server runs.
+struct ServeOptions {
+  std::string bind = "127.0.0.1";
+  std::uint16_t port = 8765;  ///< 0: any free port (see Server::port())
+  /// Required at the WebSocket upgrade (`Authorization: Bearer T` or `?token=T`) when set;
+  /// a server bound to anything but loopback refuses to start without one.
+  std::string token;
+  std::size_t max_clients = 64;
+  std::size_t max_message_bytes = 16u << 20;  ///< larger frames close the connection (1009)
+  /// A client whose unsent messages exceed this is disconnected; past half of it, it is
+  /// warned once with a status message.
+  std::size_t send_queue_bytes = 64u << 20;
+  /// Deltas kept in memory for clients that resume (without a journal).
+  std::size_t ring_size = 4096;
+  FrameConvention frames;
+  /// Relative mesh and URDF paths in updates are resolved against this folder.
+  std::string base_dir = ".";
+  /// Start from this scenario's scene (its first step); with `replay`, play its steps in scene
+  /// time, `rate` times as fast.
+  std::string scenario;
+  bool replay = false;
+  double rate = 1.0;
+  /// Deployment config (without a scenario; a scenario names its own).
+  std::string deployment;
+  /// Journal every update here; deltas for resuming clients come from it.
+  std::string journal;
+  /// Static files served at `/` (the viewer); "" serves none.
+  std::string web_root;
+  /// Where log lines go (default: standard error).
+  std::function<void(const std::string&)> log;
+};
+
+/// Counters a bench or a test reads.
+struct ServerStats {
+  std::uint64_t updates = 0;           ///< engine updates applied (any origin)
+  std::uint64_t deltas = 0;            ///< facts deltas published
+  std::uint64_t connections = 0;       ///< WebSocket connections accepted so far
+  std::uint64_t clients = 0;           ///< connected now
+  std::uint64_t slow_disconnects = 0;  ///< clients dropped for a full send queue
+  std::uint64_t rejected = 0;          ///< refused upgrades (token, protocol, too many clients)
+};
+
+class Session;
+
+class Server {
+ public:
+  /// Builds the engine (from the scenario or the deployment) and checks the options; throws
+  /// InputError for bad files and std::invalid_argument for options that cannot work
+  /// (a non-loopback address without a token).
+  explicit Server(ServeOptions options, EngineOptions engine_options = {});
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// Binds, listens and starts the network and engine threads. Throws std::runtime_error
+  /// when the address cannot be bound.
+  void start();
+  /// The port listened on (after start()).
+  std::uint16_t port() const;
+  /// Stops cleanly: no new connections, the engine's last update finished and journaled,
+  /// every client closed with "going away". Idempotent; called by the destructor.
+  void stop();
+  /// Blocks until stop() (or SIGINT / SIGTERM after stopOnSignals()).
+  void wait();
+  /// Makes SIGINT and SIGTERM call stop().
+  void stopOnSignals();
+
+  ServerStats stats() const;
+  /// Seconds the engine spent on each client update (apply + step), in order: the cost the
+  /// network adds to is measured against it.
+  std::vector<double> engineUpdateSeconds() const;
+
+ private:
+  friend class Session;
+  struct Impl;
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace vantage::serve
