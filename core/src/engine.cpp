@@ -340,11 +340,7 @@ core::Entity prepareObject(const ObjectSpec& object, const std::string& field) {
   e.movable = object.movable;
   e.shape = object.shape;
   if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty()) {
-    try {
-      e.shape = core::loadMesh(mesh->path, mesh->scale);
-    } catch (const InputError& error) {
-      throw UpdateError(field + ".shape", error.what());
-    }
+    e.shape = core::loadMesh(mesh->path, mesh->scale);  // a bad file is an InputError naming it
   }
   return e;
 }
@@ -363,11 +359,7 @@ core::Entity prepareAgent(const AgentSpec& agent, const std::string& field) {
   e.agent = agent.state;
   e.agent_spec = agent;
   if (agent.kind == EntityKind::Robot && !agent.urdf.empty()) {
-    try {
-      e.robot = core::RobotModel::load(agent.urdf);  // throws naming the file and element
-    } catch (const InputError& error) {
-      throw UpdateError(field + ".urdf", error.what());
-    }
+    e.robot = core::RobotModel::load(agent.urdf);  // a bad file is an InputError naming it
     try {
       core::checkRobotSpec(*e.robot, agent);
     } catch (const std::invalid_argument& error) {

@@ -188,8 +188,11 @@ std::optional<std::string> optionalString(const Json& object, const std::string&
 Pose parseTransform(const Json& t, const std::string& field, const FrameConvention& frames) {
   const Json& tr = member(t, "translation", field, Json::value_t::object);
   const Vec3 xyz = parseVector(tr, join(field, "translation"));
-  if ((xyz.array().abs() > frames.scene_bound).any())
-    throw UpdateError(join(field, "translation"), "outside the scene's bounds (+-" + std::to_string(frames.scene_bound) + " m)");
+  if ((xyz.array().abs() > frames.scene_bound).any()) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "outside the scene's bounds (+-%g m on each axis)", frames.scene_bound);
+    throw UpdateError(join(field, "translation"), buf);
+  }
   Pose pose = Pose::Identity();
   pose.translation() = xyz;
   if (t.contains("rotation")) {

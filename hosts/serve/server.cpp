@@ -187,6 +187,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   void onUpdate(const FactUpdate& update);
   void afterEngineWork();
   void publishScene();
+  bool channelHasSubscribers(std::uint32_t channel) const;
   void advertiseModels();
   void sendTo(Client& client, Outgoing message);
   void sendChannel(std::uint32_t channel, const std::string& payload, double time);
@@ -458,6 +459,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     if (queued_bytes_ > limit / 2 && !warned_) {
       warned_ = true;
+      server_->count(&ServerStats::slow_warnings);
       const std::string why = "this client reads too slowly: " + std::to_string(queued_bytes_) +
                               " bytes wait to be sent; at " + std::to_string(limit) + " it is disconnected";
       Json w = protocol_ == Protocol::Foxglove ? Json{{"op", "status"}, {"level", 1}, {"message", why}, {"id", "slow"}}
@@ -568,6 +570,11 @@ void Server::Impl::accept() {
   acceptor->async_accept(net::make_strand(net_context), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
     if (self->stopping) return;
     if (!ec) {
+      if (self->options.socket_send_buffer > 0) {
+        beast::error_code ignored;
+        socket.set_option(net::socket_base::send_buffer_size(static_cast<int>(self->options.socket_send_buffer)), ignored);
+      }
+      socket.set_option(tcp::no_delay(true), ec);  // deltas are small and wanted now
       auto session = std::make_shared<Session>(std::move(socket), self);
       {
         std::lock_guard<std::mutex> lock(self->sessions_mutex);
@@ -818,13 +825,15 @@ void Server::Impl::advertiseModels() {
   }
 }
 
-void Server::Impl::publishScene() {
-  bool scene_wanted = false, tf_wanted = false;
+bool Server::Impl::channelHasSubscribers(std::uint32_t channel) const {
   for (const auto& [id, c] : clients)
-    for (const auto& [sub, ch] : c.channels) {
-      scene_wanted |= ch == 1;
-      tf_wanted |= ch == 2;
-    }
+    for (const auto& [sub, ch] : c.channels)
+      if (ch == channel) return true;
+  return false;
+}
+
+void Server::Impl::publishScene() {
+  const bool scene_wanted = channelHasSubscribers(1), tf_wanted = channelHasSubscribers(2);
   if (!scene_wanted && !tf_wanted) return;
   const auto scene = engine->sceneState();
   const double time = engine->lastTime();
@@ -894,6 +903,13 @@ void Server::Impl::onFoxglove(std::uint64_t, Client& c, const std::string& data)
       if (c.channels.count(sub)) {
         status(2, "subscribe: subscription id " + std::to_string(sub) + " is already in use");
         continue;
+      }
+      // The broadcasts remember what they sent; with nobody listening that memory went stale,
+      // so it is brought up to date before a first subscriber gets the whole state.
+      if (channel <= 2 && !channelHasSubscribers(channel)) {
+        const auto scene = engine->sceneState();
+        if (channel == 1) fox_scene.sceneChanges(scene, engine->lastTime());
+        else fox_scene.transformChanges(scene, engine->lastTime());
       }
       c.channels[sub] = channel;
       // A new subscriber gets the current state at once.

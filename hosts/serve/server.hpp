@@ -32,6 +32,9 @@ struct ServeOptions {
   /// A client whose unsent messages exceed this is disconnected; past half of it, it is
   /// warned once with a status message.
   std::size_t send_queue_bytes = 64u << 20;
+  /// SO_SNDBUF of each connection (0: the system's, which grows to a few MiB): what the
+  /// kernel holds for a client beyond the send queue.
+  std::size_t socket_send_buffer = 0;
   /// Deltas kept in memory for clients that resume (without a journal).
   std::size_t ring_size = 4096;
   FrameConvention frames;
@@ -58,6 +61,7 @@ struct ServerStats {
   std::uint64_t deltas = 0;            ///< facts deltas published
   std::uint64_t connections = 0;       ///< WebSocket connections accepted so far
   std::uint64_t clients = 0;           ///< connected now
+  std::uint64_t slow_warnings = 0;     ///< warnings sent to clients whose queue passed half
   std::uint64_t slow_disconnects = 0;  ///< clients dropped for a full send queue
   std::uint64_t rejected = 0;          ///< refused upgrades (token, protocol, too many clients)
 };

@@ -131,7 +131,8 @@ class Engine {
   void setJoints(const EntityId& robot, const std::map<std::string, double>& joints);
   /// Applies a whole perception report, or nothing: every item is checked (ids, kinds,
   /// finite poses, shapes and meshes, URDFs, joints) before the scene changes. Throws
-  /// UpdateError naming the item's field and what is wrong; the scene is then as it was.
+  /// UpdateError naming the item's field and what is wrong, or InputError naming a mesh or
+  /// URDF file that cannot be read; the scene is then as it was.
   void apply(const PerceptionUpdate& update);
   ///@}
 
