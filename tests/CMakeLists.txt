@@ -94,3 +94,16 @@ vantage_add_test(sparql_store_test sparql_store_test.cpp)
 # every update (no timing is judged).
 add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's"
          COMMAND vantage-bench --smoke --panda ${PROJECT_SOURCE_DIR}/examples/robots/panda/panda_arm.urdf)
+
+# The live host through the npm clients (FoxgloveClient, ws), when Node and the project's npm
+# packages (npm ci, done by .ci/setup) are there.
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/@foxglove/ws-protocol)
+  add_test(NAME "serve: a Foxglove client and vantage.v1 schemas (node)"
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/serve_foxglove.test.mjs
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("serve: a Foxglove client and vantage.v1 schemas (node)" PROPERTIES
+                       ENVIRONMENT "VANTAGE_BIN=$<TARGET_FILE:vantage>" TIMEOUT 180)
+else()
+  message(STATUS "Node or node_modules missing (run npm ci): the Node tests of vantage serve are not registered")
+endif()

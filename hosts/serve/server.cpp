@@ -1068,11 +1068,33 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       const Json& from = member(msg, "resume_from", "", Json::value_t::number_float);
       if (!from.is_number_unsigned()) throw UpdateError("resume_from", "expected a sequence number (an integer >= 0)");
       resume(c, from.get<std::uint64_t>(), rid);
+    } else if (op == "scene") {
+      Json entities = Json::array();
+      for (const auto& e : engine->sceneState()) {
+        Json j{{"id", e.id}, {"kind", sdk::toString(e.kind)}, {"movable", e.movable}, {"transform", transformJson(e.pose)},
+               {"box", {{"min", {e.box.min.x(), e.box.min.y(), e.box.min.z()}}, {"max", {e.box.max.x(), e.box.max.y(), e.box.max.z()}}}}};
+        if (const auto* b = std::get_if<sdk::BoxShape>(e.shape)) j["shape"] = {{"box", {b->size.x(), b->size.y(), b->size.z()}}};
+        else if (const auto* c = std::get_if<sdk::CylinderShape>(e.shape)) j["shape"] = {{"cylinder", {c->radius, c->height}}};
+        else if (const auto* sp = std::get_if<sdk::SphereShape>(e.shape)) j["shape"] = {{"sphere", sp->radius}};
+        else if (const auto* m = std::get_if<sdk::MeshShape>(e.shape))
+          j["shape"] = {{"mesh", {{"path", m->path}, {"vertices", m->vertices.size()}, {"triangles", m->triangles.size()}}}};
+        if (sdk::isAgent(e.kind)) {
+          Json parts = Json::array();
+          for (const auto& p : e.parts) parts.push_back(p.name);
+          j["parts"] = std::move(parts);
+          if (e.agent.gaze_target) j["gaze"] = {{"target", {e.agent.gaze_target->x(), e.agent.gaze_target->y(), e.agent.gaze_target->z()}}};
+          if (e.agent.pointing)
+            j["pointing"] = {{"hand", e.agent.pointing->hand},
+                             {"target", {e.agent.pointing->target.x(), e.agent.pointing->target.y(), e.agent.pointing->target.z()}}};
+        }
+        entities.push_back(std::move(j));
+      }
+      reply({{"op", "scene"}, {"seq", last_delta}, {"time", engine->lastTime()}, {"entities", std::move(entities)}});
     } else if (op == "ping") {
       reply({{"op", "pong"}, {"seq", last_delta}, {"time", engine->lastTime()}});
     } else {
       sendError(c, rid, "unknown_op",
-                "unknown op '" + op + "' (ops: update, query, subscribe, unsubscribe, history, snapshot, resume, ping)",
+                "unknown op '" + op + "' (ops: update, query, subscribe, unsubscribe, history, snapshot, scene, resume, ping)",
                 "op");
     }
   } catch (const UpdateError& e) {
