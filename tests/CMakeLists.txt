@@ -107,3 +107,8 @@ if(NODE_EXECUTABLE AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/@foxglove/ws-pr
 else()
   message(STATUS "Node or node_modules missing (run npm ci): the Node tests of vantage serve are not registered")
 endif()
+
+# The Python client of docs/serve.md against a real server.
+add_test(NAME "serve: the Python perception client of docs/serve.md"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serve_python_test.sh $<TARGET_FILE:vantage> ${PROJECT_SOURCE_DIR})
+set_tests_properties("serve: the Python perception client of docs/serve.md" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

@@ -347,6 +347,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   serve_cmd->add_option("--frame", serve.frames.world, "name of the world frame in poses")->capture_default_str();
   serve_cmd->add_option("--web-root", serve.web_root, "folder of static files served at /");
+  serve_cmd->add_option("--base-dir", serve.base_dir,
+                        "folder that relative mesh and URDF paths in updates are resolved against (default: the scenario's)");
 
   CLI11_PARSE(app, argc, argv);
   try {
