@@ -23,6 +23,7 @@
 
 #include "plot.hpp"
 #include "scenes.hpp"
+#include "serve_bench.hpp"
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
@@ -403,6 +404,10 @@ int main(int argc, char** argv) {
   app.add_option("--plot", plot, "write the scaling curves of the grid as SVG to this file");
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
   app.add_option("--threads", threads, "the engine's threads (0: one per core; the naive baseline always runs on one)");
+  bool serve_only = false;
+  int serve_updates = 300;
+  app.add_flag("--serve", serve_only, "measure the live host only (vantage serve over loopback, medium scene)");
+  app.add_option("--serve-updates", serve_updates, "updates of the 30 Hz run of --serve");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
@@ -411,6 +416,16 @@ int main(int argc, char** argv) {
   const unsigned engine_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
   std::cout << "vantage-bench: the engine on " << engine_threads << " thread" << (engine_threads == 1 ? "" : "s")
             << " (" << std::thread::hardware_concurrency() << " cores here); the naive baseline on one\n";
+  if (serve_only) {
+    std::ostringstream serve_md;
+    const bool ok = vantage::bench::runServeBench(buildScene({"medium", 3, 100, false}, seed), options, seed,
+                                                  serve_updates, serve_md);
+    if (!report.empty()) {
+      std::ofstream out(report);
+      out << "## The live host (`vantage-bench --serve`)\n\n" << serve_md.str();
+    }
+    return ok ? 0 : 3;
+  }
   std::vector<SceneSpec> scenes{{"table", 2, 6, false}, {"medium", 3, 100, false}, {"large", 10, 1000, true}};
   if (smoke) {
     scenes.resize(1);

@@ -848,7 +848,7 @@ void Server::Impl::afterEngineWork() {
   publishScene();
   for (const auto& model : models_changed) {
     auto it = fact_channels.find(model);
-    if (it == fact_channels.end() || !advertised_models.count(model)) continue;
+    if (it == fact_channels.end() || !advertised_models.count(model) || !channelHasSubscribers(it->second)) continue;
     Json facts = Json::array();
     for (const auto& f : engine->facts(model)) facts.push_back(factJson(f));
     const Json payload{{"model", model}, {"seq", last_delta}, {"time", engine->lastTime()}, {"facts", std::move(facts)}};
