@@ -104,6 +104,15 @@ if(NODE_EXECUTABLE AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/@foxglove/ws-pr
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties("serve: a Foxglove client and vantage.v1 schemas (node)" PROPERTIES
                        ENVIRONMENT "VANTAGE_BIN=$<TARGET_FILE:vantage>" TIMEOUT 180)
+  # The viewer in Debian's chromium, headless (one browser run; screenshots in test-artifacts/).
+  if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/playwright-core AND NOT VANTAGE_SANITIZE)
+    add_test(NAME "serve: the viewer in a real browser (playwright, chromium)"
+             COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/viewer.test.mjs
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties("serve: the viewer in a real browser (playwright, chromium)" PROPERTIES
+                         ENVIRONMENT "VANTAGE_BIN=$<TARGET_FILE:vantage>;VANTAGE_ARTIFACTS=${CMAKE_BINARY_DIR}/test-artifacts"
+                         TIMEOUT 180 RUN_SERIAL TRUE)
+  endif()
 else()
   message(STATUS "Node or node_modules missing (run npm ci): the Node tests of vantage serve are not registered")
 endif()

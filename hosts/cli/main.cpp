@@ -346,7 +346,7 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--ring", serve.ring_size, "deltas kept in memory for resuming clients (without a journal)")
       ->capture_default_str();
   serve_cmd->add_option("--frame", serve.frames.world, "name of the world frame in poses")->capture_default_str();
-  serve_cmd->add_option("--web-root", serve.web_root, "folder of static files served at /");
+  serve_cmd->add_option("--web-root", serve.web_root, "folder of static files served at / (default: the viewer installed beside the program)");
   serve_cmd->add_option("--base-dir", serve.base_dir,
                         "folder that relative mesh and URDF paths in updates are resolved against (default: the scenario's)");
 
@@ -358,6 +358,13 @@ int main(int argc, char** argv) {
     if (*check_cmd) return check(scenario, plugin_paths);
     if (*plugins_cmd) return plugins(deployment, plugin_paths);
     if (*serve_cmd) {
+      if (serve.web_root.empty()) {
+        // The viewer installed beside the program (the build tree has the same layout).
+        std::error_code ec;
+        const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+        const auto web = exe.parent_path().parent_path() / "share" / "vantage" / "web";
+        if (!ec && std::filesystem::exists(web / "index.html", ec)) serve.web_root = web.string();
+      }
       serve.max_message_bytes = max_message_mib << 20;
       serve.send_queue_bytes = send_queue_mib << 20;
       vantage::EngineOptions options;

@@ -1074,7 +1074,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         Json j{{"id", e.id}, {"kind", sdk::toString(e.kind)}, {"movable", e.movable}, {"transform", transformJson(e.pose)},
                {"box", {{"min", {e.box.min.x(), e.box.min.y(), e.box.min.z()}}, {"max", {e.box.max.x(), e.box.max.y(), e.box.max.z()}}}}};
         if (const auto* b = std::get_if<sdk::BoxShape>(e.shape)) j["shape"] = {{"box", {b->size.x(), b->size.y(), b->size.z()}}};
-        else if (const auto* c = std::get_if<sdk::CylinderShape>(e.shape)) j["shape"] = {{"cylinder", {c->radius, c->height}}};
+        else if (const auto* cyl = std::get_if<sdk::CylinderShape>(e.shape)) j["shape"] = {{"cylinder", {cyl->radius, cyl->height}}};
         else if (const auto* sp = std::get_if<sdk::SphereShape>(e.shape)) j["shape"] = {{"sphere", sp->radius}};
         else if (const auto* m = std::get_if<sdk::MeshShape>(e.shape))
           j["shape"] = {{"mesh", {{"path", m->path}, {"vertices", m->vertices.size()}, {"triangles", m->triangles.size()}}}};
@@ -1082,6 +1082,11 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
           Json parts = Json::array();
           for (const auto& p : e.parts) parts.push_back(p.name);
           j["parts"] = std::move(parts);
+          if (e.eyes)
+            j["eyes"] = {{"transform", transformJson(e.eyes->pose)},
+                         {"fov", {e.eyes->field.horizontal_deg, e.eyes->field.shape == sdk::ViewField::Shape::Cone
+                                                                    ? e.eyes->field.horizontal_deg
+                                                                    : e.eyes->field.vertical_deg}}};
           if (e.agent.gaze_target) j["gaze"] = {{"target", {e.agent.gaze_target->x(), e.agent.gaze_target->y(), e.agent.gaze_target->z()}}};
           if (e.agent.pointing)
             j["pointing"] = {{"hand", e.agent.pointing->hand},
