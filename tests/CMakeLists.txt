@@ -96,16 +96,19 @@ add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's"
          COMMAND vantage-bench --smoke --panda ${PROJECT_SOURCE_DIR}/examples/robots/panda/panda_arm.urdf)
 
 # The live host through the npm clients (FoxgloveClient, ws), when Node and the project's npm
-# packages (npm ci, done by .ci/setup) are there.
+# packages (npm ci, done by .ci/setup) are there. They test protocols, not memory: the
+# sanitizer build runs the C++ clients of serve_test instead.
 find_program(NODE_EXECUTABLE node)
-if(NODE_EXECUTABLE AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/@foxglove/ws-protocol)
+if(VANTAGE_SANITIZE)
+  message(STATUS "Sanitizer build: the Node tests of vantage serve run in the normal build only")
+elseif(NODE_EXECUTABLE AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/@foxglove/ws-protocol)
   add_test(NAME "serve: a Foxglove client and vantage.v1 schemas (node)"
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/serve_foxglove.test.mjs
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties("serve: a Foxglove client and vantage.v1 schemas (node)" PROPERTIES
                        ENVIRONMENT "VANTAGE_BIN=$<TARGET_FILE:vantage>" TIMEOUT 180)
   # The viewer in Debian's chromium, headless (one browser run; screenshots in test-artifacts/).
-  if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/playwright-core AND NOT VANTAGE_SANITIZE)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/playwright-core)
     add_test(NAME "serve: the viewer in a real browser (playwright, chromium)"
              COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/node/viewer.test.mjs
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
