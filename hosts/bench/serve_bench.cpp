@@ -285,13 +285,20 @@ bool runServeBench(const BuiltScene& scene, const EngineOptions& engine_options,
      << (met ? "met" : "missed") << " |\n\n";
 
   // The highest rate held with 100 subscribers: the sender keeps its schedule (within 5%),
-  // every subscriber gets every delta, and the p99 latency stays under 100 ms (no backlog).
+  // every subscriber gets every delta, and no backlog builds up: the median latency of the
+  // last third of the run stays within twice that of the first third plus 5 ms (a rate the
+  // host cannot follow makes latency grow without bound; one late update does not), and the
+  // median stays under 20 ms (a queue that holds steady but long is not keeping up either).
   md << "| rate asked (Hz) | achieved (Hz) | update to delta at all 100 p50 / p99 (ms) | engine p50 (ms) | held |\n"
      << "| --- | --- | --- | --- | --- |\n";
   double held = 0;
-  for (double hz : {30.0, 60.0, 120.0, 240.0, 480.0}) {
-    const RunResult h = run(scene, engine_options, seed + 1, 100, hz, std::max(60, static_cast<int>(hz * 2)));
-    const bool ok = h.clients_ok && h.achieved_hz >= 0.95 * hz && pct(h.end_to_end_ms, 0.99) < 100.0;
+  for (double hz : {30.0, 60.0, 90.0, 120.0, 150.0, 180.0, 240.0, 300.0}) {
+    const RunResult h = run(scene, engine_options, seed + 1, 100, hz, std::max(150, static_cast<int>(hz * 3)));
+    const std::size_t third = h.end_to_end_ms.size() / 3;
+    const std::vector<double> early(h.end_to_end_ms.begin(), h.end_to_end_ms.begin() + third);
+    const std::vector<double> late(h.end_to_end_ms.end() - third, h.end_to_end_ms.end());
+    const bool ok = h.clients_ok && third > 0 && h.achieved_hz >= 0.95 * hz && pct(late, 0.5) < 2 * pct(early, 0.5) + 5.0 &&
+                    pct(h.end_to_end_ms, 0.5) < 20.0;
     std::cout << "  " << fmt(hz, 0) << " Hz asked, 100 subscribers: achieved " << fmt(h.achieved_hz, 1)
               << " Hz; update -> delta at all p50 / p99 " << fmt(pct(h.end_to_end_ms, 0.5), 2) << " / "
               << fmt(pct(h.end_to_end_ms, 0.99), 2) << " ms; engine p50 " << fmt(pct(h.engine_ms, 0.5), 2) << " ms; "
