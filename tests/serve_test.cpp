@@ -122,6 +122,19 @@ TEST_CASE("a client is welcomed, updates the scene and gets the facts delta and 
   c.request({{"op", "update"}, {"time", 3.0}, {"transforms", Json::array({relative})}}, 3);
   CHECK(hasChange(c.skipped().at(0), "add", "ACHILE", "CUP", "isOn", "TABLE"));
 
+  // A posture change: the same agent, its body lower.
+  auto top = [&](const std::string& id) {
+    const Json scene = c.request({{"op", "scene"}}, "scene-" + id);
+    for (const auto& e : scene["entities"])
+      if (e["id"] == id) return e["box"]["max"][2].get<double>();
+    return 0.0;
+  };
+  const double standing = top("ACHILE");
+  CHECK(c.request({{"op", "update"}, {"time", 3.5}, {"agents", {{"ACHILE", {{"posture", "sitting"}}}}}}, "sit")["op"] == "updated");
+  CHECK(top("ACHILE") < standing - 0.3);
+  const Json lying = c.request({{"op", "update"}, {"agents", {{"ACHILE", {{"posture", "lying"}}}}}}, "lie");
+  CHECK(lying["field"] == "agents.ACHILE.posture");
+
   // Removal.
   c.skipped().clear();
   c.request({{"op", "update"}, {"time", 4.0}, {"remove", Json::array({"CUP"})}}, 4);

@@ -71,3 +71,23 @@ TEST_CASE("tabletop: stack, contain, separate, move, take", "[e2e]") {
   CHECK(e.incrementalDiscrepancies().empty());
   CHECK(e.failures().empty());
 }
+
+TEST_CASE("a posture change in a step keeps the agent and its on-demand facts", "[e2e]") {
+  const Scenario scenario = loadScenario(std::string(VANTAGE_TEST_DATA_DIR) + "/posture_change.yaml");
+  REQUIRE(scenario.steps[1].agents.at(0).posture == sdk::Posture::Sitting);
+  ScenarioReplay replay(scenario, testing::realPlugins());
+  Engine& e = replay.engine();
+  auto top = [&] {
+    for (const auto& s : e.sceneState())
+      if (s.id == "BOB") return s.box.max.z();
+    return 0.0;
+  };
+  replay.run(0);
+  const double standing = top();
+  REQUIRE(hasFact(e.facts("BOB"), "MUG", "isReachable", "true"));
+  const auto sat = replay.run(1);
+  CHECK(top() < standing - 0.3);
+  // The agent was not removed and added again: its reachability answer stays until asked again.
+  CHECK(hasFact(e.facts("BOB"), "MUG", "isReachable", "true"));
+  CHECK_FALSE(changed(sat.changes, Op::Remove, "BOB", "MUG", "isReachable", "true"));
+}

@@ -472,6 +472,8 @@ void Engine::apply(const PerceptionUpdate& update) {
       throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' is not finite");
     if (a.pointing_set && a.pointing && !a.pointing->target.allFinite())
       throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' is not finite");
+    if (a.posture && it->second != EntityKind::Human)
+      throw UpdateError(field + ".posture", "'" + a.id + "' is not a human: only a human has a posture");
     if (!a.joints.empty() && it->second != EntityKind::Robot)
       throw UpdateError(field + ".joints", "'" + a.id + "' is not a robot: it has no joints");
     for (const auto& [name, value] : a.joints) {
@@ -490,6 +492,7 @@ void Engine::apply(const PerceptionUpdate& update) {
     if (a.gaze_set) scene.setGaze(a.id, a.gaze);
     if (a.pointing_set) scene.setPointing(a.id, a.pointing);
     if (!a.joints.empty()) scene.setJoints(a.id, a.joints);
+    if (a.posture) scene.setPosture(a.id, *a.posture);
   }
 }
 

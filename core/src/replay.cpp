@@ -54,6 +54,14 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
     if (u.gaze_set) e.setGaze(u.id, u.gaze);
     if (u.pointing_set) e.setPointing(u.id, u.pointing);
     if (!u.joints.empty()) e.setJoints(u.id, u.joints);
+    if (u.posture) {
+      PerceptionUpdate posture;
+      AgentUpdate change;
+      change.id = u.id;
+      change.posture = u.posture;
+      posture.agents.push_back({change, "posture of '" + u.id + "'"});
+      e.apply(posture);
+    }
   }
   const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
   if (index == 0) {

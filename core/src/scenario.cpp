@@ -295,7 +295,7 @@ class ScenarioParser {
         const EntityId id = r_.identifier(kv.first, field + ".agents");
         if (!agents_.count(id)) r_.fail(kv.first, field + ".agents", "'" + id + "' is not an agent in the scene");
         const std::string f = field + ".agents." + id;
-        r_.checkKeys(kv.second, f, {"gaze", "pointing", "joints"});
+        r_.checkKeys(kv.second, f, {"gaze", "pointing", "joints", "posture"});
         AgentUpdate u;
         u.id = id;
         if (kv.second["gaze"]) {
@@ -307,6 +307,13 @@ class ScenarioParser {
           u.pointing = pointing(kv.second["pointing"], f + ".pointing", kindOf(id));
         }
         if (kv.second["joints"]) u.joints = joints(kv.second["joints"], f + ".joints");
+        if (const YAML::Node posture = kv.second["posture"]) {
+          if (kindOf(id) != EntityKind::Human) r_.fail(posture, f + ".posture", "only a human has a posture");
+          const std::string p = r_.str(posture, f + ".posture");
+          if (p == "standing") u.posture = sdk::Posture::Standing;
+          else if (p == "sitting") u.posture = sdk::Posture::Sitting;
+          else r_.fail(posture, f + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
+        }
         s.agents.push_back(std::move(u));
       }
     }

@@ -144,6 +144,17 @@ void Scene::setJoints(const EntityId& id, const std::map<std::string, double>& j
   rebuild(e);
 }
 
+void Scene::setPosture(const EntityId& id, sdk::Posture posture) {
+  Entity& e = mutableEntity(id);
+  if (e.kind != EntityKind::Human) throw std::invalid_argument("'" + id + "' is not a human");
+  if (e.agent.posture == posture) return;
+  // Eyes and hands move with the body: its shape, and what its views and pointing read.
+  mark(id, sdk::Aspect::Shape | sdk::Aspect::Pose);
+  pending_.changed[id] |= static_cast<sdk::AspectMask>(sdk::Aspect::Gaze) | static_cast<sdk::AspectMask>(sdk::Aspect::Pointing);
+  e.agent.posture = posture;
+  rebuild(e);
+}
+
 void Scene::mark(const EntityId& id, sdk::AspectMask aspects) {
   if (pending_.added.count(id)) return;  // new entities are evaluated whole anyway
   pending_.changed[id] |= aspects;

@@ -57,6 +57,8 @@ class Scene final : public sdk::SceneView {
   void setPointing(const EntityId& id, std::optional<sdk::Pointing> pointing);
   // A robot's joint values (as written: degrees or metres), merged into its current ones.
   void setJoints(const EntityId& id, const std::map<std::string, double>& joints);
+  // A human's posture: its body changes shape where it stands.
+  void setPosture(const EntityId& id, sdk::Posture posture);
 
   const Entity& entity(const EntityId& id) const;
   const std::map<EntityId, Entity>& all() const { return entities_; }

@@ -332,7 +332,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
   }
   if (msg.contains("agents")) {
     const Json& agents = msg["agents"];
-    if (!agents.is_object()) throw UpdateError("agents", "expected {AGENT: {gaze, pointing, joints}, ...}");
+    if (!agents.is_object()) throw UpdateError("agents", "expected {AGENT: {gaze, pointing, joints, posture}, ...}");
     for (const auto& [id, a] : agents.items()) {
       const std::string f = join("agents", id);
       if (!a.is_object()) throw UpdateError(f, "expected {gaze, pointing, joints}");
@@ -347,8 +347,12 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
           u.pointing = parsePointing(value, join(f, key), engine, frames);
         } else if (key == "joints") {
           u.joints = parseJoints(value, join(f, key));
+        } else if (key == "posture") {
+          if (value == "standing") u.posture = sdk::Posture::Standing;
+          else if (value == "sitting") u.posture = sdk::Posture::Sitting;
+          else throw UpdateError(join(f, key), "expected standing or sitting, got " + value.dump());
         } else {
-          throw UpdateError(join(f, key), "unknown field of an agent update (it has: gaze, pointing, joints)");
+          throw UpdateError(join(f, key), "unknown field of an agent update (it has: gaze, pointing, joints, posture)");
         }
       }
       out.update.agents.push_back({std::move(u), f});

@@ -23,6 +23,7 @@ struct AgentUpdate {
   bool pointing_set = false;
   std::optional<sdk::Pointing> pointing;
   std::map<std::string, double> joints;  ///< degrees (revolute), metres (prismatic)
+  std::optional<sdk::Posture> posture;   ///< humans: a new posture (the agent stays, with its facts)
 };
 
 /// A perception report, applied in this order: remove, add, move, agents. Each item may
