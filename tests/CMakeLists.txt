@@ -27,7 +27,8 @@ function(vantage_add_test name)
   # Tests that load plugins need them built first.
   add_dependencies(${name} is_on is_in is_next_to is_located_at sees looks_at points_at reachable fixture_plugins
                    location_plugins)
-  catch_discover_tests(${name} TEST_PREFIX "${name}: ")
+  # --warn NoTests: a name CTest split or mangled runs nothing, and must fail instead.
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests)
 endfunction()
 
 vantage_add_test(plugin_loading_test plugin_loading_test.cpp)

@@ -98,7 +98,7 @@ TEST_CASE("malformed or unsupported URDF gives a clear error naming the file and
   CHECK(hasFact(e.facts("ACHILE"), "CUP", "isVisible", "true"));
 }
 
-TEST_CASE("OBJ, STL, COLLADA and glTF meshes load; missing, empty and corrupt ones are clear errors", "[bodies]") {
+TEST_CASE("OBJ, STL, COLLADA and glTF meshes load - missing, empty and corrupt ones are clear errors", "[bodies]") {
   Engine e({}, realPlugins());
   e.addAgent(human("ACHILE", {0, 0, 0}));
   double y = -0.6;

@@ -88,7 +88,7 @@ TEST_CASE("adding and removing entities evaluates the new pairs and withdraws th
   CHECK(e.models() == std::vector<std::string>{"ACHILE"});
 }
 
-TEST_CASE("a change of measurement alone prints nothing; a fact that stops holding is removed", "[scheduler]") {
+TEST_CASE("a change of measurement alone prints nothing - a fact that stops holding is removed", "[scheduler]") {
   Engine e({}, onlyWatch());
   scene(e, 1);
   e.step(0);

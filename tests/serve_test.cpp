@@ -292,7 +292,7 @@ TEST_CASE("bad input gets an error naming the field, and a rejected update chang
   CHECK(c.until("error")["field"] == "id");
 }
 
-TEST_CASE("protocol breaks close the connection with a reason; limits are enforced", "[serve]") {
+TEST_CASE("protocol breaks close the connection with a reason - limits are enforced", "[serve]") {
   serve::ServeOptions o = loopback();
   o.max_message_bytes = 64 * 1024;
   o.max_clients = 2;
@@ -345,7 +345,7 @@ TEST_CASE("protocol breaks close the connection with a reason; limits are enforc
   }
 }
 
-TEST_CASE("a token guards the upgrade; a non-loopback address needs one", "[serve]") {
+TEST_CASE("a token guards the upgrade - a non-loopback address needs one", "[serve]") {
   serve::ServeOptions o = loopback();
   o.token = "s3cret";
   Live live(o);
@@ -514,7 +514,7 @@ TEST_CASE("when the ring no longer holds what a client missed it says so and sen
   CHECK_THAT(f.until("gap")["message"].get<std::string>(), Catch::Contains("restarted"));
 }
 
-TEST_CASE("a slow client is warned, then dropped; the engine and the other clients go on", "[serve]") {
+TEST_CASE("a slow client is warned, then dropped - the engine and the other clients go on", "[serve]") {
   serve::ServeOptions o = loopback();
   o.send_queue_bytes = 256 * 1024;
   o.socket_send_buffer = 16 * 1024;  // little hidden in the kernel: the queue fills sooner

@@ -6,7 +6,7 @@
 using vantage::sdk::testing::RelationHarness;
 using vantage::sdk::testing::SceneBuilder;
 
-TEST_CASE("a cup fits a human hand and a gripper; a 9 cm box only the hand") {
+TEST_CASE("a cup fits a human hand and a gripper - a 9 cm box only the hand") {
   RelationHarness<IsGraspable> h{SceneBuilder{}
                                      .human("ACHILE").at({1, 0, 0})
                                      .robot("JIDO").at({-1, 0, 0})

@@ -528,7 +528,12 @@ class Session : public std::enable_shared_from_this<Session> {
 // The engine's side.
 
 void Server::Impl::build() {
-  log = options.log ? options.log : [](const std::string& line) { std::cerr << "vantage serve: " << line << std::endl; };
+  // Both threads log: one line at a time, whatever the sink.
+  auto sink = options.log ? options.log : [](const std::string& line) { std::cerr << "vantage serve: " << line << std::endl; };
+  log = [sink, mutex = std::make_shared<std::mutex>()](const std::string& line) {
+    std::lock_guard<std::mutex> lock(*mutex);
+    sink(line);
+  };
   boost::system::error_code ec;
   net::ip::make_address(options.bind, ec);
   if (ec) throw std::invalid_argument("--bind " + options.bind + ": not an IP address");

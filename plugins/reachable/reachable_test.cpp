@@ -47,7 +47,7 @@ TEST_CASE("on demand: nothing until asked", "[reachable]") {
   CHECK(h.contractViolations().empty());
 }
 
-TEST_CASE("within arm's length in free space: true; beyond: false-, for humans of several sizes", "[reachable]") {
+TEST_CASE("within arm's length in free space: true - beyond: false-, for humans of several sizes", "[reachable]") {
   for (const double height : {1.55, 1.75, 1.95}) {
     for (const bool sitting : {false, true}) {
       INFO("height " << height << (sitting ? " sitting" : " standing"));
