@@ -301,6 +301,13 @@ function renderPicked() {
         const why = m.reason === "occluded" ? `hidden by ${(m.occluders ?? []).join(", ") || "?"}` : m.reason === "out_of_field" ? "out of the field of view" : m.reason ?? "";
         lines.push(`${model} cannot see ${id}: ${why} (ratio ${Number(m.ratio ?? 0).toFixed(2)})`);
       }
+  for (const [model, facts] of shownModels())
+    for (const f of facts)
+      if (f.subject === id && f.predicate === "isReachable") {
+        const m = f.measurement ?? {};
+        const how = f.object === "true" ? `with ${m.end_effector ?? "a hand"}` : f.object === "false+" ? `only in postures that collide with ${(m.blockers ?? []).join(", ") || "something"}` : "too far";
+        lines.push(`${model} ${f.object === "true" ? "can" : "cannot"} reach ${id}: ${how} (${Number(m.distance ?? 0).toFixed(2)} m)`);
+      }
   const ul = document.createElement("ul");
   for (const l of lines) {
     const li = document.createElement("li");
