@@ -40,6 +40,16 @@ class WsClient {
   bool open() const { return open_; }
 
   void send(const Json& message) { sendText(message.dump()); }
+  // False when the write fails (the server closed the connection while it was being sent).
+  bool trySend(const Json& message) {
+    try {
+      write(message.dump(), false);
+      return true;
+    } catch (const std::runtime_error&) {
+      open_ = false;
+      return false;
+    }
+  }
   void sendText(const std::string& text) { write(text, false); }
   void sendBinary(const std::string& data) { write(data, true); }
 

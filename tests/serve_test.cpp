@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -29,12 +30,33 @@ serve::ServeOptions loopback() {
   return o;
 }
 
-// A started server over the real plugins.
+// A started server over the real plugins, keeping what it logs.
 struct Live {
-  explicit Live(serve::ServeOptions o = loopback()) : server(std::move(o), vantage::testing::realPlugins()) {
+  explicit Live(serve::ServeOptions o = loopback()) : server(withLog(std::move(o), *this), vantage::testing::realPlugins()) {
     server.start();
   }
   std::uint16_t port() const { return server.port(); }
+  // True once a line containing @p text was logged (waits up to 5 s).
+  bool logged(const std::string& text) {
+    for (int i = 0; i < 500; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (const auto& l : lines)
+          if (l.find(text) != std::string::npos) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+  static serve::ServeOptions withLog(serve::ServeOptions o, Live& live) {
+    o.log = [&live](const std::string& line) {
+      std::lock_guard<std::mutex> lock(live.mutex);
+      live.lines.push_back(line);
+    };
+    return o;
+  }
+  std::mutex mutex;
+  std::vector<std::string> lines;
   serve::Server server;
 };
 
@@ -309,9 +331,13 @@ TEST_CASE("protocol breaks close the connection with a reason - limits are enfor
   SECTION("a frame over the size limit") {
     WsClient c(live.port());
     c.until("welcome");
-    c.send(Json{{"op", "ping"}, {"padding", std::string(100 * 1024, 'x')}});
-    CHECK_FALSE(c.receive(std::chrono::seconds(5)));
-    CHECK(c.closeReason().code == websocket::close_code::too_big);
+    // The server may close while the frame is still being written; then the write fails.
+    if (c.trySend(Json{{"op", "ping"}, {"padding", std::string(100 * 1024, 'x')}})) {
+      CHECK_FALSE(c.receive(std::chrono::seconds(5)));
+      CHECK(c.closeReason().code == websocket::close_code::too_big);
+    }
+    // Either way the server closed it for that reason.
+    CHECK(live.logged("a frame over 65536 bytes"));
     // The server goes on.
     WsClient d(live.port());
     CHECK(d.until("welcome")["op"] == "welcome");
