@@ -328,6 +328,13 @@ TEST_CASE("protocol breaks close the connection with a reason - limits are enfor
     CHECK(c.closeReason().code == websocket::close_code::unknown_data);
     CHECK_THAT(std::string(c.closeReason().reason.c_str()), Catch::Contains("JSON text frames"));
   }
+  SECTION("text that is not UTF-8") {
+    WsClient c(live.port());
+    c.until("welcome");
+    c.sendText(std::string("{\"op\":\"ping\",\"x\":\"\xff\xfe\"}"));
+    CHECK_FALSE(c.receive(std::chrono::seconds(5)));
+    CHECK(c.closeReason().code == websocket::close_code::bad_payload);
+  }
   SECTION("a frame over the size limit") {
     WsClient c(live.port());
     c.until("welcome");

@@ -108,10 +108,7 @@ Shape parseShape(const Json& v, const std::string& field, const std::string& bas
   throw UpdateError(field, "unknown shape (expected box, cylinder, sphere or mesh)");
 }
 
-std::optional<sdk::Pointing> parsePointing(const Json& v, const std::string& field, const Engine& engine,
-                                           const FrameConvention& frames) {
-  (void)engine;
-  (void)frames;
+std::optional<sdk::Pointing> parsePointing(const Json& v, const std::string& field) {
   if (v.is_null()) return std::nullopt;
   if (!v.is_object()) throw UpdateError(field, "expected {hand, target: [x, y, z]} or null");
   sdk::Pointing p;
@@ -136,7 +133,7 @@ std::map<std::string, double> parseJoints(const Json& v, const std::string& fiel
 
 // A pose given as a TransformStamped-like object: `transform` with an optional `header`
 // whose frame may be the world or an entity.
-Pose parseStampedPose(const Json& v, const std::string& field, const Engine& engine, const FrameConvention& frames,
+Pose parseStampedPose(const Json& v, const std::string& field, const FrameConvention& frames,
                       const std::map<EntityId, Pose>& known, std::optional<double>& stamp) {
   Pose base = Pose::Identity();
   if (v.contains("header")) {
@@ -156,7 +153,6 @@ Pose parseStampedPose(const Json& v, const std::string& field, const Engine& eng
       base = it->second;
     }
   }
-  (void)engine;
   return base * parseTransform(member(v, "transform", field, Json::value_t::object), join(field, "transform"), frames);
 }
 
@@ -257,7 +253,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
       if (id.empty()) throw UpdateError(join(f, "id"), "missing (or give child_frame_id)");
       const std::string kind = optionalString(a, "kind", f).value_or("object");
       Pose pose = Pose::Identity();
-      if (a.contains("transform")) pose = parseStampedPose(a, f, engine, frames, known, out.stamp);
+      if (a.contains("transform")) pose = parseStampedPose(a, f, frames, known, out.stamp);
       if (kind == "object") {
         ObjectSpec o;
         o.id = id;
@@ -277,7 +273,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
           else throw UpdateError(join(f, "posture"), "expected standing or sitting, got '" + *posture + "'");
         }
         if (a.contains("gaze")) s.state.gaze_target = parseGaze(a["gaze"], join(f, "gaze"));
-        if (a.contains("pointing")) s.state.pointing = parsePointing(a["pointing"], join(f, "pointing"), engine, frames);
+        if (a.contains("pointing")) s.state.pointing = parsePointing(a["pointing"], join(f, "pointing"));
         if (auto urdf = optionalString(a, "urdf", f)) {
           std::filesystem::path p(*urdf);
           if (p.is_relative()) p = std::filesystem::path(base_dir) / p;
@@ -325,7 +321,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
       const Json& t = ts[i];
       if (!t.is_object()) throw UpdateError(f, "expected a geometry_msgs/TransformStamped");
       const std::string& id = member(t, "child_frame_id", f, Json::value_t::string).get_ref<const std::string&>();
-      const Pose pose = parseStampedPose(t, f, engine, frames, known, out.stamp);
+      const Pose pose = parseStampedPose(t, f, frames, known, out.stamp);
       out.update.moves.push_back({{id, pose}, join(f, "child_frame_id")});
       if (known.count(id)) known[id] = pose;
     }
@@ -344,7 +340,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
           u.gaze = parseGaze(value, join(f, key));
         } else if (key == "pointing") {
           u.pointing_set = true;
-          u.pointing = parsePointing(value, join(f, key), engine, frames);
+          u.pointing = parsePointing(value, join(f, key));
         } else if (key == "joints") {
           u.joints = parseJoints(value, join(f, key));
         } else if (key == "posture") {

@@ -108,6 +108,15 @@ void putLe(std::string& out, std::uint64_t v, int bytes) {
 
 std::uint64_t nanoseconds(double time) { return time <= 0 ? 0 : static_cast<std::uint64_t>(std::llround(time * 1e9)); }
 
+// The head of a Foxglove message-data frame: opcode 1, subscription id, timestamp (ns), LE.
+std::shared_ptr<const std::string> messageHeader(std::uint32_t subscription, double time) {
+  std::string head;
+  head += static_cast<char>(1);
+  putLe(head, subscription, 4);
+  putLe(head, nanoseconds(time), 8);
+  return std::make_shared<const std::string>(std::move(head));
+}
+
 }  // namespace
 
 class Session;
@@ -575,11 +584,10 @@ void Server::Impl::accept() {
   acceptor->async_accept(net::make_strand(net_context), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
     if (self->stopping) return;
     if (!ec) {
-      if (self->options.socket_send_buffer > 0) {
-        beast::error_code ignored;
+      beast::error_code ignored;
+      if (self->options.socket_send_buffer > 0)
         socket.set_option(net::socket_base::send_buffer_size(static_cast<int>(self->options.socket_send_buffer)), ignored);
-      }
-      socket.set_option(tcp::no_delay(true), ec);  // deltas are small and wanted now
+      socket.set_option(tcp::no_delay(true), ignored);  // deltas are small and wanted now
       auto session = std::make_shared<Session>(std::move(socket), self);
       {
         std::lock_guard<std::mutex> lock(self->sessions_mutex);
@@ -791,11 +799,7 @@ void Server::Impl::sendChannel(std::uint32_t channel, const std::string& payload
     for (const auto& [sub, ch] : c.channels) {
       if (ch != channel) continue;
       if (!body) body = std::make_shared<const std::string>(payload);
-      std::string head;
-      head += static_cast<char>(1);  // message data
-      putLe(head, sub, 4);
-      putLe(head, nanoseconds(time), 8);
-      sendTo(c, {std::make_shared<const std::string>(std::move(head)), body, true});
+      sendTo(c, {messageHeader(sub, time), body, true});
     }
   }
 }
@@ -927,11 +931,7 @@ void Server::Impl::onFoxglove(std::uint64_t, Client& c, const std::string& data)
         for (const auto& f : engine->facts(model)) facts.push_back(factJson(f));
         payload = Json{{"model", model}, {"seq", last_delta}, {"time", time}, {"facts", std::move(facts)}}.dump();
       }
-      std::string head;
-      head += static_cast<char>(1);
-      putLe(head, sub, 4);
-      putLe(head, nanoseconds(time), 8);
-      sendTo(c, {std::make_shared<const std::string>(std::move(head)), std::make_shared<const std::string>(std::move(payload)), true});
+      sendTo(c, {messageHeader(sub, time), std::make_shared<const std::string>(std::move(payload)), true});
     }
     return;
   }

@@ -120,18 +120,14 @@ test("the viewer shows the scene, every model, updates, an agent's view and the 
   const filtered = await tableFacts(page, "JIDO");
   assert.ok(filtered.length > 0 && filtered.every((f) => f.includes("ORANGE_BOX")));
   await page.fill("#filter", "");
-  const box = await page.evaluate(() => {
-    // Where the table is on the screen: its centre, projected by the page's own camera.
-    return window.vantageViewer.project ? window.vantageViewer.project([0.3, -0.3, 0.76]) : null;
-  });
-  if (box) {
-    await page.mouse.click(box[0], box[1]);
-    await page.waitForSelector("#picked:not([hidden])", { timeout: 3000 });
-    const picked = await page.$eval("#picked", (el) => el.textContent);
-    assert.match(picked, /TABLE/);
-    assert.match(picked, /\[ACHILE\]/);
-    assert.match(picked, /\[JIDO\]/);
-  }
+  // A click on the table (a point of its top, projected by the page's own camera).
+  const spot = await page.evaluate(() => window.vantageViewer.project([0.3, -0.3, 0.76]));
+  await page.mouse.click(spot[0], spot[1]);
+  await page.waitForSelector("#picked:not([hidden])", { timeout: 3000 });
+  const picked = await page.$eval("#picked", (el) => el.textContent);
+  assert.match(picked, /TABLE/);
+  assert.match(picked, /\[ACHILE\]/);
+  assert.match(picked, /\[JIDO\]/);
 
   // The timeline: at t = 2.5 (after step 5.2) the tables show the models as they were.
   const past = await api.request({ op: "history", model: "JIDO", pattern: "?s ?p ?o", at: 2.5 });
