@@ -4,6 +4,8 @@ add_library(vantage_core STATIC
   src/engine.cpp
   src/geometry.cpp
   src/kinematics.cpp
+  src/reach.cpp
+  src/reach_truth.cpp
   src/journal.cpp
   src/knowledge_base.cpp
   src/mesh_loader.cpp

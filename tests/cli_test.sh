@@ -47,7 +47,7 @@ plugins=$("$vantage" plugins)
 for r in isOn isIn isNextTo isLocatedAt; do
   printf '%s\n' "$plugins" | grep -q "^  $r 1.0.0 .*cost cheap, trigger on_change" || fail "plugins does not list $r"
 done
-printf '%s\n' "$plugins" | grep -q "^  reachable 1.0.0 .*cost expensive, trigger on_demand" || fail "plugins does not list reachable"
+printf '%s\n' "$plugins" | grep -q "^  reachable 2.0.0 .*cost expensive, trigger on_demand" || fail "plugins does not list reachable"
 for r in sees looksAt pointsAt; do
   printf '%s\n' "$plugins" | grep -q "^  $r 1.0.0 .*cost moderate, trigger on_change" || fail "plugins does not list $r"
 done

@@ -115,10 +115,11 @@ HumanProportions::HumanProportions(const sdk::AgentState& state)
   hand = 0.108 * h;
   half_shoulders = 0.129 * h;
   half_hips = 0.05 * h;
-  // Sitting: the pelvis on a seat at knee height, thighs forward, feet under the knees.
+  // Sitting: the pelvis on a seat at knee height above the pose, thighs forward, feet under
+  // the knees.
   seat = sitting ? 0.285 * h : hip;
   lift = seat - hip;
-  hip_x = sitting ? -thigh : 0.0;
+  knee_x = sitting ? thigh : 0.0;
 }
 
 AgentBody humanBody(const Pose& base, const sdk::AgentState& state) {
@@ -128,7 +129,7 @@ AgentBody humanBody(const Pose& base, const sdk::AgentState& state) {
   const double hip = sizes.hip, shoulder = sizes.shoulder, head_centre = sizes.head_centre, thigh = sizes.thigh;
   const double upper_arm = sizes.upper_arm, forearm = sizes.forearm, hand = sizes.hand;
   const double half_shoulders = sizes.half_shoulders, half_hips = sizes.half_hips;
-  const double seat = sizes.seat, lift = sizes.lift, hip_x = sizes.hip_x;
+  const double seat = sizes.seat, lift = sizes.lift, knee_x = sizes.knee_x;
 
   AgentBody body;
   auto local = [&](const Vec3& v) -> Vec3 { return base * v; };
@@ -139,19 +140,19 @@ AgentBody humanBody(const Pose& base, const sdk::AgentState& state) {
   };
 
   const double head_r = sizes.head_radius;
-  const Vec3 head(hip_x, 0, head_centre + lift);
+  const Vec3 head(0, 0, head_centre + lift);
   part("head", sdk::SphereShape{head_r}, head);
-  part("torso", sdk::BoxShape{Vec3(0.11 * h, 0.2 * h, shoulder - hip)}, Vec3(hip_x, 0, 0.5 * (hip + shoulder) + lift));
+  part("torso", sdk::BoxShape{Vec3(0.11 * h, 0.2 * h, shoulder - hip)}, Vec3(0, 0, 0.5 * (hip + shoulder) + lift));
   for (const int side : {1, -1}) {
     const std::string s = side > 0 ? "l_" : "r_";
-    const Vec3 hip_joint(hip_x, side * half_hips, seat);
-    const Vec3 knee = sitting ? Vec3(0, side * half_hips, seat) : Vec3(0, side * half_hips, hip - thigh);
-    const Vec3 ankle(0, side * half_hips, 0.04 * h);
+    const Vec3 hip_joint(0, side * half_hips, seat);
+    const Vec3 knee = sitting ? Vec3(knee_x, side * half_hips, seat) : Vec3(0, side * half_hips, hip - thigh);
+    const Vec3 ankle(knee_x, side * half_hips, 0.04 * h);
     body.parts.push_back(limb(s + "thigh", local(hip_joint), local(knee), 0.045 * h));
     body.parts.push_back(limb(s + "shin", local(knee), local(ankle), 0.03 * h));
-    part(s + "foot", sdk::BoxShape{Vec3(0.152 * h, 0.055 * h, 0.039 * h)}, Vec3(0.05 * h, side * half_hips, 0.0195 * h));
+    part(s + "foot", sdk::BoxShape{Vec3(0.152 * h, 0.055 * h, 0.039 * h)}, Vec3(knee_x + 0.05 * h, side * half_hips, 0.0195 * h));
 
-    const Vec3 shoulder_joint = local(Vec3(hip_x, side * half_shoulders, shoulder + lift));
+    const Vec3 shoulder_joint = local(Vec3(0, side * half_shoulders, shoulder + lift));
     const bool points = state.pointing && ((state.pointing->hand == "left") == (side > 0));
     Vec3 direction = base.linear() * Vec3(0, 0, -1);  // arms hang down
     if (points) {

@@ -93,7 +93,11 @@ struct HumanProportions {
   double hip, shoulder, head_centre, head_radius;
   double thigh, upper_arm, forearm, hand;
   double half_shoulders, half_hips;
-  double seat, lift, hip_x;  // sitting: seat height, how much the upper body drops, pelvis offset
+  // Sitting: the seat's height, how much the upper body drops, and how far forward of the
+  // pelvis the knees (and the feet under them) are. Standing or sitting, the pose is the
+  // floor point under the pelvis, so the upper body stays where it was when the posture
+  // changes.
+  double seat, lift, knee_x;
 };
 
 // Defaults of the paper: a human sees 180 x 135 degrees, attends a 30 degree cone, and points

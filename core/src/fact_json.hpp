@@ -23,6 +23,7 @@ inline sdk::Measurement measurementFromJson(const nlohmann::ordered_json& j) {
     if (v.is_boolean()) m.emplace_back(key, v.get<bool>());
     else if (v.is_number()) m.emplace_back(key, v.get<double>());
     else if (v.is_string()) m.emplace_back(key, v.get<std::string>());
+    else if (v.is_array() && !v.empty() && v.front().is_number()) m.emplace_back(key, v.get<std::vector<double>>());
     else if (v.is_array()) m.emplace_back(key, v.get<std::vector<std::string>>());
     else throw std::invalid_argument("measurement '" + key + "' has a value of no known kind");
   }

@@ -49,6 +49,7 @@ std::shared_ptr<fcl::CollisionGeometry<double>> makeGeometry(const Shape& shape)
 Geometry::~Geometry() = default;
 
 std::shared_ptr<fcl::CollisionGeometry<double>> Geometry::geometryOf(const Entity& e) const {
+  std::lock_guard lock(fcl_mutex_);
   Cached& c = cache_[e.id];
   if (!c.geometry || c.shape_revision != e.shape_revision) {
     c.geometry = makeGeometry(e.shape);
@@ -627,155 +628,10 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
 }
 
 std::shared_ptr<fcl::CollisionGeometry<double>> Geometry::geometryOf(const std::shared_ptr<const Shape>& shape) const {
+  std::lock_guard lock(fcl_mutex_);
   auto& entry = part_geometry_[shape.get()];
   if (!entry.second) entry = {shape, makeGeometry(*shape)};  // holds the shape: its address stays its own
   return entry.second;
-}
-
-const std::vector<KinematicChain>& Geometry::chainsOf(const Entity& agent) const {
-  std::string key;
-  if (agent.kind == EntityKind::Human) {
-    key = "human " + std::to_string(agent.agent.height) + (agent.agent.posture == sdk::Posture::Sitting ? " sitting" : "");
-  } else {
-    key = "robot " + agent.id + " " + (agent.robot ? agent.robot->file() : "");
-  }
-  auto it = chains_.find(key);
-  if (it != chains_.end()) return it->second;
-  std::vector<KinematicChain> chains;
-  if (agent.kind == EntityKind::Human) {
-    chains = humanArms(agent.agent);
-  } else if (agent.robot && agent.agent_spec) {
-    for (const auto& ee : agent.agent_spec->end_effectors) chains.push_back(robotChain(*agent.robot, ee));
-  }
-  for (auto& chain : chains) {
-    Eigen::VectorXd rest(static_cast<Eigen::Index>(chain.joints.size()));
-    for (std::size_t i = 0; i < chain.joints.size(); ++i) rest[static_cast<Eigen::Index>(i)] = chain.joints[i].comfort;
-    chain.touching_at_rest = selfContacts(chain, rest);
-  }
-  return chains_.emplace(key, std::move(chains)).first->second;
-}
-
-namespace {
-bool collide(const std::shared_ptr<fcl::CollisionGeometry<double>>& a, const Pose& pa,
-             const std::shared_ptr<fcl::CollisionGeometry<double>>& b, const Pose& pb) {
-  fcl::CollisionObjectd oa(a, pa), ob(b, pb);
-  fcl::CollisionRequestd request;
-  request.gjk_solver_type = fcl::GST_LIBCCD;
-  fcl::CollisionResultd result;
-  return fcl::collide(&oa, &ob, request, result) > 0;
-}
-}  // namespace
-
-std::set<std::pair<std::string, std::string>> Geometry::selfContacts(const KinematicChain& chain,
-                                                                    const Eigen::VectorXd& q) const {
-  const ChainPosture posture = forward(chain, Pose::Identity(), q);
-  std::set<std::pair<std::string, std::string>> out;
-  for (std::size_t a = 0; a < chain.joints.size(); ++a)
-    for (std::size_t b = a + 2; b < chain.joints.size(); ++b)
-      for (const auto& ga : chain.joints[a].geometry)
-        for (const auto& gb : chain.joints[b].geometry)
-          if (collide(geometryOf(ga.shape), posture.frames[a] * ga.offset, geometryOf(gb.shape),
-                      posture.frames[b] * gb.offset))
-            out.emplace(ga.link, gb.link);
-  return out;
-}
-
-std::vector<EntityId> Geometry::collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
-                                           const EntityId& target) const {
-  const ChainPosture posture = forward(chain, agent.pose, q);
-  struct Placed {
-    std::shared_ptr<fcl::CollisionGeometry<double>> geometry;
-    Pose pose;
-    sdk::Aabb box;
-    std::size_t frame;
-    const std::string* link;
-  };
-  std::vector<Placed> links;
-  for (std::size_t i = 0; i < chain.joints.size(); ++i)
-    for (const auto& g : chain.joints[i].geometry) {
-      const Pose pose = posture.frames[i] * g.offset;
-      links.push_back({geometryOf(g.shape), pose, worldBox(*g.shape, localBox(*g.shape), pose), i, &g.link});
-    }
-  std::set<EntityId> blockers;
-  sdk::Aabb arm = links.empty() ? sdk::Aabb{posture.tip.translation(), posture.tip.translation()} : links.front().box;
-  for (const auto& link : links) arm = {arm.min.cwiseMin(link.box.min), arm.max.cwiseMax(link.box.max)};
-  // The environment: objects and furniture but the target, and other agents' bodies.
-  for (const auto& [id, e] : scene_.all()) {
-    if (id == agent.id || id == target) continue;
-    if (!e.world_box.intersects(arm)) continue;  // nowhere near the posture's links
-    auto check = [&](const std::shared_ptr<fcl::CollisionGeometry<double>>& geometry, const Pose& pose, const sdk::Aabb& box) {
-      for (const auto& link : links)
-        if (link.box.intersects(box) && collide(link.geometry, link.pose, geometry, pose)) return true;
-      return false;
-    };
-    bool hit = false;
-    if (e.body) {
-      for (const auto& part : e.body->collision_parts) {
-        if (hit) break;
-        hit = check(geometryOf(part.shape), part.pose, worldBox(*part.shape, part.local_box, part.pose));
-      }
-    } else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
-      hit = check(geometryOf(e), e.pose, e.world_box);
-    }
-    if (hit) blockers.insert(id);
-  }
-  // Self-collision between links that are not neighbours in the chain.
-  for (std::size_t a = 0; a < links.size() && !blockers.count(agent.id); ++a)
-    for (std::size_t b = a + 1; b < links.size(); ++b)
-      if (links[b].frame >= links[a].frame + 2 && links[a].box.intersects(links[b].box) &&
-          !chain.touching_at_rest.count({*links[a].link, *links[b].link}) &&
-          collide(links[a].geometry, links[a].pose, links[b].geometry, links[b].pose)) {
-        blockers.insert(agent.id);
-        break;
-      }
-  return {blockers.begin(), blockers.end()};
-}
-
-sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, double tolerance) const {
-  const Entity& agent = scene_.entity(agent_id);
-  if (!sdk::isAgent(agent.kind)) throw std::out_of_range("'" + agent_id + "' is not an agent: it cannot reach");
-  (void)scene_.pose(agent_id);  // the reads, for dependency audits
-  (void)scene_.shape(agent_id);
-  const Vec3 goal = scene_.box(target).center();
-  sdk::Reach best;
-  best.distance = std::numeric_limits<double>::infinity();
-  const auto& chains = chainsOf(agent);
-  bool have_colliding = false;
-  for (const auto& chain : chains) {
-    const Vec3 root = (agent.pose * chain.root).translation();
-    const double beyond = (goal - root).norm() - chain.reach;
-    if (beyond > tolerance) {  // obviously out of reach: no solver
-      if (!have_colliding && beyond < best.distance) {
-        best.distance = beyond;
-        best.end_effector = chain.end_effector;
-      }
-      continue;
-    }
-    best.solved = true;
-    const int seeds = agent.kind == EntityKind::Human ? 4 : 8;
-    for (const auto& seed : ikSeeds(chain, seeds)) {
-      const auto started = std::chrono::steady_clock::now();
-      const IkSolution s = solveIk(chain, agent.pose, goal, tolerance, seed);
-      ik_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-      ++ik_solves_;
-      if (s.error > tolerance) {
-        if (!have_colliding && s.error < best.distance) {
-          best.distance = s.error;
-          best.end_effector = chain.end_effector;
-        }
-        continue;
-      }
-      std::vector<EntityId> blockers = collisions(agent, chain, s.q, target);
-      if (blockers.empty()) return {sdk::Reach::Status::Reachable, s.error, chain.end_effector, {}, true};
-      if (!have_colliding || blockers.size() < best.blockers.size()) {
-        best = {sdk::Reach::Status::InCollision, s.error, chain.end_effector, blockers, true};
-        have_colliding = true;
-      }
-    }
-  }
-  if (!have_colliding) best.status = sdk::Reach::Status::TooFar;
-  if (!std::isfinite(best.distance)) best.distance = (goal - agent.pose.translation()).norm();
-  return best;
 }
 
 bool Geometry::mayLieBetween(const EntityId& a, const EntityId& b, const sdk::Aabb& box) const {

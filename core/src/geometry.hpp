@@ -1,6 +1,7 @@
 #pragma once
 // Geometric queries over the scene, answered with FCL.
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -29,7 +30,10 @@ class Geometry final : public sdk::GeometryQueries {
   std::optional<sdk::Viewpoint> viewpoint(const EntityId& agent, sdk::ViewKind kind) const override;
   sdk::Visibility visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                              double threshold) const override;
-  sdk::Reach reach(const EntityId& agent, const EntityId& target, double tolerance) const override;
+  using sdk::GeometryQueries::reach;
+  // The search for a collision-free posture (reach.cpp). Safe to call from several threads
+  // at once between two sync() calls.
+  sdk::Reach reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const override;
 
   // The chains an agent reaches with (cached per body model).
   const std::vector<KinematicChain>& chainsOf(const Entity& agent) const;
@@ -37,17 +41,22 @@ class Geometry final : public sdk::GeometryQueries {
   // @p agent and @p target) and @p agent itself for self-collisions.
   std::vector<EntityId> collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                                    const EntityId& target) const;
+  // How deep the chain at posture @p q goes into @p blockers (the deepest contact, metres;
+  // @p agent among them for self-collisions).
+  double penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
+                     const std::vector<EntityId>& blockers) const;
   // Pairs of a chain's links (two or more joints apart) that collide at posture @p q.
   std::set<std::pair<std::string, std::string>> selfContacts(const KinematicChain& chain, const Eigen::VectorXd& q) const;
   // IK solves run since construction, for benchmarks.
-  std::uint64_t ikSolves() const { return ik_solves_; }
+  std::uint64_t ikSolves() const { return ik_solves_.load(); }
   // Time spent inside the IK solver, for benchmarks.
-  double ikSeconds() const { return ik_seconds_; }
+  double ikSeconds() const { return 1e-9 * static_cast<double>(ik_nanoseconds_.load()); }
 
   // Brings the ray-casting scene up to date; the scheduler calls it before evaluating.
   void sync() const {
     rays_.sync(scene_);
     forgetViewsOfGone();
+    forgetWarmStartsOfGone();
   }
   // Whether something with world box @p box may hide part of one argument from the other
   // (a conservative test: false means it cannot).
@@ -139,6 +148,8 @@ class Geometry final : public sdk::GeometryQueries {
   bool refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
                ViewCache& entry) const;
   void forgetViewsOfGone() const;
+  void forgetWarmStartsOfGone() const;
+  class ObstacleField;
   sdk::Visibility pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                                       const sdk::Aabb& box, double threshold) const;
   // By viewer, target, field shape and extents, and ignored parts.
@@ -153,13 +164,18 @@ class Geometry final : public sdk::GeometryQueries {
   std::shared_ptr<fcl::CollisionGeometry<double>> geometryOf(const std::shared_ptr<const Shape>& shape) const;
 
   const Scene& scene_;
+  mutable std::mutex fcl_mutex_;  // guards cache_ and part_geometry_: reach queries run concurrently
   mutable std::map<EntityId, Cached> cache_;
   mutable RayScene rays_;
   mutable std::map<const Shape*, std::pair<std::shared_ptr<const Shape>, std::shared_ptr<fcl::CollisionGeometry<double>>>>
       part_geometry_;
-  mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key
-  mutable std::uint64_t ik_solves_ = 0;
-  mutable double ik_seconds_ = 0;
+  mutable std::mutex chains_mutex_;
+  mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key; never erased
+  // The posture of the last answer by agent, target and end effector: the next query's first seed.
+  mutable std::mutex warm_mutex_;
+  mutable std::map<std::tuple<EntityId, EntityId, std::string>, Eigen::VectorXd> warm_starts_;
+  mutable std::atomic<std::uint64_t> ik_solves_{0};
+  mutable std::atomic<std::uint64_t> ik_nanoseconds_{0};
   int samples_per_axis_ = 40;
   mutable bool naive_ = false;
   mutable bool from_scratch_ = false;

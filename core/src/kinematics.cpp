@@ -48,26 +48,31 @@ Eigen::MatrixXd positionJacobian(const KinematicChain& chain, const ChainPosture
   return jacobian;
 }
 
-IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& target, double tolerance,
-                   const Eigen::VectorXd& seed) {
+namespace {
+// The solver behind both goals: the tip is pulled towards the nearest point within
+// @p pull_radius of @p centre, and the solve is done once the tip is within @p done_distance
+// of it (and no link needs pushing away).
+IkSolution solveTowards(const KinematicChain& chain, const Pose& agent, const Vec3& centre, double pull_radius,
+                        double done_distance, double region_radius, const Eigen::VectorXd& seed,
+                        const Avoidance* avoidance, int max_iterations) {
   // Fixed-capacity matrices: no allocation inside the iterations.
   using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxChainJoints, 1>;
   using Jacobian = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxChainJoints>;
   using Pseudo = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxChainJoints, 3>;
   const auto n = static_cast<Eigen::Index>(chain.joints.size());
   if (n > kMaxChainJoints) throw std::invalid_argument("a chain of more than 16 joints");
-  Vector lower(n), upper(n), comfort(n), q(n);
+  Vector lower(n), upper(n), comfort(n), inverse_weight(n), q(n);
   for (Eigen::Index i = 0; i < n; ++i) {
     const auto& j = chain.joints[static_cast<std::size_t>(i)];
     lower[i] = j.lower;
     upper[i] = j.upper;
     comfort[i] = j.comfort;
+    inverse_weight[i] = 1.0 / j.weight;
   }
   q = seed.cwiseMax(lower).cwiseMin(upper);
   IkSolution s;
-  const double goal = 0.1 * tolerance;  // converge well inside the tolerance
-  const int max_iterations = 150;
   std::array<Pose, kMaxChainJoints> frames;
+  std::vector<Avoidance::Push> pushes;
   Jacobian jac(3, n);
   auto tipAt = [&](const Vector& x) {
     Pose frame = agent * chain.root;
@@ -77,36 +82,68 @@ IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& t
     }
     return Vec3((frame * chain.tip).translation());
   };
+  auto column = [&](Eigen::Index i, const Vec3& point) {
+    const Pose& frame = frames[static_cast<std::size_t>(i)];
+    const auto& joint = chain.joints[static_cast<std::size_t>(i)];
+    const Vec3 axis = frame.linear() * joint.axis;
+    return joint.prismatic ? axis : Vec3(axis.cross(point - frame.translation()));
+  };
   for (s.iterations = 0; s.iterations < max_iterations; ++s.iterations) {
     const Vec3 tip = tipAt(q);
-    const Vec3 error = target - tip;
-    s.error = error.norm();
-    if (s.error < goal) break;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const Pose& frame = frames[static_cast<std::size_t>(i)];
-      const auto& joint = chain.joints[static_cast<std::size_t>(i)];
-      const Vec3 axis = frame.linear() * joint.axis;
-      jac.col(i) = joint.prismatic ? axis : Vec3(axis.cross(tip - frame.translation()));
-    }
+    const Vec3 offset = tip - centre;
+    const double distance = offset.norm();
+    if (avoidance) avoidance->pushes(frames.data(), static_cast<std::size_t>(n), pushes);
+    if (distance <= done_distance && pushes.empty()) break;
+    const Vec3 error = distance > pull_radius ? Vec3(centre + offset * (pull_radius / distance) - tip) : Vec3::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) jac.col(i) = column(i, tip);
     // Damping grows near singularities (small manipulability), as in Nakamura & Hanafusa.
-    const Eigen::Matrix3d jjt = jac * jac.transpose();
+    // Weighted: a joint of weight w moves 1/w as readily (a person bends the torso less
+    // readily than the arm).
+    const Jacobian weighted = jac * inverse_weight.asDiagonal();
+    const Eigen::Matrix3d jjt = weighted * jac.transpose();
     const double manipulability = std::sqrt(std::max(0.0, jjt.determinant()));
     const double lambda = manipulability < 1e-3 ? 0.1 : 0.02;
     const Eigen::Matrix3d inverse = (jjt + lambda * lambda * Eigen::Matrix3d::Identity()).inverse();
-    const Pseudo pseudo = jac.transpose() * inverse;
+    const Pseudo pseudo = weighted.transpose() * inverse;
     // Limit the task step so that the linearization holds.
-    const Vec3 step = s.error > 0.1 ? Vec3(error * (0.1 / s.error)) : error;
+    const double error_norm = error.norm();
+    const Vec3 step = error_norm > 0.1 ? Vec3(error * (0.1 / error_norm)) : error;
     Vector dq = pseudo * step;
-    // Secondary task, in the null space of the first: towards the comfortable posture.
-    const Vector pull = 0.1 * (comfort - q);
-    dq += pull - pseudo * (jac * pull);
+    // Secondary tasks, in the null space of the first: links away from obstacles (the
+    // gradient of the penetration, through each pushed point's Jacobian), and towards the
+    // comfortable posture, weaker while anything needs pushing.
+    Vector secondary = (pushes.empty() ? 0.1 : 0.02) * (comfort - q);
+    for (const auto& push : pushes) {
+      const Vec3 move = push.direction * (3.0 * push.amount);
+      for (Eigen::Index i = 0; i <= static_cast<Eigen::Index>(push.frame) && i < n; ++i)
+        secondary[i] += column(i, push.point).dot(move);
+    }
+    // Inside the pull radius the goal constrains nothing (it is a region, not a point): the
+    // secondary tasks move the tip too, within the region. Outside, they keep out of the
+    // tip's way.
+    if (distance <= pull_radius) dq += secondary;
+    else dq += secondary - pseudo * (jac * secondary);
     const double largest = dq.cwiseAbs().maxCoeff();
     if (largest > 0.2) dq *= 0.2 / largest;
     q = (q + dq).cwiseMax(lower).cwiseMin(upper);
   }
-  s.error = (target - tipAt(q)).norm();
+  s.error = std::max(0.0, (tipAt(q) - centre).norm() - region_radius);
   s.q = q;
   return s;
+}
+}  // namespace
+
+IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& target, double tolerance,
+                   const Eigen::VectorXd& seed) {
+  // Converge well inside the tolerance.
+  return solveTowards(chain, agent, target, 0.0, 0.1 * tolerance, 0.0, seed, nullptr, 150);
+}
+
+IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal& goal, const Eigen::VectorXd& seed,
+                   const Avoidance* avoidance, int max_iterations) {
+  // Pulled to well inside the region, so that the null-space tasks have room to move it.
+  return solveTowards(chain, agent, goal.centre, 0.6 * goal.radius, 0.8 * goal.radius, goal.radius, seed, avoidance,
+                      max_iterations);
 }
 
 std::vector<Eigen::VectorXd> ikSeeds(const KinematicChain& chain, int count) {
@@ -134,7 +171,7 @@ std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {
   for (const int side : {1, -1}) {
     KinematicChain c;
     c.end_effector = side > 0 ? "left_hand" : "right_hand";
-    c.root = at(Vec3(p.hip_x, 0, p.seat));
+    c.root = at(Vec3(0, 0, p.seat));
     auto joint = [&](const std::string& name, const Pose& origin, const Vec3& axis, double lo, double hi, double comfort) {
       KinematicChain::Joint j;
       j.name = name;
@@ -150,6 +187,8 @@ std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {
     const double torso = p.shoulder - p.hip;
     joint("torso_yaw", Pose::Identity(), Vec3::UnitZ(), -40, 40, 0);
     joint("torso_lean", Pose::Identity(), Vec3::UnitY(), -10, 50, 0);  // positive: leaning forward
+    // People reach with the arm first and bend or turn the torso when the arm falls short.
+    c.joints[0].weight = c.joints[1].weight = 4.0;
     c.joints.back().geometry = {
         {"torso", std::make_shared<const Shape>(sdk::BoxShape{Vec3(0.11 * h, 0.2 * h, torso)}), at(Vec3(0, 0, 0.5 * torso))},
         {"head", std::make_shared<const Shape>(sdk::SphereShape{p.head_radius}), at(Vec3(0, 0, p.head_centre - p.hip))}};
@@ -158,12 +197,17 @@ std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {
     joint(s + "shoulder_abduction", Pose::Identity(), side * Vec3::UnitX(), -30, 150, 10);
     joint(s + "shoulder_rotation", Pose::Identity(), Vec3::UnitZ(), -90, 90, 0);
     c.joints.back().geometry = {{s + "upper_arm", cylinder(0.025 * h, p.upper_arm), at(Vec3(0, 0, -0.5 * p.upper_arm))}};
+    // The shoulder sits on the torso's corner: the upper arm's end brushes the torso as it
+    // swings in front of the chest, which a real shoulder does. The forearm is checked.
+    c.touching_at_rest.insert({"torso", s + "upper_arm"});
     joint(s + "elbow", at(Vec3(0, 0, -p.upper_arm)), -Vec3::UnitY(), 0, 150, 70);
     c.joints.back().geometry = {{s + "forearm", cylinder(0.02 * h, p.forearm), at(Vec3(0, 0, -0.5 * p.forearm))}};
     joint(s + "wrist_rotation", at(Vec3(0, 0, -p.forearm)), Vec3::UnitZ(), -80, 80, 0);  // pronation
     joint(s + "wrist_flexion", Pose::Identity(), -Vec3::UnitY(), -70, 70, 0);
     joint(s + "wrist_deviation", Pose::Identity(), Vec3::UnitX(), -30, 30, 0);
-    c.tip = at(Vec3(0, 0, -0.35 * p.hand));  // the palm: the hand is the end effector, not an obstacle
+    // Where a hand grasps: the palm's centre, between the fingers' roots and the wrist. The hand
+    // is the end effector, not an obstacle: it closes around what it reaches.
+    c.tip = at(Vec3(0, 0, -0.35 * p.hand));
     c.reach = std::hypot(torso, p.half_shoulders) + p.upper_arm + p.forearm + 0.35 * p.hand;
     arms.push_back(std::move(c));
   }

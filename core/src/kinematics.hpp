@@ -29,6 +29,7 @@ struct KinematicChain {
     bool prismatic = false;
     double lower = 0, upper = 0;  // radians or metres
     double comfort = 0;           // the posture the null-space term pulls towards
+    double weight = 1;            // the cost of moving it: the solver moves it 1/weight as readily
     std::vector<ChainGeometry> geometry;  // attached to the frame after this joint's motion
   };
   std::string end_effector;
@@ -36,6 +37,14 @@ struct KinematicChain {
   std::vector<Joint> joints;
   Pose tip = Pose::Identity();   // from the last frame to the end-effector point
   double reach = 0;              // no posture puts the tip farther than this from the root
+  // Spheres along the links' geometry, for the obstacle-avoidance term (see Avoidance): each
+  // moves with frame `frame`, its centre given in that frame.
+  struct Proxy {
+    std::size_t frame = 0;
+    Vec3 centre = Vec3::Zero();
+    double radius = 0;
+  };
+  std::vector<Proxy> proxies;
   // Pairs of links whose geometry already touches in the rest posture (as their meshes are
   // drawn, the Panda's links 5 and 7 do): like a MoveIt setup's "default" pairs, never a
   // self-collision.
@@ -55,13 +64,43 @@ Eigen::MatrixXd positionJacobian(const KinematicChain& chain, const ChainPosture
 
 struct IkSolution {
   Eigen::VectorXd q;
-  double error = 0;  // distance from the tip to the target
+  double error = 0;  // distance from the tip to the goal (0 inside a goal region)
   int iterations = 0;
+};
+
+// Where a solve drives the chain's tip: anywhere within @p radius of @p centre (0: the point).
+struct IkGoal {
+  Vec3 centre = Vec3::Zero();
+  double radius = 0;
+};
+
+// The secondary task that keeps a chain's links off obstacles: for a posture's frames (world,
+// after each joint's motion), where links come closer to an obstacle than a margin, the
+// point of the link (moving with frame `frame`), the unit direction that takes it away and
+// by how much (metres: the margin minus the signed distance, larger when penetrating).
+class Avoidance {
+ public:
+  struct Push {
+    std::size_t frame = 0;
+    Vec3 point = Vec3::Zero();
+    Vec3 direction = Vec3::UnitZ();
+    double amount = 0;
+  };
+  virtual ~Avoidance() = default;
+  // Fills @p out (cleared first) for @p frames, one per joint of the chain.
+  virtual void pushes(const Pose* frames, std::size_t count, std::vector<Push>& out) const = 0;
 };
 
 // Drives the chain's tip to @p target from @p seed. Deterministic; every q within limits.
 IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& target, double tolerance,
                    const Eigen::VectorXd& seed);
+
+// Drives the chain's tip into @p goal from @p seed, stopping once inside it (well within the
+// region, by a margin of its radius) and, with @p avoidance, once no link needs pushing
+// either. Avoidance acts in the null space of the tip's task, so it never pulls the tip away
+// from the goal. At most @p max_iterations steps. Deterministic; every q within limits.
+IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal& goal, const Eigen::VectorXd& seed,
+                   const Avoidance* avoidance = nullptr, int max_iterations = 150);
 
 // Deterministic seeds: the comfortable posture, then spread-out postures within the limits.
 std::vector<Eigen::VectorXd> ikSeeds(const KinematicChain& chain, int count);

@@ -5,7 +5,7 @@ namespace vantage::plugins {
 sdk::RelationDescriptor Reachable::describe() {
   sdk::RelationDescriptor d;
   d.name = "reachable";
-  d.version = "1.0.0";
+  d.version = "2.0.0";
   d.summary = "O isReachable true|false+|false- for A: a collision-free posture puts A's hand within tolerance of O";
   d.subject = sdk::ArgumentKind::Object;
   d.object = sdk::ArgumentKind::Agent;
@@ -17,18 +17,29 @@ sdk::RelationDescriptor Reachable::describe() {
   d.dependencies.push_back({sdk::Role::AnyEntity, sdk::Aspect::Shape});
   d.predicates = {"isReachable"};
   d.parameters = {{"tolerance", sdk::ParameterType::Number, 0.05,
-                   "τ: how close to the object's centre an end effector must get", "m", 0.001, 1.0}};
+                   "τ: how close to the object's centre an end effector must get", "m", 0.001, 1.0},
+                  {"max_solves", sdk::ParameterType::Integer, 32,
+                   "the search's budget: inverse-kinematics runs per query before giving up (false+ or false-)", "",
+                   1, 1000}};
   return d;
 }
 
 void Reachable::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object,
                          const sdk::EntityId& agent, sdk::FactSink& out) const {
-  const sdk::Reach r = context.geometry.reach(agent, object, tolerance_);
-  out.state({object,
-             "isReachable",
-             sdk::toString(r.status),
-             agent,
-             {{"distance", r.distance}, {"end_effector", r.end_effector}, {"blockers", r.blockers}, {"solved", r.solved}}});
+  const sdk::Reach r = context.geometry.reach(agent, object, options_);
+  sdk::Measurement m{{"distance", r.distance}, {"end_effector", r.end_effector}, {"blockers", r.blockers},
+                     {"solved", r.solved},     {"solves", static_cast<double>(r.solves)}};
+  if (r.status == sdk::Reach::Status::InCollision) m.emplace_back("depth", r.depth);
+  if (!r.posture.empty()) {
+    // The posture found (or the least-penetrating one), so that a caller can execute,
+    // display or check it: the chain's joints, their values, and the end effector's pose.
+    m.emplace_back("joints", r.joints);
+    m.emplace_back("posture", r.posture);
+    const Eigen::Quaterniond q(r.end_effector_pose.linear());
+    const sdk::Vec3 p = r.end_effector_pose.translation();
+    m.emplace_back("end_effector_pose", std::vector<double>{p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()});
+  }
+  out.state({object, "isReachable", sdk::toString(r.status), agent, std::move(m)});
 }
 
 }  // namespace vantage::plugins

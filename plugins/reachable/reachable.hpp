@@ -8,12 +8,15 @@ namespace vantage::plugins {
 class Reachable final : public sdk::Relation {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override { tolerance_ = parameters.number("tolerance"); }
+  void configure(const sdk::Parameters& parameters) override {
+    options_.tolerance = parameters.number("tolerance");
+    options_.max_solves = static_cast<int>(parameters.integer("max_solves"));
+  }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;
 
  private:
-  double tolerance_ = 0.05;
+  sdk::ReachOptions options_;
 };
 
 }  // namespace vantage::plugins

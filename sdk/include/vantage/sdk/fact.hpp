@@ -9,8 +9,9 @@
 
 namespace vantage::sdk {
 
-/// One measured value behind a fact (a ratio, a distance, a list of occluders...).
-using MeasureValue = std::variant<double, bool, std::string, std::vector<std::string>>;
+/// One measured value behind a fact (a ratio, a distance, a list of occluders, the joint
+/// values of a posture...).
+using MeasureValue = std::variant<double, bool, std::string, std::vector<std::string>, std::vector<double>>;
 
 /// Named measurements, in the order the relation gave them.
 using Measurement = std::vector<std::pair<std::string, MeasureValue>>;

@@ -100,6 +100,17 @@ inline const char* toString(Visibility::Status s) {
   return "?";
 }
 
+/// How hard reachability searches (see GeometryQueries::reach).
+struct ReachOptions {
+  /// τ: the end effector's reference point must get within this distance of the target's
+  /// centre (metres).
+  double tolerance = 0.05;
+  /// The search's budget: inverse-kinematics runs per query, over all end effectors. The
+  /// search stops at the first collision-free posture; `false+` means the budget ran out
+  /// with colliding postures only.
+  int max_solves = 32;
+};
+
 /// The answer to "can this agent reach that object?" (paper formula 4).
 struct Reach {
   enum class Status {
@@ -110,8 +121,18 @@ struct Reach {
   Status status = Status::TooFar;
   double distance = 0.0;        ///< from the best posture's end effector to the target's centre
   std::string end_effector;     ///< the end effector used ("right_hand", "panda_link8"...)
-  std::vector<EntityId> blockers;  ///< what the best in-reach posture collides with
+  std::vector<EntityId> blockers;  ///< what the least-penetrating in-reach posture collides with
+  /// Of a `false+`: how deep the least-penetrating posture goes into its blockers (metres).
+  double depth = 0.0;
   bool solved = false;          ///< false when ruled out without running the solver
+  int solves = 0;               ///< inverse-kinematics runs the search used
+  /// The posture found (of `true`), or the least-penetrating one (of `false+`): the joints of
+  /// the end effector's chain, root first, and their values (radians or metres). Empty for
+  /// `false-`.
+  std::vector<std::string> joints;
+  std::vector<double> posture;
+  /// Where that posture puts the end effector's reference point, in the world frame.
+  Pose end_effector_pose = Pose::Identity();
 };
 
 /// Printable value of a reach status as it appears in facts ("true", "false+", "false-").
@@ -145,13 +166,23 @@ class GeometryQueries {
   virtual Visibility visibility(const EntityId& viewer, const Viewpoint& from, const EntityId& target,
                                 double threshold) const = 0;
 
-  /// Whether @p agent can reach @p target from its own body: generalized inverse kinematics
-  /// (damped least squares, joint limits, a null-space pull towards a comfortable posture)
-  /// drives each end effector towards the target's centre, and the postures within
-  /// @p tolerance are checked for collisions with the environment (every entity but the
-  /// target) and between the agent's own non-adjacent links. Reads the agent's pose and
-  /// shape and the target's pose and shape; the environment is any entity.
-  virtual Reach reach(const EntityId& agent, const EntityId& target, double tolerance) const = 0;
+  /// Whether @p agent can reach @p target from its own body: a search for a collision-free
+  /// posture that puts an end effector's reference point within `options.tolerance` of the
+  /// target's centre. Each run of generalized inverse kinematics (damped least squares, joint
+  /// limits, a null-space pull towards a comfortable posture, and a null-space push of the
+  /// links away from obstacles by signed distance) starts from a seed: the previous answer's
+  /// posture for this agent and target, the comfortable posture, approaches from above and
+  /// from the agent's side, then random postures within the limits. The target is never an
+  /// obstacle; everything else is, and so are the agent's own non-adjacent links. Reads the
+  /// agent's pose and shape and the target's pose and shape; the environment is any entity.
+  virtual Reach reach(const EntityId& agent, const EntityId& target, const ReachOptions& options) const = 0;
+
+  /// reach() with the default budget and tolerance @p tolerance.
+  Reach reach(const EntityId& agent, const EntityId& target, double tolerance) const {
+    ReachOptions options;
+    options.tolerance = tolerance;
+    return reach(agent, target, options);
+  }
 };
 
 }  // namespace vantage::sdk

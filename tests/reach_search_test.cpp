@@ -1,0 +1,218 @@
+// The reachability search against answers known by construction (reach_truth), and the
+// tabletop cases a single IK shot got wrong.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <iostream>
+#include <thread>
+
+#include "../core/src/geometry.hpp"
+#include "../core/src/reach_truth.hpp"
+
+using namespace vantage;
+using namespace vantage::core;
+
+namespace {
+const std::string kPanda = std::string(VANTAGE_EXAMPLES_DIR) + "/robots/panda/panda_arm.urdf";
+
+Pose at(const Vec3& t) {
+  Pose p = Pose::Identity();
+  p.translation() = t;
+  return p;
+}
+
+void addBox(Scene& scene, const std::string& id, const Vec3& size, const Vec3& centre, bool movable = true) {
+  Entity e;
+  e.id = id;
+  e.shape = sdk::BoxShape{size};
+  e.pose = at(centre);
+  e.movable = movable;
+  scene.add(e);
+}
+
+void addPanda(Scene& scene, const Vec3& base) {
+  Entity r;
+  r.id = "PANDA";
+  r.kind = EntityKind::Robot;
+  AgentSpec spec;
+  spec.id = r.id;
+  spec.kind = EntityKind::Robot;
+  spec.urdf = kPanda;
+  spec.end_effectors = {"panda_link8"};
+  r.agent_spec = spec;
+  r.robot = RobotModel::load(kPanda);
+  r.pose = at(base);
+  scene.add(r);
+}
+
+void addHuman(Scene& scene, double height, bool sitting) {
+  Entity h;
+  h.id = "HUMAN";
+  h.kind = EntityKind::Human;
+  h.agent.height = height;
+  h.agent.posture = sitting ? sdk::Posture::Sitting : sdk::Posture::Standing;
+  scene.add(h);
+}
+
+sdk::Reach ask(const Scene& scene, const Geometry& geometry, const std::string& agent, const std::string& target) {
+  geometry.sync();
+  (void)scene;
+  const auto r = geometry.reach(agent, target, 0.05);
+  UNSCOPED_INFO(target << ": " << sdk::toString(r.status) << " after " << r.solves << " solves, depth " << r.depth
+                       << ", distance " << r.distance << ", blockers " << ::Catch::Detail::stringify(r.blockers));
+  return r;
+}
+}  // namespace
+
+TEST_CASE("ground truth: free postures are found, sealed targets are false+, far ones false-", "[reach][truth]") {
+  reach_truth::Options options;
+  options.panda_urdf = kPanda;
+  options.seed = 20111;
+  options.cases = 12;
+  int free_cases = 0, free_true = 0;
+  for (const auto& family : reach_truth::standardFamilies()) {
+    const auto generation_started = std::chrono::steady_clock::now();
+    const auto outcomes = reach_truth::run(family, options);
+    double query_seconds = 0;
+    std::map<int, std::vector<double>> by;
+    for (const auto& o : outcomes) query_seconds += o.seconds, by[static_cast<int>(o.expected)].push_back(o.seconds * 1e3);
+    for (auto& [k, v] : by) { std::sort(v.begin(), v.end()); std::cout << " median[" << k << "]=" << v[v.size()/2] << "ms max=" << v.back(); }
+    std::cout << "  (" << std::chrono::duration<double>(std::chrono::steady_clock::now() - generation_started).count()
+              << " s in all, " << query_seconds << " s answering)\n";
+    const auto s = reach_truth::summarize(outcomes);
+    std::cout << family.name << ": " << s.free_true << "/" << s.free_cases << " free cases true, " << s.sealed_false_plus
+              << "/" << s.sealed_cases << " sealed false+, " << s.far_false_minus << "/" << s.far_cases << " far false-\n";
+    INFO(family.name);
+    for (const auto& o : outcomes) {
+      if (o.expected == reach_truth::Expected::Reachable && o.answer.status != sdk::Reach::Status::Reachable) {
+        std::cout << "  missed: " << sdk::toString(o.answer.status) << " after " << o.answer.solves
+                  << " solves, distance " << o.answer.distance << ", blockers";
+        for (const auto& b : o.answer.blockers) std::cout << " " << b;
+        std::cout << "\n";
+      }
+    }
+    CHECK(s.sealed_true == 0);                        // never true through a closed box
+    CHECK(s.sealed_false_plus == s.sealed_cases);     // in reach, but only through the walls
+    CHECK(s.far_false_minus == s.far_cases);
+    CHECK(s.free_cases >= options.cases - 1);         // the generator found postures
+    free_cases += s.free_cases;
+    free_true += s.free_true;
+  }
+  std::cout << "recall of true: " << free_true << "/" << free_cases << " = " << 100.0 * free_true / free_cases << "%\n";
+  CHECK(free_true >= 0.98 * free_cases);
+}
+
+TEST_CASE("a person sitting at a table reaches a box standing in front of them on it", "[reach]") {
+  Scene scene;
+  Geometry geometry(scene);
+  addHuman(scene, 1.75, true);
+  addBox(scene, "TABLE", {0.8, 1.2, 0.04}, {0.55, 0, 0.70}, false);  // top at 0.72, near edge 0.15 m ahead
+  addBox(scene, "BOX", {0.1, 0.1, 0.1}, {0.45, -0.1, 0.77});
+  const auto r = ask(scene, geometry, "HUMAN", "BOX");
+  CHECK(std::string(sdk::toString(r.status)) == "true");
+  CHECK(r.blockers.empty());
+  // The posture is part of the answer: the arm's joints, and the hand within τ of the box.
+  REQUIRE(r.joints.size() == r.posture.size());
+  CHECK(r.joints.size() == 9);
+  CHECK((r.end_effector_pose.translation() - Vec3(0.45, -0.1, 0.77)).norm() <= 0.05 + 1e-9);
+}
+
+TEST_CASE("the Panda reaches a small box resting on another box, and a flat object on the table, from above",
+          "[reach]") {
+  Scene scene;
+  Geometry geometry(scene);
+  addPanda(scene, {0, 0, 0.75});
+  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addBox(scene, "LOWER", {0.2, 0.2, 0.15}, {0.5, 0.1, 0.825});
+  addBox(scene, "UPPER", {0.05, 0.05, 0.05}, {0.5, 0.1, 0.925});
+  addBox(scene, "BOOK", {0.2, 0.15, 0.02}, {0.45, -0.25, 0.76});
+  for (const std::string target : {"UPPER", "BOOK"}) {
+    INFO(target);
+    const auto r = ask(scene, geometry, "PANDA", target);
+    CHECK(std::string(sdk::toString(r.status)) == "true");
+    // The posture returned is the one that was checked: collision-free, at the target.
+    Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(r.posture.data(), static_cast<Eigen::Index>(r.posture.size()));
+    const auto& chain = geometry.chainsOf(scene.entity("PANDA")).at(0);
+    CHECK(geometry.collisions(scene.entity("PANDA"), chain, q, target).empty());
+    CHECK((forward(chain, scene.entity("PANDA").pose, q).tip.translation() - scene.box(target).center()).norm() <=
+          0.05 + 1e-9);
+  }
+}
+
+TEST_CASE("false+ reports the least-penetrating posture: its blockers, its depth and the posture", "[reach]") {
+  Scene scene;
+  Geometry geometry(scene);
+  addPanda(scene, {0, 0, 0.75});
+  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addBox(scene, "BALL", {0.04, 0.04, 0.04}, {0.5, 0, 0.95});
+  addBox(scene, "CRATE", {0.34, 0.34, 0.34}, {0.5, 0, 0.95});  // solid, around the target
+  const auto r = ask(scene, geometry, "PANDA", "BALL");
+  CHECK(std::string(sdk::toString(r.status)) == "false+");
+  CHECK(r.blockers == std::vector<std::string>{"CRATE"});
+  CHECK(r.depth > 0.0);
+  CHECK(r.posture.size() == 7);
+  CHECK(r.solves == 32);  // the whole budget: false+ only when it ran out
+  // A smaller budget gives up sooner, with the same answer.
+  sdk::ReachOptions small;
+  small.max_solves = 3;
+  const auto quick = geometry.reach("PANDA", "BALL", small);
+  CHECK(quick.solves == 3);
+  CHECK(std::string(sdk::toString(quick.status)) == "false+");
+}
+
+TEST_CASE("false- stays cheap: no solver run when the target is beyond the arm's length", "[reach]") {
+  Scene scene;
+  Geometry geometry(scene);
+  addPanda(scene, {0, 0, 0.75});
+  addBox(scene, "FAR", {0.04, 0.04, 0.04}, {2.0, 0, 0.9});
+  const auto before = geometry.ikSolves();
+  const auto r = ask(scene, geometry, "PANDA", "FAR");
+  CHECK(std::string(sdk::toString(r.status)) == "false-");
+  CHECK_FALSE(r.solved);
+  CHECK(geometry.ikSolves() == before);
+  CHECK(r.posture.empty());
+}
+
+TEST_CASE("a warm start: asked again, the previous answer's posture is the first seed", "[reach]") {
+  Scene scene;
+  Geometry geometry(scene);
+  addPanda(scene, {0, 0, 0.75});
+  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addBox(scene, "CUP", {0.06, 0.06, 0.1}, {0.45, 0.3, 0.80});
+  const auto first = ask(scene, geometry, "PANDA", "CUP");
+  REQUIRE(std::string(sdk::toString(first.status)) == "true");
+  const auto second = ask(scene, geometry, "PANDA", "CUP");
+  CHECK(second.solves == 1);
+  CHECK(second.posture == first.posture);  // already there: the solver stops at once
+}
+
+TEST_CASE("the search runs from several threads at once with the answers of one", "[reach][threads]") {
+  Scene scene;
+  Geometry geometry(scene);
+  addPanda(scene, {0, 0, 0.75});
+  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  std::vector<std::string> targets;
+  for (int i = 0; i < 12; ++i) {
+    targets.push_back("T" + std::to_string(i));
+    addBox(scene, targets.back(), {0.04, 0.04, 0.04}, {0.3 + 0.05 * i, -0.4 + 0.07 * i, 0.78 + 0.03 * (i % 4)});
+  }
+  geometry.sync();
+  Geometry serial_geometry(scene);
+  serial_geometry.sync();
+  std::vector<sdk::Reach> serial, parallel(targets.size());
+  for (const auto& t : targets) serial.push_back(serial_geometry.reach("PANDA", t, 0.05));
+  std::vector<std::thread> threads;
+  for (int w = 0; w < 2; ++w)
+    threads.emplace_back([&, w] {
+      for (std::size_t i = static_cast<std::size_t>(w); i < targets.size(); i += 2)
+        parallel[i] = geometry.reach("PANDA", targets[i], 0.05);
+    });
+  for (auto& t : threads) t.join();
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    INFO(targets[i]);
+    CHECK(parallel[i].status == serial[i].status);
+    CHECK(parallel[i].posture == serial[i].posture);
+  }
+}
