@@ -53,7 +53,9 @@ steps:
       - {relation: reachable, agent: ACHILE, object: GREY_BOX}
       - {relation: reachable, agent: ACHILE, object: GREY_TAPE}
       - {relation: reachable, agent: ACHILE, object: ORANGE_BOX}
-      - {relation: reachable, agent: JIDO, object: GREY_BOX}       # under the orange box: false+ for the arm
+      - {relation: reachable, agent: JIDO, object: GREY_BOX}       # false+: the arm has no hand, and its flange cannot
+                                                                   # get within 5 cm of the centre without touching the
+                                                                   # orange box on top (the paper's Jido has a gripper)
       - {relation: reachable, agent: JIDO, object: GREY_TAPE}
       - {relation: reachable, agent: JIDO, object: ORANGE_BOX}
   - at: 4.0

@@ -216,3 +216,25 @@ TEST_CASE("the search runs from several threads at once with the answers of one"
     CHECK(parallel[i].posture == serial[i].posture);
   }
 }
+
+TEST_CASE("paper figure 5.2: the box under the orange box is false+ for the Panda whatever the budget", "[reach][paper]") {
+  // The geometry of examples/paper_fig5.yaml at 5.2. The Panda has no hand: its flange must
+  // come within 5 cm of the grey box's centre, and the orange box sits on top. With ten
+  // times the budget no free posture turns up; without the orange box one does at once.
+  Scene scene;
+  Geometry geometry(scene);
+  addPanda(scene, {-0.7, -0.3, 0.75});
+  addBox(scene, "PEDESTAL", {0.3, 0.3, 0.75}, {-0.7, -0.3, 0.375}, false);
+  addBox(scene, "TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false);
+  addBox(scene, "GREY_BOX", {0.1, 0.1, 0.1}, {0, -0.06, 0.8});
+  addBox(scene, "ORANGE_BOX", {0.06, 0.06, 0.06}, {0, -0.06, 0.88});
+  geometry.sync();
+  sdk::ReachOptions generous;
+  generous.max_solves = 320;
+  const auto r = geometry.reach("PANDA", "GREY_BOX", generous);
+  CHECK(std::string(sdk::toString(r.status)) == "false+");
+  CHECK(r.solves == 320);
+  CHECK(std::find(r.blockers.begin(), r.blockers.end(), "ORANGE_BOX") != r.blockers.end());
+  scene.remove("ORANGE_BOX");
+  CHECK(std::string(sdk::toString(ask(scene, geometry, "PANDA", "GREY_BOX").status)) == "true");
+}

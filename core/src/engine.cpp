@@ -217,6 +217,7 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
       if (!names_one) unrestricted = true;
     }
     const std::vector<EntityId> ids = scene.entities();
+    std::vector<std::pair<EntityId, EntityId>> pairs;
     for (const auto& a : ids) {
       if (!fits(d.subject, a)) continue;
       for (const auto& b : ids) {
@@ -227,10 +228,12 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
           if ((a_agent && a != model) || (b_agent && !a_agent && b != model)) continue;
         }
         if (!unrestricted && !named.count(a) && !named.count(b)) continue;
-        auto base = scheduler.query(name, a, b, time);
-        out.insert(out.end(), std::make_move_iterator(base.begin()), std::make_move_iterator(base.end()));
+        pairs.emplace_back(a, b);
       }
     }
+    // All at once: a concurrent relation's pairs spread over the engine's threads.
+    auto base = scheduler.queryMany(name, pairs, time);
+    out.insert(out.end(), std::make_move_iterator(base.begin()), std::make_move_iterator(base.end()));
   }
   return out;
 }

@@ -376,23 +376,34 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
 
 std::vector<BaseChange> Scheduler::query(const std::string& relation, const EntityId& subject,
                                          const EntityId& object, double time) {
+  return queryMany(relation, {{subject, object}}, time);
+}
+
+std::vector<BaseChange> Scheduler::queryMany(const std::string& relation,
+                                             const std::vector<std::pair<EntityId, EntityId>>& asked, double time) {
   auto it = states_.find(relation);
   if (it == states_.end()) throw std::invalid_argument("no relation '" + relation + "' is running");
   State& s = it->second;
   const auto& d = s.slot.descriptor;
-  for (const auto& [id, kind] : {std::pair{subject, d.subject}, std::pair{object, d.object}}) {
-    if (!scene_.contains(id)) throw std::invalid_argument("no entity '" + id + "' in the scene");
-    const bool agent = sdk::isAgent(scene_.kind(id));
-    if (kind != sdk::ArgumentKind::Entity && (kind == sdk::ArgumentKind::Agent) != agent)
-      throw std::invalid_argument(relation + " takes " + sdk::toString(kind) + " arguments, and '" + id +
-                                  "' is " + (agent ? "an agent" : "an object"));
+  std::vector<Pair> pairs;
+  std::set<Pair> seen;
+  for (const auto& [subject, object] : asked) {
+    for (const auto& [id, kind] : {std::pair{subject, d.subject}, std::pair{object, d.object}}) {
+      if (!scene_.contains(id)) throw std::invalid_argument("no entity '" + id + "' in the scene");
+      const bool agent = sdk::isAgent(scene_.kind(id));
+      if (kind != sdk::ArgumentKind::Entity && (kind == sdk::ArgumentKind::Agent) != agent)
+        throw std::invalid_argument(relation + " takes " + sdk::toString(kind) + " arguments, and '" + id +
+                                    "' is " + (agent ? "an agent" : "an object"));
+    }
+    Pair pair{subject, object};
+    if (d.symmetric && object < subject) std::swap(pair.first, pair.second);
+    if (pair.first == pair.second) throw std::invalid_argument(relation + " needs two different entities");
+    if (seen.insert(pair).second) pairs.push_back(std::move(pair));
   }
   geometry_.sync();
-  Pair pair{subject, object};
-  if (d.symmetric && object < subject) std::swap(pair.first, pair.second);
-  if (pair.first == pair.second) throw std::invalid_argument(relation + " needs two different entities");
   std::vector<BaseChange> out;
-  evaluateInto(s, pair, time, out);
+  auto outcomes = attemptAll(s, pairs);
+  for (std::size_t i = 0; i < pairs.size(); ++i) record(s, pairs[i], std::move(outcomes[i]), time, out);
   return out;
 }
 

@@ -62,6 +62,10 @@ class Scheduler {
   // Evaluates one pair of an on-demand (or any) relation now.
   std::vector<BaseChange> query(const std::string& relation, const EntityId& subject,
                                 const EntityId& object, double time);
+  // The same for many pairs of one relation at once: spread over the worker pool when the
+  // relation is concurrent, recorded in the order given.
+  std::vector<BaseChange> queryMany(const std::string& relation, const std::vector<std::pair<EntityId, EntityId>>& pairs,
+                                    double time);
   // Every pair of every on-change and periodic relation evaluated anew, the incremental state
   // left alone. Naive: all pairs, visibility one ray at a time without culling (a baseline
   // and a check); otherwise the pairs and rays the engine's own culling keeps.

@@ -11,6 +11,7 @@ sdk::RelationDescriptor Reachable::describe() {
   d.object = sdk::ArgumentKind::Agent;
   d.cost = sdk::CostClass::Expensive;
   d.trigger = sdk::Trigger::OnDemand;
+  d.concurrent = true;  // each pair is one reach query, safe to run alongside others
   // Anything may get in the arm's way: under an on_change trigger every motion re-evaluates.
   d.dependencies = sdk::poseAndShapeOfBoth();
   d.dependencies.push_back({sdk::Role::AnyEntity, sdk::Aspect::Pose});
