@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "plot.hpp"
+#include "reach_bench.hpp"
 #include "scenes.hpp"
 #include "serve_bench.hpp"
 #include "vantage/engine.hpp"
@@ -404,7 +405,8 @@ int main(int argc, char** argv) {
   app.add_option("--plot", plot, "write the scaling curves of the grid as SVG to this file");
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
   app.add_option("--threads", threads, "the engine's threads (0: one per core; the naive baseline always runs on one)");
-  bool serve_only = false;
+  bool serve_only = false, reach_only = false;
+  app.add_flag("--reach", reach_only, "measure the reachability search only (needs --panda)");
   int serve_updates = 300;
   app.add_flag("--serve", serve_only, "measure the live host only (vantage serve over loopback, medium scene)");
   app.add_option("--serve-updates", serve_updates, "updates of the 30 Hz run of --serve");
@@ -425,6 +427,19 @@ int main(int argc, char** argv) {
       out << "## The live host (`vantage-bench --serve`)\n\n" << serve_md.str();
     }
     return ok ? 0 : 3;
+  }
+  if (reach_only) {
+    if (urdf.empty()) {
+      std::cerr << "vantage-bench: --reach needs --panda URDF\n";
+      return 2;
+    }
+    std::ostringstream reach_md;
+    const auto r = vantage::bench::runReachSearchBench(urdf, seed, smoke ? 4 : 40, reach_md);
+    if (!report.empty()) {
+      std::ofstream out(report);
+      out << "## The reachability search (`vantage-bench --reach`)\n" << reach_md.str();
+    }
+    return r.sealed_true == 0 ? 0 : 3;
   }
   std::vector<SceneSpec> scenes{{"table", 2, 6, false}, {"medium", 3, 100, false}, {"large", 10, 1000, true}};
   if (smoke) {
@@ -460,6 +475,8 @@ int main(int argc, char** argv) {
   std::map<std::string, Stats> full;               // per scene: the engine's full recomputation
   std::map<std::string, RayEfficiency> efficiency;
   std::optional<ReachResult> reach;
+  std::optional<vantage::bench::ReachSearchFigures> search;
+  std::ostringstream search_md;
   std::vector<GridCell> grid;
   try {
     for (const auto& spec : scenes) {
@@ -550,6 +567,7 @@ int main(int argc, char** argv) {
     try {
       const ReachResult r = reachBench(urdf, options, seed, smoke ? 10 : 200);
       reach = r;
+      search = vantage::bench::runReachSearchBench(urdf, seed, smoke ? 2 : 40, search_md);
       std::cout << "reachability (Panda): " << r.reached << " of " << r.queries << " workspace targets reached; "
                 << fmt(r.per_query_us, 1) << " us per engine query; " << r.solves << " IK solves = "
                 << fmt(r.solves_per_s, 0) << " solves/s on one core; an obvious false-: " << fmt(r.obvious_false_us, 2)
@@ -597,6 +615,14 @@ int main(int argc, char** argv) {
                  : "");
     target("an obvious false- in under 5 us", reach.has_value(), reach && reach->obvious_false_us < 5,
            reach ? fmt(reach->obvious_false_us, 2) + " us through the engine" : "");
+    target("reachability search: recall of true at least 98% on scenes with known answers", search.has_value(),
+           search && search->recall >= 0.98, search ? fmt(100 * search->recall, 1) + "%" : "");
+    target("reachability search: no sealed target answered true", search.has_value(), search && search->sealed_true == 0,
+           search ? std::to_string(search->sealed_true) + " answered true" : "");
+    target("reachability search: Panda query under 2 ms at the median", search.has_value(),
+           search && search->panda_median_ms < 2, search ? fmt(search->panda_median_ms, 3) + " ms" : "");
+    target("reachability search: false- under 5 us", search.has_value(), search && search->false_minus_us < 5,
+           search ? fmt(search->false_minus_us, 2) + " us" : "");
   }
   std::cout << "targets:\n" << targets.str() << "peak memory " << peakRssKiB() / 1024 << " MiB\n";
 
@@ -607,6 +633,7 @@ int main(int argc, char** argv) {
     md << "\nReachability on the Panda: " << reach->reached << " of " << reach->queries << " workspace targets reached, "
        << fmt(reach->per_query_us, 1) << " us per engine query, " << fmt(reach->solves_per_s, 0)
        << " IK solves/s; an obvious `false-` " << fmt(reach->obvious_false_us, 2) << " us per engine query.\n";
+  md << search_md.str();
   if (!grid.empty()) {
     md << "\nGrid of sizes (one object moving: p50 of 20 updates; naive run where objects x agents <= 1000):\n\n"
        << "| objects | agents | facts | engine full (ms) | one object moves (ms) | naive full (ms) | engine heap (MiB) |\n"
