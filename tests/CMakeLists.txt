@@ -80,8 +80,9 @@ set_tests_properties("docs: the embedding example runs" PROPERTIES
 # A plugin built out of tree against the installed SDK (find_package(vantage)). Instrumented
 # libraries cannot be linked into an uninstrumented project, so not in the sanitizer build.
 if(NOT VANTAGE_SANITIZE)
-  add_test(NAME "sdk: an out-of-tree plugin builds, tests and loads against the installed SDK"
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  add_test(NAME "sdk: an out-of-tree plugin and an embedding program build and run against the installed package"
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/embedding_example.cpp)
 endif()
 vantage_add_test(query_test query_test.cpp)
 vantage_add_test(journal_test journal_test.cpp)

@@ -1,6 +1,8 @@
 // Bad scenarios and deployments: a clear error naming file, line and what is wrong.
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+
 #include "test_support.hpp"
 #include "vantage/error.hpp"
 #include "vantage/replay.hpp"
@@ -61,20 +63,25 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
   }
 }
 
-TEST_CASE("settings for relations that are not installed are accepted and reported only if enabled",
+TEST_CASE("enabled relations that no plugin provides are an error naming them and where plugins were looked for",
           "[config]") {
-  // Only the location relations are installed here: the perspective and reachability
-  // settings of the scenario are accepted, and reported when enabled.
+  // Only the location relations are installed here: the scenario's reachability and sees
+  // settings enable relations nothing provides.
   const Scenario s = loadScenario(dataPath("future_relations.yaml"));
   Deployment d = s.deployment;
   EngineOptions only_locations;  // a folder with the four location plugins only
   only_locations.default_search_path = false;
   only_locations.plugin_paths = {VANTAGE_TEST_LOCATION_PLUGIN_DIR};
-  Engine engine(d, only_locations);
-  const auto& notices = engine.notices();
-  REQUIRE(notices.size() == 2);
-  CHECK_THAT(notices[0], Catch::Contains("future_relations.yaml:5: relation 'reachable' is not available"));
-  CHECK_THAT(notices[1], Catch::Contains("future_relations.yaml:6: relation 'sees' is not available"));
+  try {
+    Engine engine(d, only_locations);
+    FAIL("accepted relations no plugin provides");
+  } catch (const InputError& e) {
+    CHECK(e.line() == 5);
+    CHECK_THAT(e.what(), Catch::Contains("future_relations.yaml:5: relations 'reachable', 'sees' are enabled, but no "
+                                         "loaded plugin provides it"));
+    CHECK_THAT(e.what(), Catch::Contains(std::string("searched:\n  ") + VANTAGE_TEST_LOCATION_PLUGIN_DIR));
+  }
+  // Disabled, they are accepted without a word.
   Deployment disabled = d;
   disabled.relations["reachable"].enabled = false;
   disabled.relations["sees"].enabled = false;
@@ -85,6 +92,22 @@ TEST_CASE("settings for relations that are not installed are accepted and report
   const StepOutcome out = replay.run(0);
   CHECK(out.notices.empty());
   CHECK(testing::changed(out.changes, FactChange::Op::Add, "ACHILE", "CUP", "isReachable", "false-"));
+}
+
+TEST_CASE("an engine that finds no relation plugin at all says so, with the directories searched", "[config]") {
+  const std::string empty = std::string(VANTAGE_TEST_LOCATION_PLUGIN_DIR) + "/../no_plugins_here";
+  std::filesystem::create_directories(empty);
+  EngineOptions nowhere;
+  nowhere.default_search_path = false;
+  nowhere.plugin_paths = {empty};
+  try {
+    Engine engine(Deployment{}, nowhere);
+    FAIL("an engine without relations started");
+  } catch (const InputError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("no relation plugin was found"));
+    CHECK_THAT(e.what(), Catch::Contains(empty));
+    CHECK_THAT(e.what(), Catch::Contains("VANTAGE_PLUGIN_PATH"));
+  }
 }
 
 TEST_CASE("the example scenarios and deployments are valid", "[config]") {

@@ -23,10 +23,6 @@ std::string joined(const std::vector<std::string>& items) {
   return out.empty() ? "none" : out;
 }
 
-std::string at(const SourceRef& where, const std::string& message) {
-  return InputError(where.file, where.line, message).what();
-}
-
 double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& setting, const std::string& relation) {
   const std::string& text = setting.text;
   const std::string field = "relations." + relation + "." + spec.name;
@@ -256,16 +252,26 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
 
   std::vector<std::string> available;
   for (const auto& [name, entry] : loader.relations()) available.push_back(name);
+  auto searched = [&] {
+    std::string where;
+    for (const auto& dir : report.searched) where += "\n  " + dir;
+    return where.empty() ? std::string(" (no directory)") : where;
+  };
+  if (available.empty() && options.search_plugins)
+    throw InputError(d.file, 0,
+                     "no relation plugin was found, so no fact can be computed; searched:" + searched() +
+                         "\n(set VANTAGE_PLUGIN_PATH or the deployment's plugin_paths to the folder holding them)");
 
-  // Settings must name relations and parameters that exist.
+  // Settings must name relations and parameters that exist, and enabled relations a plugin
+  // that provides them.
+  std::vector<std::pair<std::string, const RelationSetting*>> missing;
   for (const auto& [name, setting] : d.relations) {
     if (!loader.relations().count(name)) {
       const auto& contract = contractRelationNames();
       if (std::find(contract.begin(), contract.end(), name) == contract.end())
         throw InputError(setting.where.file, setting.where.line,
                          "unknown relation '" + name + "' (available: " + joined(available) + ")");
-      if (setting.enabled.value_or(true))
-        notices.push_back(at(setting.where, "relation '" + name + "' is not available: no loaded plugin provides it"));
+      if (setting.enabled.value_or(true)) missing.push_back({name, &setting});
       continue;
     }
     const auto& desc = loader.relations().at(name).descriptor;
@@ -282,6 +288,16 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     if (setting.trigger == sdk::Trigger::Periodic && !setting.period && desc.trigger != sdk::Trigger::Periodic)
       throw InputError(setting.where.file, setting.where.line,
                        "relations." + name + ": a periodic trigger needs a 'period' in seconds");
+  }
+
+  if (!missing.empty()) {
+    std::string names;
+    for (const auto& [name, setting] : missing) names += (names.empty() ? "'" : ", '") + name + "'";
+    throw InputError(missing.front().second->where.file, missing.front().second->where.line,
+                     "relation" + std::string(missing.size() > 1 ? "s " : " ") + names +
+                         (missing.size() > 1 ? " are" : " is") +
+                         " enabled, but no loaded plugin provides it (set enabled: false to run without it); searched:" +
+                         searched());
   }
 
   // Rules: the built-in ones, then the deployment's, whose premises must be produced.

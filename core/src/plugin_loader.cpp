@@ -1,5 +1,7 @@
 #include "plugin_loader.hpp"
 
+#include <mutex>
+
 #include <boost/dll/runtime_symbol_info.hpp>
 
 #include <algorithm>
@@ -226,6 +228,25 @@ void PluginLoader::loadDirectories(const std::vector<SearchDirectory>& directori
   }
 }
 
+namespace {
+std::mutex package_dirs_mutex;
+std::vector<std::string>& packageDirs() {
+  static std::vector<std::string> dirs;
+  return dirs;
+}
+}  // namespace
+}  // namespace vantage::core
+
+bool vantage::registerPackagePluginDirectory(const char* directory) {
+  if (!directory || !*directory) return false;
+  std::lock_guard lock(core::package_dirs_mutex);
+  auto& dirs = core::packageDirs();
+  if (std::find(dirs.begin(), dirs.end(), directory) == dirs.end()) dirs.emplace_back(directory);
+  return true;
+}
+
+namespace vantage::core {
+
 std::vector<SearchDirectory> pluginSearchPath(const std::vector<std::string>& configured, bool with_defaults) {
   std::vector<SearchDirectory> dirs;
   for (const auto& c : configured) dirs.push_back({c, true});
@@ -247,8 +268,17 @@ std::vector<SearchDirectory> pluginSearchPath(const std::vector<std::string>& co
     const fs::path beside = fs::path(program.string()).parent_path().parent_path() / "lib" / "vantage" / "plugins";
     dirs.push_back({beside.string(), false});
   }
+  {
+    std::lock_guard lock(package_dirs_mutex);
+    for (const auto& d : packageDirs()) dirs.push_back({d, false});
+  }
   dirs.push_back({VANTAGE_INSTALL_PLUGIN_DIR, false});
-  return dirs;
+  // Once each, in order: the beside-the-program and installed directories often coincide.
+  std::vector<SearchDirectory> unique;
+  for (auto& d : dirs)
+    if (std::none_of(unique.begin(), unique.end(), [&](const SearchDirectory& u) { return u.path == d.path; }))
+      unique.push_back(std::move(d));
+  return unique;
 }
 
 }  // namespace vantage::core

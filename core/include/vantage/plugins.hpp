@@ -52,6 +52,14 @@ struct RuntimeFailure {
   double time = 0.0;
 };
 
+/// Adds the plugin directory of an installed Vantage package to the default search path
+/// (after `VANTAGE_PLUGIN_PATH` and the directory beside the program, before the build's
+/// configured install directory). A program built against the installed package calls it
+/// before `main` through a source file the package config adds to `vantage::core`'s users
+/// (see docs/embedding.md), so that a relocated install still finds its plugins. Returns
+/// true, so that it can initialize a static.
+bool registerPackagePluginDirectory(const char* directory);
+
 /// What to do when a plugin fails to load.
 enum class LoadPolicy {
   Lenient,  ///< report it and go on with the others
