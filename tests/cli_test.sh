@@ -96,6 +96,18 @@ grep -q '"update":1,"seq":1,' "$tmp/first" || fail "journaled jsonl lacks update
   || fail "journal does not list what the run printed: $("$vantage" journal "$tmp/j.db" | head -1)"
 again=$("$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --format jsonl 2>"$tmp/err")
 [[ -z $again && $(cat "$tmp/err") == *"recovered"* ]] || fail "resume printed '$again' / '$(cat "$tmp/err")'"
+# A journal of another scenario is refused, naming the journal; --journal-reset starts anew.
+sed 's/^name: .*/name: another-tabletop/; s/  - id: CUP$/  - id: MUG/' "$root/examples/tabletop.yaml" > "$tmp/other.yaml"
+sed -i 's/\bCUP\b/MUG/g' "$tmp/other.yaml"
+ln -sf "$root/examples/robots" "$tmp/robots"; ln -sf "$root/examples/meshes" "$tmp/meshes"
+[[ -d "$root/examples/deploy" ]] && ln -sf "$root/examples/deploy" "$tmp/deploy"
+"$vantage" run "$tmp/other.yaml" --journal "$tmp/j.db" >/dev/null 2>"$tmp/err"
+[[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/j.db"*"written by another run"* ]] \
+  || fail "a journal of another scenario was not refused: $(cat "$tmp/err")"
+"$vantage" run "$tmp/other.yaml" --journal "$tmp/j.db" --journal-reset --format jsonl > "$tmp/reset" 2>"$tmp/err" \
+  || fail "--journal-reset failed: $(cat "$tmp/err")"
+grep -q '"subject":"MUG"' "$tmp/reset" && grep -q '"update":1,"seq":1,' "$tmp/reset" \
+  || fail "--journal-reset did not start the journal anew"
 echo "not a journal" > "$tmp/bad.db"
 "$vantage" journal "$tmp/bad.db" 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/bad.db"* ]] || fail "bad journal: $(cat "$tmp/err")"
 

@@ -2,6 +2,9 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
 
 #include "test_support.hpp"
 #include "vantage/error.hpp"
@@ -50,6 +53,10 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/parameter_range.yaml", 5, "relations.isOn.contact_tolerance: -1 is outside [0, 1]"},
       {"bad/bad_trigger.yaml", 4, "expected on_change, periodic or on_demand, got 'sometimes'"},
       {"bad/rule_unknown_predicate.yaml", 5, "rule 'heavy' uses predicate 'weighs', which no relation or rule produces"},
+      {"bad/rule_writes_relation.yaml", 5, "rule 'lit' concludes 'isVisible', which relation 'sees' states"},
+      {"bad/rule_builtin_name.yaml", 4, "rule 'contains' has the name of a built-in rule"},
+      {"bad/period_without_periodic.yaml", 5, "relations.isOn.period: a period is used only with trigger: periodic, and this relation's trigger is on_change"},
+      {"bad/camera_fov.yaml", 7, "agents[0].camera.fov: a camera's field is below 180 degrees either way (got 270 x 45)"},
       {"bad/missing_deployment.yaml", 2, "no_such_deploy.yaml' not found"},
       {"bad/query_unknown_agent.yaml", 9, "'NOBODY' is not an agent in the scene"},
   };
@@ -116,4 +123,49 @@ TEST_CASE("the example scenarios and deployments are valid", "[config]") {
     const Scenario s = loadScenario(std::string(VANTAGE_EXAMPLES_DIR) + "/" + name);
     CHECK_NOTHROW(ScenarioReplay(s, testing::realPlugins()));
   }
+}
+
+TEST_CASE("every YAML example in the docs loads", "[config][docs]") {
+  // Each ```yaml block of README.md, docs/*.md and the plugins' READMEs, written to a file of
+  // its own and loaded as what its format line says.
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(VANTAGE_EXAMPLES_DIR).parent_path();
+  std::vector<fs::path> pages{root / "README.md"};
+  for (const auto& dir : {root / "docs", root / "plugins"})
+    for (const auto& entry : fs::recursive_directory_iterator(dir))
+      if (entry.path().extension() == ".md") pages.push_back(entry.path());
+  const fs::path scratch = fs::temp_directory_path() / ("vantage_docs_yaml_" + std::to_string(::getpid()));
+  fs::create_directories(scratch);
+  int blocks = 0;
+  for (const auto& page : pages) {
+    std::ifstream in(page);
+    std::string line, block;
+    bool inside = false;
+    int start = 0, number = 0;
+    while (std::getline(in, line)) {
+      ++number;
+      if (!inside && line == "```yaml") {
+        inside = true;
+        block.clear();
+        start = number;
+      } else if (inside && line == "```") {
+        inside = false;
+        ++blocks;
+        INFO(page.string() << ":" << start);
+        const fs::path file = scratch / ("block" + std::to_string(blocks) + ".yaml");
+        std::ofstream(file) << block;
+        if (block.find("vantage-deployment/1") != std::string::npos) {
+          const Deployment d = loadDeployment(file.string());
+          CHECK_NOTHROW(Engine(d, testing::realPlugins()));
+        } else {
+          const Scenario s = loadScenario(file.string());
+          CHECK_NOTHROW(ScenarioReplay(s, testing::realPlugins()));
+        }
+      } else if (inside) {
+        block += line + "\n";
+      }
+    }
+  }
+  fs::remove_all(scratch);
+  CHECK(blocks >= 1);
 }

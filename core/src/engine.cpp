@@ -107,6 +107,25 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
   resume = options.resume;
   if (options.journal_path.empty()) return;
   journal = std::make_unique<Journal>(options.journal_path, options.journal_sync);
+  // What this journal records: the caller's inputs and the relations as configured. A
+  // journal of other inputs would resume with wrong `since` times, so it is refused.
+  std::string summary = options.journal_identity.empty() ? "inputs: not given" : "inputs: " + options.journal_identity;
+  summary += "; relations:";
+  for (const auto& [name, r] : info) {
+    summary += " " + name + " " + r.descriptor.version + " " + sdk::toString(r.trigger);
+    if (r.trigger == sdk::Trigger::Periodic) summary += " every " + std::to_string(r.period) + " s";
+    for (const auto& [param, value] : r.parameters) summary += " " + param + "=" + std::to_string(value);
+    summary += ";";
+  }
+  const std::string recorded = journal->meta("identity");
+  if (recorded.empty()) {
+    journal->setMeta("identity", summary);
+  } else if (recorded != summary) {
+    throw InputError(journal->path(), 0,
+                     "this journal was written by another run (another scenario, deployment or plugin set):\n  it records  " +
+                         recorded + "\n  this run is " + summary +
+                         "\nuse another journal file, or start this one anew (vantage run --journal-reset)");
+  }
   recovered_updates = journal->lastUpdate();
   if (recovered_updates > 0) {
     kb->restore(journal->changes());
@@ -288,6 +307,11 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     if (setting.trigger == sdk::Trigger::Periodic && !setting.period && desc.trigger != sdk::Trigger::Periodic)
       throw InputError(setting.where.file, setting.where.line,
                        "relations." + name + ": a periodic trigger needs a 'period' in seconds");
+    const sdk::Trigger trigger = setting.trigger.value_or(desc.trigger);
+    if (setting.period && trigger != sdk::Trigger::Periodic)
+      throw InputError(setting.where.file, setting.where.line,
+                       "relations." + name + ".period: a period is used only with trigger: periodic, and this relation's trigger is " +
+                           sdk::toString(trigger));
   }
 
   if (!missing.empty()) {
@@ -308,6 +332,22 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
   for (const auto& r : rules) produced.insert(r.head[1]);
   produced.insert(d.asserted_predicates.begin(), d.asserted_predicates.end());
   for (const auto& r : d.rules) produced.insert(r.rule.head[1]);
+  // A rule may not write what a relation states (two sources of one predicate would put both
+  // `APPLE isVisible true` and `false` in a model), nor take a built-in rule's name.
+  std::map<std::string, std::string> stated_by;
+  for (const auto& [name, entry] : loader.relations())
+    for (const auto& p : entry.descriptor.predicates) stated_by[p] = name;
+  for (const auto& r : d.rules) {
+    for (const auto& builtin : builtinRules())
+      if (r.rule.name == builtin.name)
+        throw InputError(r.where.file, r.where.line,
+                         "rule '" + r.rule.name + "' has the name of a built-in rule; give it another name" +
+                             (d.builtin_rules ? "" : " (built-in rules are off, but facts name their rule)"));
+    if (auto it = stated_by.find(r.rule.head[1]); it != stated_by.end())
+      throw InputError(r.where.file, r.where.line,
+                       "rule '" + r.rule.name + "' concludes '" + r.rule.head[1] + "', which relation '" + it->second +
+                           "' states; a rule may conclude only predicates no relation states");
+  }
   for (const auto& r : d.rules) {
     for (const auto& pattern : r.rule.body)
       if (!produced.count(pattern[1]))

@@ -236,10 +236,17 @@ class ScenarioParser {
         if (!f.IsSequence() || f.size() != 2) r_.fail(f, fld, "expected [horizontal, vertical] in degrees");
         h = r_.positive(f[0], fld + "[0]");
         v = r_.positive(f[1], fld + "[1]");
-        if (h > 360 || v > 180) r_.fail(f, fld, "at most 360 degrees horizontal and 180 vertical");
+        // A camera's image is a plane: its field spans less than 180 degrees either way.
+        if (h >= 180 || v >= 180)
+          r_.fail(f, fld, "a camera's field is below 180 degrees either way (got " + f[0].as<std::string>() + " x " +
+                              f[1].as<std::string>() + "); a wider sensor is several cameras");
       };
       angles("fov", c.fov_h, c.fov_v);
       angles("foa", c.foa_h, c.foa_v);
+      if (cam["foa"] && (c.foa_h > c.fov_h || c.foa_v > c.fov_v))
+        r_.fail(cam["foa"], field + ".camera.foa", "the field of attention lies within the field of view (" +
+                                                       std::to_string(static_cast<int>(c.fov_h)) + " x " +
+                                                       std::to_string(static_cast<int>(c.fov_v)) + " degrees)");
       a.camera = c;
     }
     if (const YAML::Node ee = n["end_effectors"]) {

@@ -4,6 +4,9 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <sstream>
+#include <iomanip>
+#include <fstream>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -62,6 +65,7 @@ struct RunOptions {
   std::string format = "text";
   bool verify = false;
   std::string journal;
+  bool journal_reset = false;  // start the journal anew
   std::string sparql;       // overrides the deployment's mirror
   std::string export_path;  // the models at the end, .nq or .ttl
   std::string export_model;
@@ -79,6 +83,17 @@ void exportModels(const vantage::Engine& engine, const vantage::Ontology& ontolo
   vantage::exportFacts(facts, ontology, path);
 }
 
+// A digest of a file's bytes (FNV-1a, 64 bits): enough to tell one input from another.
+std::string fileDigest(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::uint64_t h = 1469598103934665603ull;
+  char c;
+  while (in.get(c)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  std::ostringstream out;
+  out << std::filesystem::path(path).filename().string() << " (" << std::hex << std::setw(16) << std::setfill('0') << h << ")";
+  return out.str();
+}
+
 int run(const std::string& path, const std::vector<std::string>& plugin_paths, const RunOptions& o) {
   const vantage::Scenario scenario = vantage::loadScenario(path);
   if (!o.export_path.empty() &&  // checked before the run, not after it
@@ -88,6 +103,12 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
   options.plugin_paths = plugin_paths;
   options.journal_path = o.journal;
   options.resume = vantage::EngineOptions::Resume::Replay;
+  if (!o.journal.empty()) {
+    options.journal_identity = "scenario " + fileDigest(path);
+    if (!scenario.deployment.file.empty()) options.journal_identity += ", deployment " + fileDigest(scenario.deployment.file);
+    if (o.journal_reset)
+      for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(o.journal + suffix);
+  }
   vantage::ScenarioReplay replay(scenario, options);
   vantage::Engine& engine = replay.engine();
   printProblems(engine);
@@ -299,6 +320,8 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--verify", run_options.verify, "after each step, compare incremental evaluation with a full recomputation");
   run_cmd->add_option("--journal", run_options.journal,
                       "journal every update to this SQLite file; an existing journal of this scenario is resumed");
+  run_cmd->add_flag("--journal-reset", run_options.journal_reset,
+                    "delete the journal file first and start it anew (a journal of another run is refused otherwise)");
 
   run_cmd->add_option("--sparql", run_options.sparql,
                       "mirror every model into this SPARQL 1.1 Update endpoint (http://host:port/path)");

@@ -68,6 +68,11 @@ struct EngineOptions {
   /// existing journal is recovered: the models and their history are restored from it.
   std::string journal_path;
   JournalSync journal_sync = JournalSync::Full;
+  /// What the journal records beyond what the engine checks itself (the relations loaded,
+  /// their versions, triggers and parameters): the CLI gives a digest of the scenario and
+  /// deployment files. The identity is kept in the journal; recovering a journal kept for
+  /// another identity throws InputError naming the journal.
+  std::string journal_identity;
   /// What the updates after a recovery are.
   enum class Resume {
     /// New perception: the first update reconciles the restored models with what the
