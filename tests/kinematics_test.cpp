@@ -122,3 +122,16 @@ TEST_CASE("collision checks: the environment but the target, and non-adjacent li
   CHECK(geometry.collisions(scene.entity("JIDO"), chain, q, "") == std::vector<std::string>{"BOX"});
   CHECK(geometry.collisions(scene.entity("JIDO"), chain, q, "BOX").empty());
 }
+
+TEST_CASE("a joint without a value sits at 0, or at the nearest value within its limits", "[urdf]") {
+  const auto model = RobotModel::load(kPanda);
+  const auto& j4 = model->joints().at("panda_joint4");  // limits [-176, -4] degrees: 0 is outside
+  CHECK(defaultJointValue(j4) == Approx(-0.0698 * 180 / M_PI));
+  CHECK(defaultJointValue(model->joints().at("panda_joint1")) == 0.0);
+  const auto unset = model->linkPoses(Pose::Identity(), {});
+  const auto at_limit = model->linkPoses(Pose::Identity(), {{"panda_joint4", -0.0698 * 180 / M_PI}});
+  CHECK(unset.at("panda_link8").isApprox(at_limit.at("panda_link8")));
+  CHECK(jointValueProblem(*model, "panda_joint4", -90).empty());
+  CHECK_THAT(jointValueProblem(*model, "panda_joint4", 0), Catch::Contains("outside the limits"));
+  CHECK_THAT(jointValueProblem(*model, "panda_joint8", 0), Catch::Contains("fixed"));
+}

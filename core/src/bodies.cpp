@@ -1,5 +1,11 @@
 #include "bodies.hpp"
 
+#include <algorithm>
+
+#include <sstream>
+
+#include <iomanip>
+
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
@@ -314,7 +320,7 @@ std::map<std::string, Pose> RobotModel::linkPoses(const Pose& base, const std::m
     for (const auto& name : it->second) {
       const Joint& j = joints_.at(name);
       const auto value = joints.find(name);
-      const double q = value == joints.end() ? 0.0 : value->second;
+      const double q = value == joints.end() ? defaultJointValue(j) : value->second;
       Pose motion = Pose::Identity();
       switch (j.type) {
         case Joint::Type::Fixed: break;
@@ -328,10 +334,45 @@ std::map<std::string, Pose> RobotModel::linkPoses(const Pose& base, const std::m
   return out;
 }
 
+namespace {
+bool limited(const RobotModel::Joint& j) {
+  return j.type == RobotModel::Joint::Type::Revolute || j.type == RobotModel::Joint::Type::Prismatic;
+}
+// Radians to the scenario's degrees for revolute joints; metres stay metres.
+double shown(const RobotModel::Joint& j, double v) { return j.type == RobotModel::Joint::Type::Prismatic ? v : v * 180.0 / M_PI; }
+}  // namespace
+
+double defaultJointValue(const RobotModel::Joint& j) {
+  if (!limited(j) || j.lower > j.upper) return 0.0;
+  return std::clamp(0.0, shown(j, j.lower), shown(j, j.upper));
+}
+
+std::string jointValueProblem(const RobotModel& model, const std::string& name, double value) {
+  if (!model.hasJoint(name)) {
+    std::string names;
+    for (const auto& [n, j] : model.joints())
+      if (j.type != RobotModel::Joint::Type::Fixed) names += (names.empty() ? "" : ", ") + n;
+    return "no joint '" + name + "' in " + model.file() + " (its moving joints: " + names + ")";
+  }
+  const auto& j = model.joints().at(name);
+  if (j.type == RobotModel::Joint::Type::Fixed) return "joint '" + name + "' is fixed: it takes no value";
+  if (!std::isfinite(value)) return "the value of joint '" + name + "' is not finite";
+  if (limited(j) && j.lower <= j.upper) {
+    const double lo = shown(j, j.lower), hi = shown(j, j.upper);
+    if (value < lo - 1e-6 || value > hi + 1e-6) {
+      std::ostringstream msg;
+      msg << std::fixed << std::setprecision(2) << value << " is outside the limits of joint '" << name << "', [" << lo
+          << ", " << hi << "] " << (j.type == RobotModel::Joint::Type::Prismatic ? "m" : "degrees");
+      return msg.str();
+    }
+  }
+  return "";
+}
+
 void checkRobotSpec(const RobotModel& model, const AgentSpec& spec) {
   for (const auto& [name, value] : spec.joints)
-    if (!model.hasJoint(name))
-      throw InputError(model.file(), 0, "robot '" + spec.id + "': no joint '" + name + "' in this URDF");
+    if (const std::string problem = jointValueProblem(model, name, value); !problem.empty())
+      throw InputError(model.file(), 0, "robot '" + spec.id + "': " + problem);
   if (spec.camera && !spec.camera->link.empty() && !model.hasLink(spec.camera->link))
     throw InputError(model.file(), 0, "robot '" + spec.id + "': camera link '" + spec.camera->link + "' is not in this URDF");
   for (const auto& link : spec.end_effectors)

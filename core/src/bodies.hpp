@@ -85,6 +85,15 @@ AgentBody robotBody(const Pose& base, const AgentSpec& spec, const RobotModel* m
 // throws std::invalid_argument saying which does not.
 void checkRobotSpec(const RobotModel& model, const AgentSpec& spec);
 
+// What is wrong with @p value (degrees for a revolute joint, metres for a prismatic one) for
+// joint @p name of @p model: not a joint of it, fixed, or outside the URDF's limits; "" when
+// nothing is.
+std::string jointValueProblem(const RobotModel& model, const std::string& name, double value);
+
+// The value a joint of the URDF takes when none is given (degrees or metres): 0, or the
+// nearest value within its limits when 0 is outside them (the Panda's joint 4).
+double defaultJointValue(const RobotModel::Joint& joint);
+
 // Proportions of the human model, shared by the body that occludes and the arms that reach.
 struct HumanProportions {
   explicit HumanProportions(const sdk::AgentState& state);

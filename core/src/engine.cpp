@@ -537,9 +537,9 @@ void Engine::apply(const PerceptionUpdate& update) {
       throw UpdateError(field + ".joints", "'" + a.id + "' is not a robot: it has no joints");
     for (const auto& [name, value] : a.joints) {
       const core::RobotModel* model = robots[a.id];
-      if (!model || !model->hasJoint(name))
-        throw UpdateError(field + ".joints." + name, "no joint '" + name + "' in the model of '" + a.id + "'");
-      if (!std::isfinite(value)) throw UpdateError(field + ".joints." + name, "the value is not finite");
+      if (!model) throw UpdateError(field + ".joints." + name, "'" + a.id + "' has no URDF: it has no joints");
+      if (const std::string problem = core::jointValueProblem(*model, name, value); !problem.empty())
+        throw UpdateError(field + ".joints." + name, problem);
     }
   }
   // Everything is checked: nothing below throws for this update's input.

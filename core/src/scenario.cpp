@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <set>
 
+#include "bodies.hpp"
 #include "deployment_parse.hpp"
 #include "mesh_loader.hpp"
 #include "yaml_support.hpp"
@@ -11,6 +12,8 @@ namespace vantage {
 namespace {
 namespace fs = std::filesystem;
 using core::YamlReader;
+using core::RobotModel;
+using core::jointValueProblem;
 
 class ScenarioParser {
  public:
@@ -253,6 +256,28 @@ class ScenarioParser {
       r_.expectSequence(ee, field + ".end_effectors");
       for (const auto& e : ee) a.end_effectors.push_back(r_.str(e, field + ".end_effectors"));
     }
+    // The URDF's own names and limits, checked here so that `check` and `run` agree and the
+    // error points at this file's line.
+    if (!a.urdf.empty()) {
+      const auto model = RobotModel::load(a.urdf);  // a bad URDF is an error naming it
+      models_[a.id] = model;
+      if (const YAML::Node j = n["joints"])
+        for (const auto& kv : j)
+          if (const std::string problem = jointValueProblem(*model, kv.first.Scalar(), a.joints.at(kv.first.Scalar()));
+              !problem.empty())
+            r_.fail(kv.second, field + ".joints." + kv.first.Scalar(), problem);
+      if (a.camera && !a.camera->link.empty() && !model->hasLink(a.camera->link))
+        r_.fail(n["camera"]["link"], field + ".camera.link", "'" + a.camera->link + "' is not a link of " + model->file());
+      if (const YAML::Node ee = n["end_effectors"])
+        for (std::size_t i = 0; i < ee.size(); ++i)
+          if (!model->hasLink(a.end_effectors[i]))
+            r_.fail(ee[i], field + ".end_effectors[" + std::to_string(i) + "]",
+                    "'" + a.end_effectors[i] + "' is not a link of " + model->file());
+    } else if (a.camera && !a.camera->link.empty()) {
+      r_.fail(n["camera"]["link"], field + ".camera.link", "a camera link needs the robot's 'urdf'");
+    } else if (n["joints"]) {
+      r_.fail(n["joints"], field + ".joints", "joints need the robot's 'urdf'");
+    }
     kinds_[a.id] = a.kind;
     return a;
   }
@@ -313,7 +338,15 @@ class ScenarioParser {
           u.pointing_set = true;
           u.pointing = pointing(kv.second["pointing"], f + ".pointing", kindOf(id));
         }
-        if (kv.second["joints"]) u.joints = joints(kv.second["joints"], f + ".joints");
+        if (const YAML::Node j = kv.second["joints"]) {
+          u.joints = joints(j, f + ".joints");
+          const auto model = models_.find(id);
+          if (model == models_.end()) r_.fail(j, f + ".joints", "'" + id + "' has no URDF: it has no joints");
+          for (const auto& jv : j)
+            if (const std::string problem = jointValueProblem(*model->second, jv.first.Scalar(), u.joints.at(jv.first.Scalar()));
+                !problem.empty())
+              r_.fail(jv.second, f + ".joints." + jv.first.Scalar(), problem);
+        }
         if (const YAML::Node posture = kv.second["posture"]) {
           if (kindOf(id) != EntityKind::Human) r_.fail(posture, f + ".posture", "only a human has a posture");
           const std::string p = r_.str(posture, f + ".posture");
@@ -351,6 +384,7 @@ class ScenarioParser {
   std::string dir_;
   std::set<EntityId> agents_, objects_;
   std::map<EntityId, EntityKind> kinds_;
+  std::map<EntityId, std::shared_ptr<const RobotModel>> models_;  // robots with a URDF, by id
 };
 
 }  // namespace

@@ -1,0 +1,11 @@
+format: vantage-scenario/1
+agents:
+  - id: JIDO
+    kind: robot
+    pose: {xyz: [0, 0, 0]}
+    urdf: ../../../examples/robots/panda/panda_arm.urdf
+steps:
+  - at: 1
+    agents:
+      JIDO:
+        joints: {panda_joint2: 150}

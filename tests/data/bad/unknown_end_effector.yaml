@@ -1,0 +1,7 @@
+format: vantage-scenario/1
+agents:
+  - id: JIDO
+    kind: robot
+    pose: {xyz: [0, 0, 0]}
+    urdf: ../../../examples/robots/panda/panda_arm.urdf
+    end_effectors: [panda_link8, panda_gripper]
