@@ -57,6 +57,10 @@ target_include_directories(visibility_accuracy_test PRIVATE ${urdfdom_INCLUDE_DI
 add_test(NAME "cli: run, check, plugins and bad input"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:vantage> ${PROJECT_SOURCE_DIR})
 
+# Every `$ vantage ...` command the README and docs show, run and compared with what they show.
+add_test(NAME "docs: the commands the pages show print what they show"
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs_commands_test.py $<TARGET_FILE:vantage> ${PROJECT_SOURCE_DIR})
+
 # The embedding example of docs/embedding.md, extracted from the page itself, compiled and run.
 file(READ ${PROJECT_SOURCE_DIR}/docs/embedding.md _embedding_doc)
 string(FIND "${_embedding_doc}" "```cpp\n" _start)

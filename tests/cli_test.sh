@@ -11,7 +11,8 @@ fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
 out=$("$vantage" run "$root/examples/tabletop.yaml" --format jsonl --verify 2>/tmp/vantage_cli_err.$$)
 code=$?
 [[ $code -eq 0 ]] || fail "run jsonl exited $code: $(cat /tmp/vantage_cli_err.$$)"
-[[ -z $(cat /tmp/vantage_cli_err.$$) ]] || fail "run jsonl wrote to stderr: $(cat /tmp/vantage_cli_err.$$)"
+[[ $(cat /tmp/vantage_cli_err.$$) == "vantage: verified 6 step(s): after each, incremental evaluation equals a full recomputation" ]] \
+  || fail "run --verify did not say what it checked, or said more: $(cat /tmp/vantage_cli_err.$$)"
 lines=$(printf '%s\n' "$out" | grep -c .)
 [[ $lines -gt 20 ]] || fail "run jsonl printed only $lines lines"
 if ! printf '%s\n' "$out" | python3 -c '
@@ -42,8 +43,12 @@ printf '%s\n' "$text" | grep -q '^  + \[JIDO\] CRATE contains TOY   (inferred by
 "$vantage" check "$root/examples/tabletop.yaml" | grep -q ': ok (2 agents, 5 objects, 6 steps, 8 relations)' \
   || fail "check of the example did not say ok"
 
-# plugins: each relation with its cost, trigger and parameters.
+# plugins: each relation with its cost, trigger and parameters; options after the subcommand
+# as before it; booleans as true/false.
 plugins=$("$vantage" plugins)
+after=$("$vantage" plugins --plugin-path "$root/build-does-not-exist" 2>&1)
+[[ $after == *"$root/build-does-not-exist"* ]] || fail "plugins --plugin-path after the subcommand was not taken: $after"
+printf '%s\n' "$plugins" | grep -q "furniture = false .*(default false)" || fail "a boolean parameter does not print as false"
 for r in isOn isIn isNextTo isLocatedAt; do
   printf '%s\n' "$plugins" | grep -q "^  $r 1.0.0 .*cost cheap, trigger on_change" || fail "plugins does not list $r"
 done
@@ -78,7 +83,7 @@ tmp=$(mktemp -d)
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at stack '?x isOn BOOK' --model JIDO)
 [[ $? -eq 0 && $out == "[JIDO] ?x=CUP"* ]] || fail "query ?x isOn BOOK at stack: '$out'"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at 3 '?x isIn ?c, ?c isOn TABLE' --format jsonl)
-[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"c":"CRATE","x":"TOY"}') -eq 2 ]] || fail "query join in jsonl: '$out'"
+[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"?c":"CRATE","?x":"TOY"}') -eq 2 ]] || fail "query join in jsonl: '$out'"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at separate '?x isOn BOOK' --model JIDO --time 1.5)
 [[ $out == "[JIDO] ?x=CUP"* ]] || fail "query --time 1.5 did not answer from history: '$out'"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at separate '?x isOn BOOK' --model JIDO)
@@ -95,7 +100,8 @@ grep -q '"update":1,"seq":1,' "$tmp/first" || fail "journaled jsonl lacks update
 "$vantage" journal "$tmp/j.db" | head -1 | grep -q "update(s), $(grep -c . "$tmp/first") change(s)" \
   || fail "journal does not list what the run printed: $("$vantage" journal "$tmp/j.db" | head -1)"
 again=$("$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --format jsonl 2>"$tmp/err")
-[[ -z $again && $(cat "$tmp/err") == *"recovered"* ]] || fail "resume printed '$again' / '$(cat "$tmp/err")'"
+[[ -z $again && $(cat "$tmp/err") == *"recovered"* && $(cat "$tmp/err") == *"already holds all "*" update(s) of this run"* ]] \
+  || fail "resume printed '$again' / '$(cat "$tmp/err")'"
 # A journal of another scenario is refused, naming the journal; --journal-reset starts anew.
 sed 's/^name: .*/name: another-tabletop/; s/  - id: CUP$/  - id: MUG/' "$root/examples/tabletop.yaml" > "$tmp/other.yaml"
 sed -i 's/\bCUP\b/MUG/g' "$tmp/other.yaml"

@@ -288,7 +288,8 @@ class ScenarioParser {
     s.where = r_.where(n);
     if (!n["at"]) r_.fail(n, field, "missing 'at' (the step's time in seconds)");
     s.at = r_.number(n["at"], field + ".at");
-    s.label = n["label"] ? r_.str(n["label"], field + ".label") : std::to_string(index);
+    // Unlabelled, a step is labelled by its number from 1: the number `--at` takes.
+    s.label = n["label"] ? r_.str(n["label"], field + ".label") : std::to_string(index + 1);
 
     if (const YAML::Node remove = n["remove"]) {
       r_.expectSequence(remove, field + ".remove");

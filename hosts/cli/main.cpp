@@ -34,7 +34,7 @@ std::string answerJson(const vantage::QueryAnswer& a, const vantage::Engine* his
   nlohmann::ordered_json j;
   j["model"] = a.model;
   j["bindings"] = nlohmann::ordered_json::object();
-  for (const auto& [var, value] : a.bindings) j["bindings"][var.substr(1)] = value;
+  for (const auto& [var, value] : a.bindings) j["bindings"][var] = value;  // "?o", as the query and the text name it
   j["facts"] = nlohmann::ordered_json::array();
   for (const auto& f : a.facts) {
     nlohmann::ordered_json fj{{"subject", f.subject}, {"predicate", f.predicate}, {"object", f.object},
@@ -164,6 +164,19 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
     }
   }
   std::cout.flush();
+  // One line on what was checked, on stderr so that JSONL output stays pure.
+  if (o.verify && discrepancies == 0)
+    std::cerr << "vantage: verified " << replay.size() << " step(s): after each, incremental evaluation equals a full "
+              << "recomputation\n";
+  if (engine.journal()) {
+    const auto recovered = engine.journal()->recovery().updates;
+    if (recovered > 0 && engine.updateCount() <= recovered)
+      std::cerr << "vantage: journal " << o.journal << ": already holds all " << recovered
+                << " update(s) of this run: replayed them against it, nothing new to journal or print\n";
+    else if (recovered > 0)
+      std::cerr << "vantage: journal " << o.journal << ": resumed after " << recovered << " update(s), journaled "
+                << engine.updateCount() - recovered << " more\n";
+  }
   if (!o.export_path.empty()) exportModels(engine, ontology, o.export_path, o.export_model);
   if (mirror && !mirror->flush(std::chrono::seconds(30))) {
     std::cerr << "vantage: mirror: " << mirror->pending() << " update(s) not delivered to " << endpoint << ": "
@@ -285,9 +298,15 @@ int plugins(const std::string& deployment_path, const std::vector<std::string>& 
     for (const auto& dep : d.dependencies)
       std::cout << " " << vantage::sdk::toString(dep.role) << "." << vantage::sdk::toString(dep.aspect);
     std::cout << "\n";
+    auto value = [](const vantage::sdk::ParameterSpec& p, double v) {
+      std::ostringstream out;
+      if (p.type == vantage::sdk::ParameterType::Boolean) out << (v != 0 ? "true" : "false");
+      else out << v;
+      return out.str();
+    };
     for (const auto& p : d.parameters)
-      std::cout << "    " << p.name << " = " << r.parameters.at(p.name) << (p.unit.empty() ? "" : " " + p.unit)
-                << "  (default " << p.default_value << ") " << p.doc << "\n";
+      std::cout << "    " << p.name << " = " << value(p, r.parameters.at(p.name)) << (p.unit.empty() ? "" : " " + p.unit)
+                << "  (default " << value(p, p.default_value) << ") " << p.doc << "\n";
   }
   if (!report.problems.empty()) {
     std::cout << "load failures:\n";
@@ -314,6 +333,7 @@ int main(int argc, char** argv) {
 
   std::string scenario, format = "text", deployment;
   RunOptions run_options;
+  app.fallthrough();  // options of the program after a subcommand too: `vantage plugins --plugin-path X`
   auto* run_cmd = app.add_subcommand("run", "replay a scenario and print the fact changes of each step");
   run_cmd->add_option("SCENARIO", scenario, "scenario file (vantage-scenario/1)")->required();
   run_cmd->add_option("--format", run_options.format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
