@@ -2,7 +2,14 @@
 // mesh errors, and the mesh formats read through assimp.
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
+
 #include "test_support.hpp"
+#include "vantage/replay.hpp"
+#include "vantage/scenario.hpp"
 #include "vantage/error.hpp"
 
 using namespace vantage;
@@ -163,4 +170,49 @@ TEST_CASE("looking at and pointing at the same object: focusesOn, inferred, and 
   changes = e.step(2);
   CHECK(changed(changes, FactChange::Op::Remove, "ACHILE", "ACHILE", "looksAt", "CUP"));
   CHECK(changed(changes, FactChange::Op::Remove, "ACHILE", "ACHILE", "focusesOn", "CUP"));
+}
+
+TEST_CASE("the surface an object rests on does not hide it: resting and lifted by 1 mm look the same", "[bodies][sees]") {
+  // A person at a counter looking down at a box, a cylinder and a bowl (a mesh) standing on
+  // it. Rays that meet the counter at the contact, within a centimetre of the object's own
+  // surface, are the object's.
+  struct Shown {
+    double ratio = -1;
+    std::vector<std::string> occluders;
+  };
+  auto look = [](double lift) {
+    const auto dir = std::filesystem::temp_directory_path() / ("vantage_contact_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    const auto file = dir / "counter.yaml";
+    auto z = [&](double half) { return std::to_string(0.9 + half + lift); };
+    std::ofstream(file) << "format: vantage-scenario/1\n"
+                        << "agents:\n  - {id: BOB, kind: human, pose: {xyz: [0, 0, 0]}, gaze: {target: [0.7, 0, 0.9]}}\n"
+                        << "objects:\n"
+                        << "  - {id: COUNTER, shape: {box: [0.6, 1.6, 0.9]}, pose: {xyz: [0.9, 0, 0.45]}, movable: false}\n"
+                        << "  - {id: BOX, shape: {box: [0.12, 0.12, 0.12]}, pose: {xyz: [0.75, -0.3, " << z(0.06) << "]}}\n"
+                        << "  - {id: CAN, shape: {cylinder: [0.04, 0.12]}, pose: {xyz: [0.75, 0.3, " << z(0.06) << "]}}\n"
+                        << "  - {id: BOWL, shape: {mesh: " << VANTAGE_EXAMPLES_DIR << "/meshes/bowl.obj}, pose: {xyz: [0.75, 0, "
+                        << z(0.035) << "]}}\n"
+                        << "steps:\n  - {at: 0}\n";
+    ScenarioReplay replay(loadScenario(file.string()), realPlugins());
+    replay.run(0);
+    std::filesystem::remove_all(dir);
+    std::map<std::string, Shown> out;
+    for (const auto& f : replay.engine().facts("BOB")) {
+      if (f.predicate != "isVisible") continue;
+      for (const auto& [k, v] : f.measurement) {
+        if (k == "ratio") out[f.subject].ratio = std::get<double>(v);
+        if (k == "occluders") out[f.subject].occluders = std::get<std::vector<std::string>>(v);
+      }
+    }
+    return out;
+  };
+  const auto resting = look(0.0), lifted = look(0.001);
+  for (const char* object : {"BOX", "CAN", "BOWL"}) {
+    INFO(object << ": resting " << resting.at(object).ratio << ", lifted " << lifted.at(object).ratio);
+    CHECK(resting.at(object).ratio == Approx(lifted.at(object).ratio).margin(0.02));
+    CHECK(resting.at(object).ratio > 0.9);
+    const auto& occluders = resting.at(object).occluders;
+    CHECK(std::find(occluders.begin(), occluders.end(), "COUNTER") == occluders.end());
+  }
 }

@@ -350,6 +350,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits, &distances);
   std::vector<std::uint32_t> blocked;
   std::vector<const EntityId*> blockers;
+  std::vector<float> blocked_at;
   for (std::size_t i = 0; i < in_view.size(); ++i) {
     if (!hits[i]) continue;
     if (*hits[i] == target) {
@@ -362,6 +363,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
     if (exit < 0 || distances[i] > exit + 1e-4 * (1.0 + exit)) continue;
     blocked.push_back(in_view[i]);
     blockers.push_back(hits[i]);
+    blocked_at.push_back(distances[i]);
   }
   std::vector<char> alone;
   rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
@@ -369,7 +371,8 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
     if (!alone[i]) continue;
     entry.samples.push_back(blocked[i]);
     entry.weights.push_back(static_cast<float>(sampling.weights[blocked[i]]));
-    entry.seen_by.push_back(entry.occluderIndex(*blockers[i]));
+    const bool contact = supportAtContact(target, box, eye, sampling.directions[blocked[i]], blocked_at[i]);
+    entry.seen_by.push_back(contact ? 0 : entry.occluderIndex(*blockers[i]));
   }
   std::erase_if(out_of_view, [&](std::uint32_t k) { return exitOf(k) < 0; });
   rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
@@ -459,11 +462,13 @@ sdk::Visibility Geometry::pixelGridVisibility(const EntityId& viewer, const sdk:
   for (std::uint32_t k = 0; k < all.size(); ++k)
     if (alone[k]) mine.push_back(k);
   std::vector<const EntityId*> hits;
-  rays_.castBatch(eye, directions, mine, viewer, from.ignored_parts, hits);  // and with the scene
+  std::vector<float> distances;
+  rays_.castBatch(eye, directions, mine, viewer, from.ignored_parts, hits, &distances);  // and with the scene
   for (std::size_t k = 0; k < mine.size(); ++k) {
     ++tally.samples;
     tally.total += 1, tally.in_field += 1;
-    if (!hits[k] || *hits[k] == target) tally.visible += 1;
+    if (!hits[k] || *hits[k] == target || supportAtContact(target, box, eye, directions[mine[k]], distances[k]))
+      tally.visible += 1;
     else tally.hidden_by[*hits[k]] += 1;
   }
   return tally.result(threshold);
@@ -527,9 +532,12 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   std::vector<std::uint32_t> all(again.size());
   for (std::uint32_t k = 0; k < all.size(); ++k) all[k] = k;
   std::vector<const EntityId*> hits;
-  rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits);
+  std::vector<float> distances;
+  rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits, &distances);
   for (std::size_t j = 0; j < again.size(); ++j)
-    entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target ? 0 : entry.occluderIndex(*hits[j]);
+    entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target || supportAtContact(target, box, eye, again[j], distances[j])
+                                  ? 0
+                                  : entry.occluderIndex(*hits[j]);
   return true;
 }
 
@@ -564,7 +572,8 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
       if (!field.contains(to_view * d)) continue;
       tally.in_field += sampling.weights[k];
       const auto hit = rays_.cast(eye, d, viewer, from.ignored_parts);
-      if (!hit || *hit->entity == target) tally.visible += sampling.weights[k];
+      if (!hit || *hit->entity == target || supportAtContact(target, box, eye, d, hit->distance))
+        tally.visible += sampling.weights[k];
       else tally.hidden_by[*hit->entity] += sampling.weights[k];
     }
     return tally.result(threshold);

@@ -149,6 +149,16 @@ class Geometry final : public sdk::GeometryQueries {
                ViewCache& entry) const;
   void forgetViewsOfGone() const;
   void forgetWarmStartsOfGone() const;
+  // Whether a ray from @p eye along @p direction, stopped at @p distance by another entity,
+  // met the surface @p target rests on at the contact: the hit lies no higher than the
+  // target's bottom (within kContact) and the target's own surface is within kContact
+  // beyond it. Such a ray sees the target: its support does not hide it.
+  static constexpr double kContact = 0.01;
+  bool supportAtContact(const EntityId& target, const sdk::Aabb& box, const Vec3& eye, const Vec3& direction,
+                        double distance) const {
+    return (eye + distance * direction).z() <= box.min.z() + kContact &&
+           rays_.hitsAloneWithin(target, eye, direction, distance + kContact);
+  }
   class ObstacleField;
   sdk::Visibility pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                                       const sdk::Aabb& box, double threshold) const;

@@ -426,6 +426,11 @@ void RayScene::hitsAloneBatch(const EntityId& entity, const Vec3& origin, const 
 }
 
 bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const {
+  return hitsAloneWithin(entity, origin, direction, std::numeric_limits<double>::infinity());
+}
+
+bool RayScene::hitsAloneWithin(const EntityId& entity, const Vec3& origin, const Vec3& direction,
+                               double max_distance) const {
   auto it = instances_.find(entity);
   if (it == instances_.end()) return false;
   SkipContext skip;
@@ -434,6 +439,7 @@ bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3&
   for (const auto& inst : it->second) {
     // Into the instance's frame: a rigid transform keeps distances.
     RTCRayHit rh = makeRay(inst->inverse * origin, inst->inverse.linear() * direction, 0.0f);
+    if (std::isfinite(max_distance)) rh.ray.tfar = static_cast<float>(max_distance);
     ++rays_;
     rtcIntersect1(inst->prototype, &context, &rh);
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) return true;

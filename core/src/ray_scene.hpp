@@ -39,6 +39,8 @@ class RayScene {
                           const std::vector<std::string>& ignored) const;
   // Whether the ray meets @p entity's own geometry, all else absent (the object "rendered alone").
   bool hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const;
+  // The same within @p max_distance along the ray.
+  bool hitsAloneWithin(const EntityId& entity, const Vec3& origin, const Vec3& direction, double max_distance) const;
 
   // The batch forms of cast() and hitsAlone(): rays from one origin along directions[i] for
   // each i in @p which, traced 16 at a time. cast: hits[k] is the entity the k-th ray meets
