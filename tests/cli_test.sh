@@ -53,9 +53,10 @@ for r in isOn isIn isNextTo isLocatedAt; do
   printf '%s\n' "$plugins" | grep -q "^  $r 1.0.0 .*cost cheap, trigger on_change" || fail "plugins does not list $r"
 done
 printf '%s\n' "$plugins" | grep -q "^  reachable 2.0.0 .*cost expensive, trigger on_demand" || fail "plugins does not list reachable"
-for r in sees looksAt pointsAt; do
+for r in sees looksAt; do
   printf '%s\n' "$plugins" | grep -q "^  $r 1.0.0 .*cost moderate, trigger on_change" || fail "plugins does not list $r"
 done
+printf '%s\n' "$plugins" | grep -q "^  pointsAt 1.1.0 .*cost moderate, trigger on_change" || fail "plugins does not list pointsAt"
 printf '%s\n' "$plugins" | grep -q 'contact_tolerance = 0.03 m' || fail "plugins does not list parameters"
 bad_plugins=$("$vantage" --plugin-path "$root/tests/data" plugins)
 printf '%s\n' "$bad_plugins" | grep -q "^  isOn" || fail "plugins with an extra path lost the real ones"

@@ -74,6 +74,15 @@ double Geometry::distance(const EntityId& a, const EntityId& b) const {
   return std::max(0.0, result.min_distance);
 }
 
+std::optional<EntityId> Geometry::alongAxis(const EntityId& viewer, const sdk::Viewpoint& from) const {
+  (void)scene_.pose(viewer);  // the reads, for dependency audits
+  rays_.sync(scene_);
+  const Vec3 forward = from.pose.linear().col(0);
+  const auto hit = rays_.cast(from.pose.translation(), forward.normalized(), viewer, from.ignored_parts);
+  if (!hit) return std::nullopt;
+  return *hit->entity;
+}
+
 std::optional<sdk::Viewpoint> Geometry::viewpoint(const EntityId& agent, sdk::ViewKind kind) const {
   const Entity& e = scene_.entity(agent);
   if (!e.body) throw std::out_of_range("'" + agent + "' is not an agent: it has no viewpoint");

@@ -30,6 +30,7 @@ class Geometry final : public sdk::GeometryQueries {
   std::optional<sdk::Viewpoint> viewpoint(const EntityId& agent, sdk::ViewKind kind) const override;
   sdk::Visibility visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                              double threshold) const override;
+  std::optional<EntityId> alongAxis(const EntityId& viewer, const sdk::Viewpoint& from) const override;
   using sdk::GeometryQueries::reach;
   // The search for a collision-free posture (reach.cpp). Safe to call from several threads
   // at once between two sync() calls.

@@ -4,8 +4,9 @@ namespace vantage::plugins {
 
 sdk::RelationDescriptor PointsAt::describe() {
   sdk::RelationDescriptor d = sdk::perspective::descriptor(
-      "pointsAt", "A pointsAt O: share of O's projection in the cone from A's pointing finger and not occluded",
+      "pointsAt", "A pointsAt O: the finger's axis meets O first, or O's unoccluded share of the pointing cone passes the threshold",
       "pointsAt");
+  d.version = "1.1.0";  // the axis rule
   d.parameters.push_back(sdk::perspective::furnitureParameter());
   d.parameters.push_back(
       {"aperture", sdk::ParameterType::Number, 30.0, "full opening of the pointing cone", "deg", 1.0, 180.0});
@@ -18,9 +19,15 @@ void PointsAt::evaluate(const sdk::EvaluationContext& context, const sdk::Entity
   auto finger = context.geometry.viewpoint(agent, sdk::ViewKind::Pointing);
   if (!finger) return;  // not pointing
   finger->field = {sdk::ViewField::Shape::Cone, aperture_, aperture_};
+  // What the finger's axis meets first is pointed at, however close and however little of it
+  // the cone covers; off the axis, the cone's share decides (several objects may hold).
+  const bool on_axis = context.geometry.alongAxis(agent, *finger) == object;
   const sdk::Visibility v = context.geometry.visibility(agent, *finger, object, threshold_);
-  if (v.status == sdk::Visibility::Status::Seen)
-    out.state({agent, "pointsAt", object, agent, sdk::perspective::measurement(v)});
+  if (on_axis || v.status == sdk::Visibility::Status::Seen) {
+    sdk::Measurement m = sdk::perspective::measurement(v);
+    m.emplace_back("on_axis", on_axis);
+    out.state({agent, "pointsAt", object, agent, std::move(m)});
+  }
 }
 
 }  // namespace vantage::plugins

@@ -62,7 +62,8 @@ TEST_CASE("pointing elsewhere, or no longer, withdraws the facts", "[pointsAt]")
 TEST_CASE("the aperture is a parameter", "[pointsAt]") {
   // ASIDE is about 70 degrees off the pointing direction, seen from the hand: outside the
   // default 30 degree cone, inside a 160 degree one. A 4 degree cone holds too little of
-  // either box on the line for them to count.
+  // either box on the line for the cone to count: only the axis rule holds, for the first box
+  // the axis meets.
   RelationHarness<PointsAt> wide{scene(1.2, 2.2).build(), {{"aperture", 160}}};
   wide.point("ACHILE", at(kTarget));
   wide.step();
@@ -70,5 +71,31 @@ TEST_CASE("the aperture is a parameter", "[pointsAt]") {
   RelationHarness<PointsAt> narrow{scene(1.2, 2.2).build(), {{"aperture", 4}}};
   narrow.point("ACHILE", at(kTarget));
   narrow.step();
-  CHECK(narrow.facts().empty());
+  CHECK(narrow.facts().size() == 1);
+  CHECK(narrow.facts().contains({"ACHILE", "pointsAt", "SMALL"}));
+}
+
+TEST_CASE("what the finger's axis meets is pointed at, however close, and the cone decides off the axis", "[pointsAt]") {
+  // A bowl 20 cm past the fingertip: the 30 degree cone covers a small part of it, and the
+  // axis meets it. From 1.2 m it holds too. A box beside the axis, as close, is not.
+  RelationHarness<PointsAt> h{SceneBuilder{}
+                                  .human("ACHILE").at({0, 0, 0})
+                                  .cylinder("BOWL", 0.09, 0.07).at({0.85, -0.2, 1.05})
+                                  .box("ASIDE", {0.1, 0.1, 0.1}).at({0.75, 0.15, 1.05})
+                                  .build()};
+  h.point("ACHILE", at({0.85, -0.2, 1.05}));
+  h.step();
+  CHECK(h.facts().contains({"ACHILE", "pointsAt", "BOWL"}));
+  CHECK_FALSE(h.facts().contains({"ACHILE", "pointsAt", "ASIDE"}));
+  bool on_axis = false;
+  for (const auto& f : h.facts().all())
+    if (f.object == "BOWL")
+      for (const auto& [k, v] : f.measurement)
+        if (k == "on_axis") on_axis = std::get<bool>(v);
+  CHECK(on_axis);
+  h.move("BOWL", {1.8, -0.2, 1.0});
+  h.point("ACHILE", at({1.8, -0.2, 1.0}));
+  h.step();
+  CHECK(h.facts().contains({"ACHILE", "pointsAt", "BOWL"}));
+  CHECK(h.contractViolations().empty());
 }

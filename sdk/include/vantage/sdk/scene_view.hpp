@@ -166,6 +166,13 @@ class GeometryQueries {
   virtual Visibility visibility(const EntityId& viewer, const Viewpoint& from, const EntityId& target,
                                 double threshold) const = 0;
 
+  /// The first entity the axis of @p from meets (the ray from its origin along its forward,
+  /// x, direction), skipping @p viewer's `ignored_parts`; nullopt when it meets nothing.
+  /// What a pointing finger's axis meets is what it points at, however close (the cone's
+  /// share decides among what lies off the axis). Reads what lies along the ray (covered by a
+  /// `Role::Between` dependency).
+  virtual std::optional<EntityId> alongAxis(const EntityId& viewer, const Viewpoint& from) const = 0;
+
   /// Whether @p agent can reach @p target from its own body: a search for a collision-free
   /// posture that puts an end effector's reference point within `options.tolerance` of the
   /// target's centre. Each run of generalized inverse kinematics (damped least squares, joint
