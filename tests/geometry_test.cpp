@@ -2,6 +2,7 @@
 // world-aligned boxes of rotated shapes and meshes.
 #include <catch2/catch.hpp>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/matchers.hpp>
 
 #include <cmath>
 
@@ -82,4 +83,38 @@ TEST_CASE("world boxes of rotated cylinders are exact", "[geometry]") {
   CHECK(box.size().x() == Approx(0.1));
   CHECK(box.size().y() == Approx(0.2));
   CHECK(box.size().z() == Approx(0.1));
+}
+
+namespace {
+// Reads the object's pose without declaring it: the harness's audit must say so.
+class Sloppy final : public sdk::Relation {
+ public:
+  static sdk::RelationDescriptor describe() {
+    sdk::RelationDescriptor d = Within::describe();
+    d.name = "sloppy";
+    d.dependencies = {{sdk::Role::Subject, sdk::Aspect::Pose}};
+    return d;
+  }
+  void evaluate(const sdk::EvaluationContext& c, const sdk::EntityId& a, const sdk::EntityId& b,
+                sdk::FactSink& out) const override {
+    if ((c.scene.pose(a).translation() - c.scene.pose(b).translation()).norm() < 1.0) out.state({a, "isWithin", b, "", {}});
+  }
+};
+}  // namespace
+
+TEST_CASE("the harness: find on a temporary fact set, and a matcher that prints contract violations", "[harness]") {
+  RelationHarness<Within> good{SceneBuilder{}.box("BOX", {0.2, 0.2, 0.2}).at({0, 0, 0}).sphere("BALL", 0.05).at({0.4, 0, 0}).build()};
+  const auto found = good.facts().find({"BOX", "isWithin", "BALL"});  // a copy: the set is a temporary
+  REQUIRE(found);
+  CHECK(found->predicate == "isWithin");
+  CHECK_FALSE(good.facts().find({"BALL", "isWithin", "NOTHING"}));
+  CHECK_THAT(good.contractViolations(), vantage::sdk::testing::NoContractViolations());
+
+  RelationHarness<Sloppy> sloppy{SceneBuilder{}.box("BOX", {0.2, 0.2, 0.2}).at({0, 0, 0}).sphere("BALL", 0.05).at({0.4, 0, 0}).build()};
+  const auto violations = sloppy.contractViolations();
+  REQUIRE_FALSE(violations.empty());
+  const auto matcher = vantage::sdk::testing::NoContractViolations();
+  CHECK_FALSE(matcher.match(violations));
+  CHECK(matcher.describe() == "is no contract violation");
+  CHECK_THAT(::Catch::Detail::stringify(violations), Catch::Contains("pose"));  // what CHECK_THAT prints
 }

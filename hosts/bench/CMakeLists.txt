@@ -5,3 +5,4 @@ target_link_libraries(vantage-bench PRIVATE vantage::core vantage::serve Boost::
 vantage_set_warnings(vantage-bench)
 # The reachability search's known-answer scenes live in the core (core/src/reach_truth.hpp).
 target_include_directories(vantage-bench PRIVATE ${PROJECT_SOURCE_DIR}/core/src ${urdfdom_INCLUDE_DIRS})
+install(TARGETS vantage-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -52,8 +52,15 @@ class FactSet {
       if (p.matches(f)) return true;
     return false;
   }
-  /// The matching fact, or nullptr. Not on a temporary set: the pointer would dangle.
-  const Fact* find(const FactPattern& p) && = delete;
+  /// On a temporary set (`h.facts().find(...)`), a copy of the matching fact, if any: a
+  /// pointer into the temporary would dangle. Both forms test and dereference alike
+  /// (`if (f) f->measurement`).
+  std::optional<Fact> find(const FactPattern& p) && {
+    for (auto& f : facts_)
+      if (p.matches(f)) return std::move(f);
+    return std::nullopt;
+  }
+  /// The matching fact, or nullptr.
   const Fact* find(const FactPattern& p) const& {
     for (const auto& f : facts_)
       if (p.matches(f)) return &f;

@@ -25,6 +25,16 @@ class HasFactMatcher : public Catch::MatcherBase<FactSet> {
 
 inline HasFactMatcher HasFact(FactPattern pattern) { return HasFactMatcher(std::move(pattern)); }
 
+/// Matches an empty list of contract violations, and prints the violations when it fails:
+/// `CHECK_THAT(h.contractViolations(), NoContractViolations());`
+class NoContractViolationsMatcher : public Catch::MatcherBase<std::vector<std::string>> {
+ public:
+  bool match(const std::vector<std::string>& violations) const override { return violations.empty(); }
+  std::string describe() const override { return "is no contract violation"; }
+};
+
+inline NoContractViolationsMatcher NoContractViolations() { return {}; }
+
 }  // namespace vantage::sdk::testing
 
 namespace Catch {
