@@ -216,3 +216,28 @@ TEST_CASE("the surface an object rests on does not hide it: resting and lifted b
     CHECK(std::find(occluders.begin(), occluders.end(), "COUNTER") == occluders.end());
   }
 }
+
+TEST_CASE("a gaze or pointing target named by entity follows the entity as it moves", "[bodies]") {
+  Engine e({}, realPlugins());
+  e.addAgent(human("BOB", {0, 0, 0}));
+  e.addObject(box("MUG", {0.08, 0.08, 0.1}, {1.0, 0.0, 0.9}));
+  e.addObject(box("PLATE", {0.2, 0.2, 0.02}, {1.0, 0.0, 0.6}));
+  e.step(0);
+  e.setGazeAt("BOB", "MUG");
+  e.setPointing("BOB", sdk::Pointing{"right", Vec3::Zero(), "MUG"});
+  e.step(1);
+  auto holds = [&](const std::string& p, const std::string& o) {
+    for (const auto& f : e.facts("BOB"))
+      if (f.subject == "BOB" && f.predicate == p && f.object == o) return true;
+    return false;
+  };
+  CHECK(holds("looksAt", "MUG"));
+  CHECK(holds("pointsAt", "MUG"));
+  // Carried far to the left and up: a point target would be left behind; this one follows.
+  e.move("MUG", sdk::testing::poseAt({0.3, 1.2, 1.5}));
+  e.step(2);
+  CHECK(holds("looksAt", "MUG"));
+  CHECK(holds("pointsAt", "MUG"));
+  CHECK_FALSE(holds("looksAt", "PLATE"));
+  CHECK_THROWS_WITH(e.setGazeAt("BOB", "GHOST"), Catch::Contains("no entity 'GHOST' to look at"));
+}

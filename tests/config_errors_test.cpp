@@ -61,6 +61,7 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/unknown_camera_link.yaml", 8, "agents[0].camera.link: 'panda_head' is not a link of"},
       {"bad/unknown_end_effector.yaml", 7, "agents[0].end_effectors[1]: 'panda_gripper' is not a link of"},
       {"bad/step_joint_out_of_limits.yaml", 11, "steps[0].agents.JIDO.joints.panda_joint2: 150.00 is outside the limits of joint 'panda_joint2', [-101.00, 101.00] degrees"},
+      {"bad/gaze_unknown_entity.yaml", 6, "agents[0].gaze.target: no entity 'MUG' in this scenario to look or point at"},
       {"bad/camera_fov.yaml", 7, "agents[0].camera.fov: a camera's field is below 180 degrees either way (got 270 x 45)"},
       {"bad/missing_deployment.yaml", 2, "no_such_deploy.yaml' not found"},
       {"bad/query_unknown_agent.yaml", 9, "'NOBODY' is not an agent in the scene"},
@@ -141,6 +142,8 @@ TEST_CASE("every YAML example in the docs loads", "[config][docs]") {
       if (entry.path().extension() == ".md") pages.push_back(entry.path());
   const fs::path scratch = fs::temp_directory_path() / ("vantage_docs_yaml_" + std::to_string(::getpid()));
   fs::create_directories(scratch);
+  // Paths in the examples are relative to examples/, as the examples' own files are.
+  for (const char* dir : {"robots", "meshes"}) fs::create_directory_symlink(fs::path(VANTAGE_EXAMPLES_DIR) / dir, scratch / dir);
   int blocks = 0;
   for (const auto& page : pages) {
     std::ifstream in(page);

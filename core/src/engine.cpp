@@ -468,6 +468,16 @@ void Engine::setGaze(const EntityId& agent, std::optional<Vec3> target) {
   apply(u);
 }
 
+void Engine::setGazeAt(const EntityId& agent, const EntityId& target) {
+  PerceptionUpdate u;
+  AgentUpdate a;
+  a.id = agent;
+  a.gaze_set = true;
+  a.gaze_entity = target;
+  u.agents.push_back({a, "gaze of '" + agent + "'"});
+  apply(u);
+}
+
 void Engine::setPointing(const EntityId& agent, std::optional<sdk::Pointing> pointing) {
   PerceptionUpdate u;
   AgentUpdate a;
@@ -529,6 +539,10 @@ void Engine::apply(const PerceptionUpdate& update) {
     if (it == present.end() || !sdk::isAgent(it->second)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
     if (a.gaze_set && a.gaze && !a.gaze->allFinite())
       throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' is not finite");
+    if (a.gaze_set && !a.gaze_entity.empty() && !present.count(a.gaze_entity))
+      throw UpdateError(field + ".gaze.target", "no entity '" + a.gaze_entity + "' to look at");
+    if (a.pointing_set && a.pointing && !a.pointing->target_entity.empty() && !present.count(a.pointing->target_entity))
+      throw UpdateError(field + ".pointing.target", "no entity '" + a.pointing->target_entity + "' to point at");
     if (a.pointing_set && a.pointing && !a.pointing->target.allFinite())
       throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' is not finite");
     if (a.posture && it->second != EntityKind::Human)
@@ -548,7 +562,7 @@ void Engine::apply(const PerceptionUpdate& update) {
   for (const auto& item : update.moves) scene.setPose(item.value.first, item.value.second);
   for (const auto& item : update.agents) {
     const AgentUpdate& a = item.value;
-    if (a.gaze_set) scene.setGaze(a.id, a.gaze);
+    if (a.gaze_set) scene.setGaze(a.id, a.gaze, a.gaze_entity);
     if (a.pointing_set) scene.setPointing(a.id, a.pointing);
     if (!a.joints.empty()) scene.setJoints(a.id, a.joints);
     if (a.posture) scene.setPosture(a.id, *a.posture);

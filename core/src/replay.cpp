@@ -51,7 +51,8 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
   for (const auto& o : s.add_objects) e.addObject(o);
   for (const auto& [id, pose] : s.moves) e.move(id, pose);
   for (const auto& u : s.agents) {
-    if (u.gaze_set) e.setGaze(u.id, u.gaze);
+    if (u.gaze_set && !u.gaze_entity.empty()) e.setGazeAt(u.id, u.gaze_entity);
+    else if (u.gaze_set) e.setGaze(u.id, u.gaze);
     if (u.pointing_set) e.setPointing(u.id, u.pointing);
     if (!u.joints.empty()) e.setJoints(u.id, u.joints);
     if (u.posture) {

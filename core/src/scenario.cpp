@@ -104,6 +104,8 @@ class ScenarioParser {
         last = s.steps.back().at;
       }
     }
+    for (const auto& t : named_targets_)
+      if (!ever_.count(t.id)) r_.fail(t.node, t.field, "no entity '" + t.id + "' in this scenario to look or point at");
     return s;
   }
 
@@ -117,6 +119,7 @@ class ScenarioParser {
   void declare(const YAML::Node& n, const EntityId& id, bool agent) {
     if (agents_.count(id) || objects_.count(id)) r_.fail(n["id"], "id", "'" + id + "' is already used");
     (agent ? agents_ : objects_).insert(id);
+    ever_.insert(id);
   }
 
   void expectKnown(const YAML::Node& n, const std::string& field, const EntityId& id) const {
@@ -166,10 +169,19 @@ class ScenarioParser {
     if (n.IsNull()) return std::nullopt;
     r_.checkKeys(n, field, {"target"});
     if (!n["target"]) r_.fail(n, field, "missing 'target'");
+    if (n["target"].IsScalar()) return std::nullopt;  // an entity: see targetEntity
     return r_.vec3(n["target"], field + ".target");
   }
 
-  std::optional<sdk::Pointing> pointing(const YAML::Node& n, const std::string& field, EntityKind kind) const {
+  // A target named by entity (`target: MUG`), followed as it moves; "" for a point.
+  std::string targetEntity(const YAML::Node& n, const std::string& field) {
+    if (!n.IsMap() || !n["target"] || !n["target"].IsScalar()) return "";
+    const std::string id = r_.identifier(n["target"], field + ".target");
+    named_targets_.push_back({id, n["target"], field + ".target"});
+    return id;
+  }
+
+  std::optional<sdk::Pointing> pointing(const YAML::Node& n, const std::string& field, EntityKind kind) {
     if (n.IsNull()) return std::nullopt;
     r_.checkKeys(n, field, {"hand", "target"});
     sdk::Pointing p;
@@ -178,7 +190,8 @@ class ScenarioParser {
     if (kind == EntityKind::Human && p.hand != "left" && p.hand != "right")
       r_.fail(n["hand"], field + ".hand", "a human points with 'left' or 'right', got '" + p.hand + "'");
     if (!n["target"]) r_.fail(n, field, "missing 'target'");
-    p.target = r_.vec3(n["target"], field + ".target");
+    if (n["target"].IsScalar()) p.target_entity = targetEntity(n, field);
+    else p.target = r_.vec3(n["target"], field + ".target");
     return p;
   }
 
@@ -220,7 +233,10 @@ class ScenarioParser {
       else if (p == "sitting") a.state.posture = sdk::Posture::Sitting;
       else r_.fail(n["posture"], field + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
     }
-    if (n["gaze"]) a.state.gaze_target = gaze(n["gaze"], field + ".gaze");
+    if (n["gaze"]) {
+      a.state.gaze_target = gaze(n["gaze"], field + ".gaze");
+      a.state.gaze_entity = targetEntity(n["gaze"], field + ".gaze");
+    }
     if (n["pointing"]) a.state.pointing = pointing(n["pointing"], field + ".pointing", a.kind);
     if (n["urdf"]) {
       a.urdf = resolve(r_.str(n["urdf"], field + ".urdf"));
@@ -334,6 +350,7 @@ class ScenarioParser {
         if (kv.second["gaze"]) {
           u.gaze_set = true;
           u.gaze = gaze(kv.second["gaze"], f + ".gaze");
+          u.gaze_entity = targetEntity(kv.second["gaze"], f + ".gaze");
         }
         if (kv.second["pointing"]) {
           u.pointing_set = true;
@@ -386,6 +403,13 @@ class ScenarioParser {
   std::set<EntityId> agents_, objects_;
   std::map<EntityId, EntityKind> kinds_;
   std::map<EntityId, std::shared_ptr<const RobotModel>> models_;  // robots with a URDF, by id
+  struct NamedTarget {
+    EntityId id;
+    YAML::Node node;
+    std::string field;
+  };
+  std::vector<NamedTarget> named_targets_;
+  std::set<EntityId> ever_;  // every id declared, in the scene or in a step  // gaze and pointing targets named by entity, checked at the end
 };
 
 }  // namespace

@@ -71,6 +71,19 @@ sdk::Aabb worldBox(const Shape& shape, const sdk::Aabb& local, const Pose& pose)
 void Scene::rebuild(Entity& e) {
   e.revision = ++next_revision_;
   if (sdk::isAgent(e.kind)) {
+    // Targets named by entity follow its centre (while it is perceived; after, its last one).
+    auto centreOf = [&](const std::string& id) -> std::optional<Vec3> {
+      auto it = entities_.find(id);
+      if (id.empty() || id == e.id || it == entities_.end()) return std::nullopt;
+      return it->second.world_box.center();
+    };
+    if (auto c = centreOf(e.agent.gaze_entity)) e.agent.gaze_target = *c;
+    if (e.agent.pointing)
+      if (auto c = centreOf(e.agent.pointing->target_entity)) e.agent.pointing->target = *c;
+    if (!e.agent.gaze_entity.empty() || (e.agent.pointing && !e.agent.pointing->target_entity.empty()))
+      followers_.insert(e.id);
+    else
+      followers_.erase(e.id);
     if (e.kind == EntityKind::Human) {
       e.body = std::make_shared<const AgentBody>(humanBody(e.pose, e.agent));
     } else {
@@ -101,6 +114,7 @@ void Scene::add(Entity entity) {
     pending_.changed.erase(id);
     pending_.added.insert(id);
   }
+  refreshFollowersOf(id);
 }
 
 void Scene::remove(const EntityId& id) {
@@ -108,6 +122,7 @@ void Scene::remove(const EntityId& id) {
   if (it == entities_.end()) throw std::out_of_range("no entity '" + id + "' to remove");
   pending_.previous_boxes.emplace(id, it->second.world_box);
   entities_.erase(it);
+  followers_.erase(id);
   ++next_revision_;
   pending_.changed.erase(id);
   if (pending_.added.erase(id) == 0) pending_.removed.insert(id);
@@ -118,13 +133,30 @@ void Scene::setPose(const EntityId& id, const Pose& pose) {
   mark(id, static_cast<sdk::AspectMask>(sdk::Aspect::Pose));
   e.pose = pose;
   rebuild(e);
+  refreshFollowersOf(id);
 }
 
-void Scene::setGaze(const EntityId& id, std::optional<Vec3> target) {
+void Scene::refreshFollowersOf(const EntityId& id) {
+  for (const auto& follower : std::vector<EntityId>(followers_.begin(), followers_.end())) {
+    auto it = entities_.find(follower);
+    if (it == entities_.end() || follower == id) continue;
+    Entity& a = it->second;
+    sdk::AspectMask aspects = 0;
+    if (a.agent.gaze_entity == id) aspects |= static_cast<sdk::AspectMask>(sdk::Aspect::Gaze);
+    if (a.agent.pointing && a.agent.pointing->target_entity == id)
+      aspects |= static_cast<sdk::AspectMask>(sdk::Aspect::Pointing);
+    if (!aspects) continue;
+    mark(follower, aspects);
+    rebuild(a);
+  }
+}
+
+void Scene::setGaze(const EntityId& id, std::optional<Vec3> target, const EntityId& entity) {
   Entity& e = mutableEntity(id);
   if (!sdk::isAgent(e.kind)) throw std::invalid_argument("'" + id + "' is not an agent: it has no gaze");
   mark(id, static_cast<sdk::AspectMask>(sdk::Aspect::Gaze));
   e.agent.gaze_target = target;
+  e.agent.gaze_entity = entity;
   rebuild(e);
 }
 

@@ -53,7 +53,8 @@ class Scene final : public sdk::SceneView {
   void add(Entity entity);
   void remove(const EntityId& id);
   void setPose(const EntityId& id, const Pose& pose);
-  void setGaze(const EntityId& id, std::optional<Vec3> target);
+  // With @p entity, the gaze follows that entity's centre.
+  void setGaze(const EntityId& id, std::optional<Vec3> target, const EntityId& entity = "");
   void setPointing(const EntityId& id, std::optional<sdk::Pointing> pointing);
   // A robot's joint values (as written: degrees or metres), merged into its current ones.
   void setJoints(const EntityId& id, const std::map<std::string, double>& joints);
@@ -86,6 +87,9 @@ class Scene final : public sdk::SceneView {
   Entity& mutableEntity(const EntityId& id);
   void mark(const EntityId& id, sdk::AspectMask aspects);
   void rebuild(Entity& e);  // world box, and an agent's body
+  // Agents whose gaze or pointing follows entity @p id: their targets and bodies anew.
+  void refreshFollowersOf(const EntityId& id);
+  std::set<EntityId> followers_;  // agents with a gaze or pointing target named by entity
   void record(const EntityId& id, sdk::Aspect aspect) const {
     if (recorder_) recorder_->read(id, aspect);
   }

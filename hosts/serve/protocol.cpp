@@ -113,15 +113,22 @@ std::optional<sdk::Pointing> parsePointing(const Json& v, const std::string& fie
   if (!v.is_object()) throw UpdateError(field, "expected {hand, target: [x, y, z]} or null");
   sdk::Pointing p;
   p.hand = optionalString(v, "hand", field).value_or("right");
-  p.target = parseVector(member(v, "target", field, Json::value_t::array), join(field, "target"));
+  if (v.contains("target") && v["target"].is_string()) p.target_entity = v["target"].get<std::string>();  // followed
+  else p.target = parseVector(member(v, "target", field, Json::value_t::array), join(field, "target"));
   return p;
 }
 
 std::optional<Vec3> parseGaze(const Json& v, const std::string& field) {
   if (v.is_null()) return std::nullopt;
-  if (!v.is_object()) throw UpdateError(field, "expected {target: [x, y, z]} or null");
+  if (!v.is_object()) throw UpdateError(field, "expected {target: [x, y, z] or an entity id} or null");
   if (!v.contains("target")) throw UpdateError(join(field, "target"), "missing");
+  if (v["target"].is_string()) return std::nullopt;  // an entity: see gazeEntity
   return parseVector(v["target"], join(field, "target"));
+}
+
+// A gaze target named by entity (`{"target": "MUG"}`), followed as it moves; "" otherwise.
+std::string gazeEntity(const Json& v) {
+  return v.is_object() && v.contains("target") && v["target"].is_string() ? v["target"].get<std::string>() : "";
 }
 
 std::map<std::string, double> parseJoints(const Json& v, const std::string& field) {
@@ -272,7 +279,10 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
           else if (*posture == "sitting") s.state.posture = sdk::Posture::Sitting;
           else throw UpdateError(join(f, "posture"), "expected standing or sitting, got '" + *posture + "'");
         }
-        if (a.contains("gaze")) s.state.gaze_target = parseGaze(a["gaze"], join(f, "gaze"));
+        if (a.contains("gaze")) {
+          s.state.gaze_target = parseGaze(a["gaze"], join(f, "gaze"));
+          s.state.gaze_entity = gazeEntity(a["gaze"]);
+        }
         if (a.contains("pointing")) s.state.pointing = parsePointing(a["pointing"], join(f, "pointing"));
         if (auto urdf = optionalString(a, "urdf", f)) {
           std::filesystem::path p(*urdf);
@@ -338,6 +348,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
         if (key == "gaze") {
           u.gaze_set = true;
           u.gaze = parseGaze(value, join(f, key));
+          u.gaze_entity = gazeEntity(value);
         } else if (key == "pointing") {
           u.pointing_set = true;
           u.pointing = parsePointing(value, join(f, key));

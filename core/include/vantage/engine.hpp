@@ -130,6 +130,8 @@ class Engine {
   void move(const EntityId& id, const Pose& pose);
   void remove(const EntityId& id);
   void setGaze(const EntityId& agent, std::optional<Vec3> target);
+  /// The agent looks at entity @p target, and keeps looking at it as it moves.
+  void setGazeAt(const EntityId& agent, const EntityId& target);
   void setPointing(const EntityId& agent, std::optional<sdk::Pointing> pointing);
   /// A robot's joint values, as in scenarios (degrees for revolute joints, metres for
   /// prismatic ones); joints not named keep their values.

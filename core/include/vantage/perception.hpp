@@ -20,6 +20,7 @@ struct AgentUpdate {
   EntityId id;
   bool gaze_set = false;
   std::optional<Vec3> gaze;
+  std::string gaze_entity;  ///< when set, the entity looked at (followed as it moves)
   bool pointing_set = false;
   std::optional<sdk::Pointing> pointing;
   std::map<std::string, double> joints;  ///< degrees (revolute), metres (prismatic)

@@ -12,8 +12,13 @@ namespace vantage::sdk {
 
 /// An agent's pointing gesture.
 struct Pointing {
+  Pointing() = default;
+  Pointing(std::string hand_, Vec3 target_, std::string target_entity_ = "")
+      : hand(std::move(hand_)), target(std::move(target_)), target_entity(std::move(target_entity_)) {}
   std::string hand;  ///< "left" or "right" for humans, a link name for robots
   Vec3 target = Vec3::Zero();
+  /// When set, the entity pointed at: `target` follows its centre as it moves.
+  std::string target_entity;
 };
 
 /// What is known of an agent beyond its pose.
@@ -21,6 +26,8 @@ struct AgentState {
   double height = 1.75;                ///< humans: body height in metres
   Posture posture = Posture::Standing;
   std::optional<Vec3> gaze_target;     ///< absent: looking straight ahead, level
+  /// When set, the entity looked at: `gaze_target` follows its centre as it moves.
+  std::string gaze_entity;
   std::optional<Pointing> pointing;    ///< absent: not pointing
 };
 
