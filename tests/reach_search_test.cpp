@@ -70,7 +70,11 @@ TEST_CASE("ground truth: free postures are found, sealed targets are false+, far
   reach_truth::Options options;
   options.panda_urdf = kPanda;
   options.seed = 20111;
+#ifdef VANTAGE_REACH_TRUTH_CASES
+  options.cases = VANTAGE_REACH_TRUTH_CASES;
+#else
   options.cases = 12;
+#endif
   int free_cases = 0, free_true = 0;
   for (const auto& family : reach_truth::standardFamilies()) {
     const auto generation_started = std::chrono::steady_clock::now();
