@@ -241,3 +241,25 @@ TEST_CASE("a gaze or pointing target named by entity follows the entity as it mo
   CHECK_FALSE(holds("looksAt", "PLATE"));
   CHECK_THROWS_WITH(e.setGazeAt("BOB", "GHOST"), Catch::Contains("no entity 'GHOST' to look at"));
 }
+
+TEST_CASE("a human's pose is the floor point under the pelvis, standing or sitting", "[bodies]") {
+  // Standing, the feet are under it; sitting, the pelvis rests on a seat above it and the
+  // knees and feet are ahead. The upper body stays where it is when the posture changes.
+  for (const char* posture : {"standing", "sitting"}) {
+    INFO(posture);
+    Engine e({}, realPlugins());
+    AgentSpec bob = human("BOB", {2.0, 1.0, 0}, 90);  // facing +y
+    bob.state.posture = std::string(posture) == "sitting" ? sdk::Posture::Sitting : sdk::Posture::Standing;
+    e.addAgent(bob);
+    e.step(0);
+    std::map<std::string, Vec3> at;
+    for (const auto& s : e.sceneState())
+      if (s.id == "BOB")
+        for (const auto& p : s.parts) at[p.name] = p.pose.translation();
+    CHECK(at.at("torso").head<2>().isApprox(Vec3(2.0, 1.0, 0).head<2>(), 1e-9));
+    CHECK(at.at("head").head<2>().isApprox(Vec3(2.0, 1.0, 0).head<2>(), 1e-9));
+    const double forward = at.at("l_foot").y() - 1.0;  // along the facing direction
+    if (bob.state.posture == sdk::Posture::Sitting) CHECK(forward > 0.4);  // the feet under the knees, ahead
+    else CHECK(forward < 0.15);                                            // the feet under the body
+  }
+}
