@@ -12,11 +12,14 @@ using namespace vantage::core;
 namespace {
 const std::string kPanda = std::string(VANTAGE_EXAMPLES_DIR) + "/robots/panda/panda_arm.urdf";
 
-// Solves from the chain's deterministic seeds, as the reachability query does.
+// Solves from fixed seeds: the comfortable posture, then random ones within the limits.
 IkSolution solve(const KinematicChain& chain, const Vec3& target, double tolerance, int seeds) {
+  std::vector<Eigen::VectorXd> starts{comfortPosture(chain)};
+  std::mt19937 rng(20110731);
+  while (static_cast<int>(starts.size()) < seeds) starts.push_back(randomPosture(chain, rng));
   IkSolution best;
   best.error = std::numeric_limits<double>::infinity();
-  for (const auto& seed : ikSeeds(chain, seeds)) {
+  for (const auto& seed : starts) {
     IkSolution s = solveIk(chain, Pose::Identity(), target, tolerance, seed);
     if (s.error < best.error) best = s;
     if (best.error <= tolerance) break;

@@ -17,48 +17,20 @@ using namespace vantage::core;
 namespace {
 const std::string kPanda = std::string(VANTAGE_EXAMPLES_DIR) + "/robots/panda/panda_arm.urdf";
 
-Pose at(const Vec3& t) {
-  Pose p = Pose::Identity();
-  p.translation() = t;
-  return p;
-}
-
 void addBox(Scene& scene, const std::string& id, const Vec3& size, const Vec3& centre, bool movable = true) {
-  Entity e;
-  e.id = id;
-  e.shape = sdk::BoxShape{size};
-  e.pose = at(centre);
-  e.movable = movable;
-  scene.add(e);
+  scene.add(reach_truth::box(id, size, centre, movable));
 }
 
-void addPanda(Scene& scene, const Vec3& base) {
-  Entity r;
-  r.id = "PANDA";
-  r.kind = EntityKind::Robot;
-  AgentSpec spec;
-  spec.id = r.id;
-  spec.kind = EntityKind::Robot;
-  spec.urdf = kPanda;
-  spec.end_effectors = {"panda_link8"};
-  r.agent_spec = spec;
-  r.robot = RobotModel::load(kPanda);
-  r.pose = at(base);
-  scene.add(r);
+void addPanda(Scene& scene, const Vec3& base) { scene.add(reach_truth::panda("PANDA", RobotModel::load(kPanda), base)); }
+
+// The Panda with its base at 0.75 m, and a table ahead whose top is level with the base.
+void addPandaAtTable(Scene& scene) {
+  addPanda(scene, {0, 0, 0.75});
+  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
 }
 
-void addHuman(Scene& scene, double height, bool sitting) {
-  Entity h;
-  h.id = "HUMAN";
-  h.kind = EntityKind::Human;
-  h.agent.height = height;
-  h.agent.posture = sitting ? sdk::Posture::Sitting : sdk::Posture::Standing;
-  scene.add(h);
-}
-
-sdk::Reach ask(const Scene& scene, const Geometry& geometry, const std::string& agent, const std::string& target) {
+sdk::Reach ask(const Geometry& geometry, const std::string& agent, const std::string& target) {
   geometry.sync();
-  (void)scene;
   const auto r = geometry.reach(agent, target, 0.05);
   UNSCOPED_INFO(target << ": " << sdk::toString(r.status) << " after " << r.solves << " solves, depth " << r.depth
                        << ", distance " << r.distance << ", blockers " << ::Catch::Detail::stringify(r.blockers));
@@ -111,10 +83,10 @@ TEST_CASE("ground truth: free postures are found, sealed targets are false+, far
 TEST_CASE("a person sitting at a table reaches a box standing in front of them on it", "[reach]") {
   Scene scene;
   Geometry geometry(scene);
-  addHuman(scene, 1.75, true);
+  scene.add(reach_truth::human("HUMAN", 1.75, true));
   addBox(scene, "TABLE", {0.8, 1.2, 0.04}, {0.55, 0, 0.70}, false);  // top at 0.72, near edge 0.15 m ahead
   addBox(scene, "BOX", {0.1, 0.1, 0.1}, {0.45, -0.1, 0.77});
-  const auto r = ask(scene, geometry, "HUMAN", "BOX");
+  const auto r = ask(geometry, "HUMAN", "BOX");
   CHECK(std::string(sdk::toString(r.status)) == "true");
   CHECK(r.blockers.empty());
   // The posture is part of the answer: the arm's joints, and the hand within τ of the box.
@@ -127,14 +99,13 @@ TEST_CASE("the Panda reaches a small box resting on another box, and a flat obje
           "[reach]") {
   Scene scene;
   Geometry geometry(scene);
-  addPanda(scene, {0, 0, 0.75});
-  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addPandaAtTable(scene);
   addBox(scene, "LOWER", {0.2, 0.2, 0.15}, {0.5, 0.1, 0.825});
   addBox(scene, "UPPER", {0.05, 0.05, 0.05}, {0.5, 0.1, 0.925});
   addBox(scene, "BOOK", {0.2, 0.15, 0.02}, {0.45, -0.25, 0.76});
   for (const std::string target : {"UPPER", "BOOK"}) {
     INFO(target);
-    const auto r = ask(scene, geometry, "PANDA", target);
+    const auto r = ask(geometry, "PANDA", target);
     CHECK(std::string(sdk::toString(r.status)) == "true");
     // The posture returned is the one that was checked: collision-free, at the target.
     Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(r.posture.data(), static_cast<Eigen::Index>(r.posture.size()));
@@ -148,11 +119,10 @@ TEST_CASE("the Panda reaches a small box resting on another box, and a flat obje
 TEST_CASE("false+ reports the least-penetrating posture: its blockers, its depth and the posture", "[reach]") {
   Scene scene;
   Geometry geometry(scene);
-  addPanda(scene, {0, 0, 0.75});
-  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addPandaAtTable(scene);
   addBox(scene, "BALL", {0.04, 0.04, 0.04}, {0.5, 0, 0.95});
   addBox(scene, "CRATE", {0.34, 0.34, 0.34}, {0.5, 0, 0.95});  // solid, around the target
-  const auto r = ask(scene, geometry, "PANDA", "BALL");
+  const auto r = ask(geometry, "PANDA", "BALL");
   CHECK(std::string(sdk::toString(r.status)) == "false+");
   CHECK(r.blockers == std::vector<std::string>{"CRATE"});
   CHECK(r.depth > 0.0);
@@ -172,7 +142,7 @@ TEST_CASE("false- stays cheap: no solver run when the target is beyond the arm's
   addPanda(scene, {0, 0, 0.75});
   addBox(scene, "FAR", {0.04, 0.04, 0.04}, {2.0, 0, 0.9});
   const auto before = geometry.ikSolves();
-  const auto r = ask(scene, geometry, "PANDA", "FAR");
+  const auto r = ask(geometry, "PANDA", "FAR");
   CHECK(std::string(sdk::toString(r.status)) == "false-");
   CHECK_FALSE(r.solved);
   CHECK(geometry.ikSolves() == before);
@@ -182,12 +152,11 @@ TEST_CASE("false- stays cheap: no solver run when the target is beyond the arm's
 TEST_CASE("a warm start: asked again, the previous answer's posture is the first seed", "[reach]") {
   Scene scene;
   Geometry geometry(scene);
-  addPanda(scene, {0, 0, 0.75});
-  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addPandaAtTable(scene);
   addBox(scene, "CUP", {0.06, 0.06, 0.1}, {0.45, 0.3, 0.80});
-  const auto first = ask(scene, geometry, "PANDA", "CUP");
+  const auto first = ask(geometry, "PANDA", "CUP");
   REQUIRE(std::string(sdk::toString(first.status)) == "true");
-  const auto second = ask(scene, geometry, "PANDA", "CUP");
+  const auto second = ask(geometry, "PANDA", "CUP");
   CHECK(second.solves == 1);
   CHECK(second.posture == first.posture);  // already there: the solver stops at once
 }
@@ -195,8 +164,7 @@ TEST_CASE("a warm start: asked again, the previous answer's posture is the first
 TEST_CASE("the search runs from several threads at once with the answers of one", "[reach][threads]") {
   Scene scene;
   Geometry geometry(scene);
-  addPanda(scene, {0, 0, 0.75});
-  addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
+  addPandaAtTable(scene);
   std::vector<std::string> targets;
   for (int i = 0; i < 12; ++i) {
     targets.push_back("T" + std::to_string(i));
@@ -240,5 +208,5 @@ TEST_CASE("paper figure 5.2: the box under the orange box is false+ for the Pand
   CHECK(r.solves == 320);
   CHECK(std::find(r.blockers.begin(), r.blockers.end(), "ORANGE_BOX") != r.blockers.end());
   scene.remove("ORANGE_BOX");
-  CHECK(std::string(sdk::toString(ask(scene, geometry, "PANDA", "GREY_BOX").status)) == "true");
+  CHECK(std::string(sdk::toString(ask(geometry, "PANDA", "GREY_BOX").status)) == "true");
 }

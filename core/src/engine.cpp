@@ -1,6 +1,7 @@
 #include "vantage/engine.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <thread>
 #include <cmath>
 #include <set>
@@ -246,6 +247,7 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
         pairs.emplace_back(a, b);
       }
     }
+    if (pairs.empty()) continue;
     // All at once: a concurrent relation's pairs spread over the engine's threads.
     auto base = scheduler.queryMany(name, pairs, time);
     out.insert(out.end(), std::make_move_iterator(base.begin()), std::make_move_iterator(base.end()));
@@ -458,43 +460,41 @@ void Engine::remove(const EntityId& id) {
   apply(u);
 }
 
-void Engine::setGaze(const EntityId& agent, std::optional<Vec3> target) {
-  PerceptionUpdate u;
+namespace {
+// The update of one agent's state, its item named for errors ("gaze of 'BOB'").
+PerceptionUpdate agentUpdate(const EntityId& agent, const std::string& what, const std::function<void(AgentUpdate&)>& set) {
   AgentUpdate a;
   a.id = agent;
-  a.gaze_set = true;
-  a.gaze = target;
-  u.agents.push_back({a, "gaze of '" + agent + "'"});
-  apply(u);
+  set(a);
+  PerceptionUpdate u;
+  u.agents.push_back({std::move(a), what + " of '" + agent + "'"});
+  return u;
+}
+}  // namespace
+
+void Engine::setGaze(const EntityId& agent, std::optional<Vec3> target) {
+  apply(agentUpdate(agent, "gaze", [&](AgentUpdate& a) {
+    a.gaze_set = true;
+    a.gaze = target;
+  }));
 }
 
 void Engine::setGazeAt(const EntityId& agent, const EntityId& target) {
-  PerceptionUpdate u;
-  AgentUpdate a;
-  a.id = agent;
-  a.gaze_set = true;
-  a.gaze_entity = target;
-  u.agents.push_back({a, "gaze of '" + agent + "'"});
-  apply(u);
+  apply(agentUpdate(agent, "gaze", [&](AgentUpdate& a) {
+    a.gaze_set = true;
+    a.gaze_entity = target;
+  }));
 }
 
 void Engine::setPointing(const EntityId& agent, std::optional<sdk::Pointing> pointing) {
-  PerceptionUpdate u;
-  AgentUpdate a;
-  a.id = agent;
-  a.pointing_set = true;
-  a.pointing = std::move(pointing);
-  u.agents.push_back({a, "pointing of '" + agent + "'"});
-  apply(u);
+  apply(agentUpdate(agent, "pointing", [&](AgentUpdate& a) {
+    a.pointing_set = true;
+    a.pointing = std::move(pointing);
+  }));
 }
 
 void Engine::setJoints(const EntityId& robot, const std::map<std::string, double>& joints) {
-  PerceptionUpdate u;
-  AgentUpdate a;
-  a.id = robot;
-  a.joints = joints;
-  u.agents.push_back({a, "joints of '" + robot + "'"});
-  apply(u);
+  apply(agentUpdate(robot, "joints", [&](AgentUpdate& a) { a.joints = joints; }));
 }
 
 void Engine::apply(const PerceptionUpdate& update) {

@@ -161,6 +161,15 @@ class Geometry final : public sdk::GeometryQueries {
            rays_.hitsAloneWithin(target, eye, direction, distance + kContact);
   }
   class ObstacleField;
+ public:
+  struct PlacedLink;  // one link's geometry at a posture (reach.cpp)
+ private:
+  // The chain's link geometry at posture @p q.
+  std::vector<PlacedLink> placedLinks(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q) const;
+  // Calls f(geometry, pose, world box) for each collision shape of @p e (an agent's body
+  // parts, or the object's shape) until f returns true.
+  template <class F>
+  void forEachCollisionShape(const Entity& e, F&& f) const;
   sdk::Visibility pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                                       const sdk::Aabb& box, double threshold) const;
   // By viewer, target, field shape and extents, and ignored parts.

@@ -146,22 +146,10 @@ IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal&
                       max_iterations);
 }
 
-std::vector<Eigen::VectorXd> ikSeeds(const KinematicChain& chain, int count) {
-  const auto n = static_cast<Eigen::Index>(chain.joints.size());
-  std::vector<Eigen::VectorXd> seeds;
-  Eigen::VectorXd comfort(n);
-  for (Eigen::Index i = 0; i < n; ++i) comfort[i] = chain.joints[static_cast<std::size_t>(i)].comfort;
-  seeds.push_back(comfort);
-  std::mt19937 rng(20110731);  // fixed: the same seeds, the same answers
-  for (int k = 1; k < count; ++k) {
-    Eigen::VectorXd q(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const auto& j = chain.joints[static_cast<std::size_t>(i)];
-      q[i] = std::uniform_real_distribution<double>(j.lower, j.upper)(rng);
-    }
-    seeds.push_back(q);
-  }
-  return seeds;
+Eigen::VectorXd comfortPosture(const KinematicChain& chain) {
+  Eigen::VectorXd q(static_cast<Eigen::Index>(chain.joints.size()));
+  for (std::size_t i = 0; i < chain.joints.size(); ++i) q[static_cast<Eigen::Index>(i)] = chain.joints[i].comfort;
+  return q;
 }
 
 std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {

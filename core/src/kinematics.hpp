@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include <memory>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -102,8 +103,17 @@ IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& t
 IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal& goal, const Eigen::VectorXd& seed,
                    const Avoidance* avoidance = nullptr, int max_iterations = 150);
 
-// Deterministic seeds: the comfortable posture, then spread-out postures within the limits.
-std::vector<Eigen::VectorXd> ikSeeds(const KinematicChain& chain, int count);
+// The posture the chain's comfort values give.
+Eigen::VectorXd comfortPosture(const KinematicChain& chain);
+
+// A posture drawn uniformly within the chain's joint limits (one draw per joint, root first).
+template <class Rng>
+Eigen::VectorXd randomPosture(const KinematicChain& chain, Rng& rng) {
+  Eigen::VectorXd q(static_cast<Eigen::Index>(chain.joints.size()));
+  for (std::size_t i = 0; i < chain.joints.size(); ++i)
+    q[static_cast<Eigen::Index>(i)] = std::uniform_real_distribution<double>(chain.joints[i].lower, chain.joints[i].upper)(rng);
+  return q;
+}
 
 // A human's two arms ("left_hand", "right_hand"): torso yaw and lean (2), shoulder (3),
 // elbow (1), wrist (3: rotation, flexion, deviation), sized by height, with human joint limits.

@@ -75,6 +75,45 @@ void addProxies(KinematicChain& chain, std::size_t frame, const ChainGeometry& g
 }
 }  // namespace
 
+// One link's geometry placed at a posture of its chain.
+struct Geometry::PlacedLink {
+  std::shared_ptr<fcl::CollisionGeometry<double>> geometry;
+  Pose pose;
+  sdk::Aabb box;
+  std::size_t frame;
+  const std::string* link;
+};
+
+std::vector<Geometry::PlacedLink> Geometry::placedLinks(const Entity& agent, const KinematicChain& chain,
+                                                        const Eigen::VectorXd& q) const {
+  const ChainPosture posture = forward(chain, agent.pose, q);
+  std::vector<PlacedLink> links;
+  for (std::size_t i = 0; i < chain.joints.size(); ++i)
+    for (const auto& g : chain.joints[i].geometry) {
+      const Pose pose = posture.frames[i] * g.offset;
+      links.push_back({geometryOf(g.shape), pose, worldBox(*g.shape, localBox(*g.shape), pose), i, &g.link});
+    }
+  return links;
+}
+
+namespace {
+// Two links of one chain that can collide with each other: two or more joints apart, not
+// touching at rest, their boxes overlapping.
+bool selfPair(const KinematicChain& chain, const Geometry::PlacedLink& a, const Geometry::PlacedLink& b) {
+  return b.frame >= a.frame + 2 && a.box.intersects(b.box) && !chain.touching_at_rest.count({*a.link, *b.link});
+}
+}  // namespace
+
+template <class F>
+void Geometry::forEachCollisionShape(const Entity& e, F&& f) const {
+  if (e.body) {
+    for (const auto& part : e.body->collision_parts)
+      if (f(geometryOf(part.shape), part.pose, worldBox(*part.shape, part.local_box, part.pose))) return;
+  } else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
+    f(geometryOf(e), e.pose, e.world_box);
+  }
+}
+
 // The environment of one query, gathered once: what is near the chain's workspace, and the
 // push away from it of the chain's proxy spheres.
 class Geometry::ObstacleField final : public Avoidance {
@@ -86,13 +125,10 @@ class Geometry::ObstacleField final : public Avoidance {
                               root.array() + (chain.reach + kAvoidanceMargin)};
     for (const auto& [id, e] : geometry.scene_.all()) {
       if (id == agent.id || id == target || !e.world_box.intersects(workspace)) continue;
-      if (e.body) {
-        for (const auto& part : e.body->collision_parts)
-          obstacles_.push_back({geometry.geometryOf(part.shape), part.pose,
-                                worldBox(*part.shape, part.local_box, part.pose)});
-      } else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
-        obstacles_.push_back({geometry.geometryOf(e), e.pose, e.world_box});
-      }
+      geometry.forEachCollisionShape(e, [&](auto shape, const Pose& pose, const sdk::Aabb& box) {
+        obstacles_.push_back({std::move(shape), pose, box});
+        return false;
+      });
     }
     for (const auto& proxy : chain.proxies) spheres_.push_back(std::make_shared<fcl::Sphered>(proxy.radius));
   }
@@ -175,9 +211,7 @@ const std::vector<KinematicChain>& Geometry::chainsOf(const Entity& agent) const
     for (const auto& ee : agent.agent_spec->end_effectors) chains.push_back(robotChain(*agent.robot, ee));
   }
   for (auto& chain : chains) {
-    Eigen::VectorXd rest(static_cast<Eigen::Index>(chain.joints.size()));
-    for (std::size_t i = 0; i < chain.joints.size(); ++i) rest[static_cast<Eigen::Index>(i)] = chain.joints[i].comfort;
-    for (const auto& pair : selfContacts(chain, rest)) chain.touching_at_rest.insert(pair);
+    for (const auto& pair : selfContacts(chain, comfortPosture(chain))) chain.touching_at_rest.insert(pair);
     for (std::size_t i = 0; i < chain.joints.size(); ++i)
       for (const auto& g : chain.joints[i].geometry) addProxies(chain, i, g);
   }
@@ -198,53 +232,29 @@ std::set<std::pair<std::string, std::string>> Geometry::selfContacts(const Kinem
   return out;
 }
 
-namespace {
-struct PlacedLink {
-  std::shared_ptr<fcl::CollisionGeometry<double>> geometry;
-  Pose pose;
-  sdk::Aabb box;
-  std::size_t frame;
-  const std::string* link;
-};
-}  // namespace
-
 std::vector<EntityId> Geometry::collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                                            const EntityId& target) const {
-  const ChainPosture posture = forward(chain, agent.pose, q);
-  std::vector<PlacedLink> links;
-  for (std::size_t i = 0; i < chain.joints.size(); ++i)
-    for (const auto& g : chain.joints[i].geometry) {
-      const Pose pose = posture.frames[i] * g.offset;
-      links.push_back({geometryOf(g.shape), pose, worldBox(*g.shape, localBox(*g.shape), pose), i, &g.link});
-    }
+  const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
   std::set<EntityId> blockers;
-  sdk::Aabb arm = links.empty() ? sdk::Aabb{posture.tip.translation(), posture.tip.translation()} : links.front().box;
+  const Vec3 tip = forward(chain, agent.pose, q).tip.translation();
+  sdk::Aabb arm = links.empty() ? sdk::Aabb{tip, tip} : links.front().box;
   for (const auto& link : links) arm = {arm.min.cwiseMin(link.box.min), arm.max.cwiseMax(link.box.max)};
   // The environment: objects and furniture but the target, and other agents' bodies.
   for (const auto& [id, e] : scene_.all()) {
     if (id == agent.id || id == target) continue;
     if (!e.world_box.intersects(arm)) continue;  // nowhere near the posture's links
-    auto check = [&](const std::shared_ptr<fcl::CollisionGeometry<double>>& geometry, const Pose& pose, const sdk::Aabb& box) {
-      for (const auto& link : links)
-        if (link.box.intersects(box) && collide(link.geometry, link.pose, geometry, pose)) return true;
-      return false;
-    };
     bool hit = false;
-    if (e.body) {
-      for (const auto& part : e.body->collision_parts) {
-        if (hit) break;
-        hit = check(geometryOf(part.shape), part.pose, worldBox(*part.shape, part.local_box, part.pose));
-      }
-    } else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
-      hit = check(geometryOf(e), e.pose, e.world_box);
-    }
+    forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
+      for (const auto& link : links)
+        if (link.box.intersects(box) && collide(link.geometry, link.pose, geometry, pose)) return hit = true;
+      return false;
+    });
     if (hit) blockers.insert(id);
   }
   // Self-collision between links that are not neighbours in the chain.
   for (std::size_t a = 0; a < links.size() && !blockers.count(agent.id); ++a)
     for (std::size_t b = a + 1; b < links.size(); ++b)
-      if (links[b].frame >= links[a].frame + 2 && links[a].box.intersects(links[b].box) &&
-          !chain.touching_at_rest.count({*links[a].link, *links[b].link}) &&
+      if (selfPair(chain, links[a], links[b]) &&
           collide(links[a].geometry, links[a].pose, links[b].geometry, links[b].pose)) {
         blockers.insert(agent.id);
         break;
@@ -254,34 +264,21 @@ std::vector<EntityId> Geometry::collisions(const Entity& agent, const KinematicC
 
 double Geometry::penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                              const std::vector<EntityId>& blockers) const {
-  const ChainPosture posture = forward(chain, agent.pose, q);
-  std::vector<PlacedLink> links;
-  for (std::size_t i = 0; i < chain.joints.size(); ++i)
-    for (const auto& g : chain.joints[i].geometry) {
-      const Pose pose = posture.frames[i] * g.offset;
-      links.push_back({geometryOf(g.shape), pose, worldBox(*g.shape, localBox(*g.shape), pose), i, &g.link});
-    }
+  const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
   double depth = 0;
   for (const auto& id : blockers) {
     if (id == agent.id) {
       for (std::size_t a = 0; a < links.size(); ++a)
         for (std::size_t b = a + 1; b < links.size(); ++b)
-          if (links[b].frame >= links[a].frame + 2 && links[a].box.intersects(links[b].box) &&
-              !chain.touching_at_rest.count({*links[a].link, *links[b].link}))
+          if (selfPair(chain, links[a], links[b]))
             depth = std::max(depth, contactDepth(links[a].geometry, links[a].pose, links[b].geometry, links[b].pose));
       continue;
     }
-    const Entity& e = scene_.entity(id);
-    auto against = [&](const std::shared_ptr<fcl::CollisionGeometry<double>>& geometry, const Pose& pose, const sdk::Aabb& box) {
+    forEachCollisionShape(scene_.entity(id), [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
       for (const auto& link : links)
         if (link.box.intersects(box)) depth = std::max(depth, contactDepth(link.geometry, link.pose, geometry, pose));
-    };
-    if (e.body) {
-      for (const auto& part : e.body->collision_parts)
-        against(geometryOf(part.shape), part.pose, worldBox(*part.shape, part.local_box, part.pose));
-    } else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
-      against(geometryOf(e), e.pose, e.world_box);
-    }
+      return false;
+    });
   }
   return depth;
 }
@@ -369,8 +366,7 @@ sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, con
     const int limit = used + share;
     const ObstacleField field(*this, agent, chain, target);
     const auto n = static_cast<Eigen::Index>(chain.joints.size());
-    Eigen::VectorXd comfort(n);
-    for (Eigen::Index i = 0; i < n; ++i) comfort[i] = chain.joints[static_cast<std::size_t>(i)].comfort;
+    const Eigen::VectorXd comfort = comfortPosture(chain);
 
     // Seeds, in order: the last answer's posture, the comfortable one, approaches from the
     // free sides (a run to a point beyond the target first), then random postures.
@@ -402,12 +398,7 @@ sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, con
         if (field.blocked(before)) continue;
         return timed(chain, comfort, IkGoal{before, 0.5 * tolerance}, nullptr, 150).q;
       }
-      Eigen::VectorXd q(n);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const auto& j = chain.joints[static_cast<std::size_t>(i)];
-        q[i] = std::uniform_real_distribution<double>(j.lower, j.upper)(rng);
-      }
-      return q;
+      return randomPosture(chain, rng);
     };
 
     auto consider = [&](const IkSolution& s) -> std::optional<sdk::Reach> {

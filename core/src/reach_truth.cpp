@@ -6,25 +6,43 @@
 #include "geometry.hpp"
 
 namespace vantage::core::reach_truth {
+Entity box(const std::string& id, const Vec3& size, const Vec3& centre, bool movable) {
+  Entity e;
+  e.id = id;
+  e.shape = sdk::BoxShape{size};
+  e.pose.translation() = centre;
+  e.movable = movable;
+  return e;
+}
+
+Entity human(const std::string& id, double height, bool sitting) {
+  Entity h;
+  h.id = id;
+  h.kind = EntityKind::Human;
+  h.agent.height = height;
+  h.agent.posture = sitting ? sdk::Posture::Sitting : sdk::Posture::Standing;
+  return h;
+}
+
+Entity panda(const std::string& id, const std::shared_ptr<const RobotModel>& model, const Vec3& base) {
+  Entity r;
+  r.id = id;
+  r.kind = EntityKind::Robot;
+  AgentSpec spec;
+  spec.id = id;
+  spec.kind = EntityKind::Robot;
+  spec.urdf = model->file();
+  spec.end_effectors = {"panda_link8"};
+  r.agent_spec = spec;
+  r.robot = model;
+  r.pose.translation() = base;
+  return r;
+}
+
 namespace {
 
 constexpr double kTableThickness = 0.05;
 constexpr double kTargetSize = 0.04;
-
-Pose at(const Vec3& t) {
-  Pose p = Pose::Identity();
-  p.translation() = t;
-  return p;
-}
-
-Entity box(const std::string& id, const Vec3& size, const Vec3& centre, bool movable = true) {
-  Entity e;
-  e.id = id;
-  e.shape = sdk::BoxShape{size};
-  e.pose = at(centre);
-  e.movable = movable;
-  return e;
-}
 
 // The agent and its table: a fresh scene for each case.
 struct Setup {
@@ -34,35 +52,19 @@ struct Setup {
   EntityId agent;
 };
 
-void build(Setup& s, const Family& f, const std::string& urdf, const std::shared_ptr<const RobotModel>& model) {
+void build(Setup& s, const Family& f, const std::shared_ptr<const RobotModel>& model) {
   if (f.human) {
-    Entity h;
-    h.id = "HUMAN";
-    h.kind = EntityKind::Human;
-    h.agent.height = f.height;
-    h.agent.posture = f.sitting ? sdk::Posture::Sitting : sdk::Posture::Standing;
-    s.scene.add(h);
-    s.agent = h.id;
+    s.scene.add(human("HUMAN", f.height, f.sitting));
+    s.agent = "HUMAN";
     // A table in front, at a sitting or a standing person's working height, its near edge
     // where a person stands or sits at a table.
     s.table_top = f.sitting ? 0.40 * f.height : 0.52 * f.height;
     const double near_edge = f.sitting ? 0.12 * f.height : 0.14 * f.height;
     s.scene.add(box("TABLE", {1.0, 1.6, kTableThickness}, {near_edge + 0.5, 0, s.table_top - 0.5 * kTableThickness}, false));
   } else {
-    Entity r;
-    r.id = "PANDA";
-    r.kind = EntityKind::Robot;
-    AgentSpec spec;
-    spec.id = r.id;
-    spec.kind = EntityKind::Robot;
-    spec.urdf = urdf;
-    spec.end_effectors = {"panda_link8"};
-    r.agent_spec = spec;
-    r.robot = model;
     const double base = 0.75;
-    r.pose = at({0, 0, base});
-    s.scene.add(r);
-    s.agent = r.id;
+    s.scene.add(panda("PANDA", model, {0, 0, base}));
+    s.agent = "PANDA";
     s.scene.add(box("PEDESTAL", {0.25, 0.25, base}, {0, 0, 0.5 * base}, false));
     s.table_top = base - f.table_drop;
     s.scene.add(box("TABLE", {0.9, 1.4, kTableThickness}, {0.6, 0, s.table_top - 0.5 * kTableThickness}, false));
@@ -79,9 +81,7 @@ bool samplePosture(Setup& s, std::mt19937_64& rng, const KinematicChain*& chain,
   const auto& chains = s.geometry.chainsOf(agent);
   for (int attempt = 0; attempt < 2000; ++attempt) {
     chain = &chains[std::uniform_int_distribution<std::size_t>(0, chains.size() - 1)(rng)];
-    q.resize(static_cast<Eigen::Index>(chain->joints.size()));
-    for (std::size_t i = 0; i < chain->joints.size(); ++i)
-      q[static_cast<Eigen::Index>(i)] = uniform(rng, chain->joints[i].lower, chain->joints[i].upper);
+    q = randomPosture(*chain, rng);
     const Vec3 tip = forward(*chain, agent.pose, q).tip.translation();
     if (tip.z() < s.table_top + clearance) continue;
     if (s.geometry.collisions(agent, *chain, q, "").empty()) return true;
@@ -139,7 +139,7 @@ std::vector<Outcome> run(const Family& family, const Options& options) {
     // Reachable: the target at the sampled posture's end effector, clutter that misses it.
     {
       Setup s;
-      build(s, family, options.panda_urdf, model);
+      build(s, family, model);
       const KinematicChain* chain = nullptr;
       Eigen::VectorXd q;
       if (samplePosture(s, rng, chain, q)) {
@@ -164,7 +164,7 @@ std::vector<Outcome> run(const Family& family, const Options& options) {
     // Sealed: a closed box around a target in reach.
     {
       Setup s;
-      build(s, family, options.panda_urdf, model);
+      build(s, family, model);
       const KinematicChain* chain = nullptr;
       Eigen::VectorXd q;
       const double half = 0.16, wall = 0.01;
@@ -186,7 +186,7 @@ std::vector<Outcome> run(const Family& family, const Options& options) {
     // Too far: beyond every chain's reach, above the table.
     {
       Setup s;
-      build(s, family, options.panda_urdf, model);
+      build(s, family, model);
       const Entity& agent = s.scene.entity(s.agent);
       const auto& chains = s.geometry.chainsOf(agent);
       double farthest = 0;

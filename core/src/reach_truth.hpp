@@ -9,9 +9,15 @@
 #include <string>
 #include <vector>
 
+#include "scene.hpp"
 #include "vantage/sdk/scene_view.hpp"
 
 namespace vantage::core::reach_truth {
+
+// The entities the scenes are made of, for tests that build their own.
+Entity box(const std::string& id, const Vec3& size, const Vec3& centre, bool movable = true);
+Entity human(const std::string& id, double height, bool sitting);
+Entity panda(const std::string& id, const std::shared_ptr<const RobotModel>& model, const Vec3& base);
 
 enum class Expected { Reachable, Sealed, TooFar };
 const char* toString(Expected e);
