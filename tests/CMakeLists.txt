@@ -21,7 +21,7 @@ set(_test_definitions
 
 function(vantage_add_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE vantage::core vantage::testing vantage::catch_main)
+  target_link_libraries(${name} PRIVATE vantage::core_internal vantage::testing vantage::catch_main)
   target_compile_definitions(${name} PRIVATE ${_test_definitions})
   vantage_set_warnings(${name})
   # Tests that load plugins need them built first.
@@ -32,6 +32,7 @@ function(vantage_add_test name)
 endfunction()
 
 vantage_add_test(plugin_loading_test plugin_loading_test.cpp)
+vantage_add_test(contract_test contract_test.cpp)
 vantage_add_test(scheduler_test scheduler_test.cpp)
 vantage_add_test(knowledge_test knowledge_test.cpp)
 vantage_add_test(incremental_test incremental_test.cpp)
@@ -44,17 +45,11 @@ vantage_add_test(bodies_test bodies_test.cpp)
 vantage_add_test(visibility_accuracy_test visibility_accuracy_test.cpp)
 vantage_add_test(kinematics_test kinematics_test.cpp)
 vantage_add_test(reach_search_test reach_search_test.cpp)
-target_include_directories(reach_search_test PRIVATE ${urdfdom_INCLUDE_DIRS})
-target_link_libraries(reach_search_test PRIVATE fcl embree Threads::Threads)
 if(VANTAGE_SANITIZE)  # a Debug build under sanitizers: fewer known-answer scenes, the same checks
   target_compile_definitions(reach_search_test PRIVATE VANTAGE_REACH_TRUTH_CASES=3)
 endif()
 vantage_add_test(serve_test serve_test.cpp)
 target_link_libraries(serve_test PRIVATE vantage::serve Boost::boost)
-target_include_directories(kinematics_test PRIVATE ${urdfdom_INCLUDE_DIRS})
-target_link_libraries(kinematics_test PRIVATE fcl embree)
-target_link_libraries(visibility_accuracy_test PRIVATE fcl embree)
-target_include_directories(visibility_accuracy_test PRIVATE ${urdfdom_INCLUDE_DIRS})
 
 # The command line, as a user runs it.
 add_test(NAME "cli: run, check, plugins and bad input"

@@ -49,7 +49,11 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/negative_size.yaml", 4, "sizes must be greater than 0"},
       {"bad/unknown_relation.yaml", 5, "unknown relation 'isOnTop' (available: isIn, isLocatedAt, isNextTo, isOn, looksAt, pointsAt, reachable, sees)"},
       {"bad/unknown_parameter.yaml", 6, "relation 'isOn' has no parameter 'tolerence' (it has: enabled, trigger, period, contact_tolerance)"},
-      {"bad/parameter_type.yaml", 5, "relations.isLocatedAt.sectors: expected a number, got 'four'"},
+      {"bad/parameter_type.yaml", 5, "relations.isLocatedAt.sectors: expected one of 4 | 8, got 'four'"},
+      {"bad/parameter_number.yaml", 5, "relations.isLocatedAt.near_distance: expected a number, got 'far'"},
+      {"bad/shared_parameter.yaml", 7,
+       "relations.isOn.contact_tolerance: 'contact_tolerance' is shared by every relation that reads it, and is "
+       "already set to a different value at"},
       {"bad/parameter_range.yaml", 5, "relations.isOn.contact_tolerance: -1 is outside [0, 1]"},
       {"bad/bad_trigger.yaml", 4, "expected on_change, periodic or on_demand, got 'sometimes'"},
       {"bad/rule_unknown_predicate.yaml", 5, "rule 'heavy' uses predicate 'weighs', which no relation or rule produces"},

@@ -4,7 +4,7 @@
 #include <iostream>
 #include <random>
 
-#include "../core/src/kinematics.hpp"
+#include "world/kinematics.hpp"
 
 using namespace vantage;
 using namespace vantage::core;
@@ -90,7 +90,7 @@ TEST_CASE("human arms reach around the body within human joint limits", "[ik]") 
   }
 }
 
-#include "../core/src/geometry.hpp"
+#include "queries/geometry.hpp"
 
 TEST_CASE("collision checks: the environment but the target, and non-adjacent links of the arm", "[ik][collision]") {
   Scene scene;

@@ -8,7 +8,7 @@
 #include <random>
 #include <set>
 
-#include "../core/src/knowledge_base.hpp"
+#include "knowledge/knowledge_base.hpp"
 #include "test_support.hpp"
 
 using namespace vantage;

@@ -16,7 +16,7 @@ cmake --build "$work/build" >/dev/null
 ctest --test-dir "$work/build" --output-on-failure
 listing=$("$work/prefix/bin/vantage" --plugin-path "$work/build" plugins)
 printf '%s\n' "$listing"
-printf '%s\n' "$listing" | grep -q "^  isGraspable 0.1.0 " || { echo "the installed host did not load the plugin"; exit 1; }
+printf '%s\n' "$listing" | grep -q "^  isGraspable 0.2.0 " || { echo "the installed host did not load the plugin"; exit 1; }
 printf '%s\n' "$listing" | grep -q "^  isOn 1.0.0 " || { echo "the installed host did not find its own plugins"; exit 1; }
 echo "out-of-tree plugin: built, tested and loaded"
 

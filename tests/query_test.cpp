@@ -1,7 +1,7 @@
 // Pattern queries, subscriptions and history, over the knowledge base and through the engine.
 #include <catch2/catch.hpp>
 
-#include "../core/src/knowledge_base.hpp"
+#include "knowledge/knowledge_base.hpp"
 #include "test_support.hpp"
 #include "vantage/replay.hpp"
 

@@ -8,8 +8,8 @@
 #include <iostream>
 #include <thread>
 
-#include "../core/src/geometry.hpp"
-#include "../core/src/reach_truth.hpp"
+#include "queries/geometry.hpp"
+#include "queries/reach_truth.hpp"
 
 using namespace vantage;
 using namespace vantage::core;
@@ -29,7 +29,7 @@ void addPandaAtTable(Scene& scene) {
   addBox(scene, "TABLE", {1.0, 1.2, 0.05}, {0.6, 0, 0.725}, false);
 }
 
-sdk::Reach ask(const Geometry& geometry, const std::string& agent, const std::string& target) {
+sdk::Reach ask(Geometry& geometry, const std::string& agent, const std::string& target) {
   geometry.sync();
   const auto r = geometry.reach(agent, target, 0.05);
   UNSCOPED_INFO(target << ": " << sdk::toString(r.status) << " after " << r.solves << " solves, depth " << r.depth

@@ -8,8 +8,8 @@
 #include <random>
 #include <set>
 
-#include "../core/src/geometry.hpp"
-#include "../core/src/scene.hpp"
+#include "queries/geometry.hpp"
+#include "world/scene.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 
 using namespace vantage;
@@ -57,9 +57,8 @@ TEST_CASE("the default sampling measures the visible ratio within 0.01 of a dens
     geometry.setSamplesPerAxis(40);
     const double sampled = geometry.visibility("CAM", eyes, "T", 0.5).ratio;
     geometry.setSamplesPerAxis(320);
-    geometry.setNaive(true);  // every sample of the dense grid, no coarse pass
-    const double reference = geometry.visibility("CAM", eyes, "T", 0.5).ratio;
-    geometry.setNaive(false);
+    // Every sample of the dense grid, no coarse pass.
+    const double reference = geometry.visibility("CAM", eyes, "T", 0.5, core::QueryMode{true, true}).ratio;
     const double error = std::abs(sampled - reference);
     worst = std::max(worst, error);
     sum += error;
@@ -85,12 +84,10 @@ TEST_CASE("the full grid reuses the coarse pass's rays and measures what every s
   geometry.sync();
   geometry.setSamplesPerAxis(40);
   const auto eyes = *geometry.viewpoint("CAM", sdk::ViewKind::Eyes);
-  geometry.setFromScratch(true);
   const std::uint64_t before = geometry.rays().raysCast();
-  const auto v = geometry.visibility("CAM", eyes, "T", 0.5);
+  const auto v = geometry.visibility("CAM", eyes, "T", 0.5, core::QueryMode{false, true});
   const std::uint64_t cast = geometry.rays().raysCast() - before;
-  geometry.setNaive(true);
-  const auto want = geometry.visibility("CAM", eyes, "T", 0.5);
+  const auto want = geometry.visibility("CAM", eyes, "T", 0.5, core::QueryMode{true, true});
   INFO("ratio " << v.ratio << " over " << v.samples << " samples, naive " << want.ratio << " over " << want.samples
                 << "; " << cast << " rays");
   REQUIRE(want.ratio > 0.2);
@@ -128,8 +125,7 @@ TEST_CASE("a view kept from its last evaluation follows occluders that move, com
     const std::uint64_t cast = kept.rays().raysCast() - before;
     core::Geometry fresh(scene);
     fresh.sync();
-    fresh.setNaive(true);
-    const auto want = fresh.visibility("CAM", eyes, "T", 0.5);
+    const auto want = fresh.visibility("CAM", eyes, "T", 0.5, core::QueryMode{true, true});
     INFO("step " << step << ": ratio " << v.ratio << ", from scratch " << want.ratio);
     CHECK(v.status == want.status);
     CHECK(std::abs(v.ratio - want.ratio) < 0.01);

@@ -7,12 +7,12 @@
 #include <set>
 #include <sstream>
 
-#include "geometry.hpp"
-#include "knowledge_base.hpp"
-#include "mesh_loader.hpp"
-#include "plugin_loader.hpp"
-#include "scene.hpp"
-#include "scheduler.hpp"
+#include "queries/geometry.hpp"
+#include "knowledge/knowledge_base.hpp"
+#include "world/mesh_loader.hpp"
+#include "loading/plugin_loader.hpp"
+#include "world/scene.hpp"
+#include "scheduling/scheduler.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage {
@@ -33,6 +33,16 @@ double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& se
     else if (text == "false") value = 0.0;
     else throw InputError(setting.where.file, setting.where.line, field + ": expected true or false, got '" + text + "'");
     return value;
+  }
+  if (spec.type == sdk::ParameterType::Choice) {
+    std::vector<std::string> names;
+    for (const auto& c : spec.choices) {
+      if (c.name == text) return c.value;
+      names.push_back(c.name);
+    }
+    std::string options;
+    for (const auto& n : names) options += (options.empty() ? "" : " | ") + n;
+    throw InputError(setting.where.file, setting.where.line, field + ": expected one of " + options + ", got '" + text + "'");
   }
   std::size_t used = 0;
   try {
@@ -361,6 +371,26 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
   }
   kb = std::make_unique<core::KnowledgeBase>(std::move(rules));
 
+  // A shared parameter takes one value for every relation that declares it: the one set
+  // under any of them (two different settings are an error naming both).
+  std::map<std::string, std::pair<double, SourceRef>> shared_values;
+  for (const auto& [name, entry] : loader.relations()) {
+    const RelationSetting* setting = d.relations.count(name) ? &d.relations.at(name) : nullptr;
+    if (!setting || !setting->enabled.value_or(true)) continue;
+    for (const auto& spec : entry.descriptor.parameters) {
+      if (!spec.shared) continue;
+      auto it = setting->parameters.find(spec.name);
+      if (it == setting->parameters.end()) continue;
+      const double v = parseParameter(spec, it->second, name);
+      auto [known, fresh] = shared_values.try_emplace(spec.name, v, it->second.where);
+      if (!fresh && known->second.first != v)
+        throw InputError(it->second.where.file, it->second.where.line,
+                         "relations." + name + "." + spec.name + ": '" + spec.name +
+                             "' is shared by every relation that reads it, and is already set to a different value at " +
+                             known->second.second.file + ":" + std::to_string(known->second.second.line));
+    }
+  }
+
   for (const auto& [name, entry] : loader.relations()) {
     const RelationSetting* setting = d.relations.count(name) ? &d.relations.at(name) : nullptr;
     if (setting && !setting->enabled.value_or(true)) continue;
@@ -370,10 +400,12 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     slot.trigger = setting && setting->trigger ? *setting->trigger : entry.descriptor.trigger;
     slot.period = setting && setting->period ? *setting->period : entry.descriptor.period;
     std::map<std::string, double> values = sdk::defaultParameters(entry.descriptor).values();
-    if (setting)
-      for (const auto& spec : entry.descriptor.parameters)
+    for (const auto& spec : entry.descriptor.parameters) {
+      if (spec.shared && shared_values.count(spec.name)) values[spec.name] = shared_values.at(spec.name).first;
+      else if (setting)
         if (auto it = setting->parameters.find(spec.name); it != setting->parameters.end())
           values[spec.name] = parseParameter(spec, it->second, name);
+    }
     try {
       slot.relation = entry.factory();
       if (!slot.relation) throw std::runtime_error("its factory returned no relation");

@@ -5,7 +5,7 @@ plugins:
   policy: lenient          # a broken plugin is reported, the others run
 relations:
   isOn: {contact_tolerance: 0.03}
-  isIn: {tolerance: 0.01}
+  isIn: {containment_tolerance: 0.01}
   isNextTo: {reach_factor: 0.5}
   isLocatedAt: {sectors: 4, near_distance: 1.0}
 rules:

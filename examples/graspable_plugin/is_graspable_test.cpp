@@ -1,4 +1,5 @@
 #include <catch2/catch.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 #include <vantage/sdk/testing/harness.hpp>
 
 #include "is_graspable.hpp"
@@ -30,3 +31,5 @@ TEST_CASE("turning the box changes nothing for the narrowest side, the harness c
   CHECK(h.step().removed({"BOX", "isGraspable", "true", "JIDO"}));
   CHECK(h.contractViolations().empty());
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(IsGraspable)

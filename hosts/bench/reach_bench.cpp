@@ -8,7 +8,7 @@
 #include <random>
 #include <vector>
 
-#include "reach_truth.hpp"
+#include "queries/reach_truth.hpp"
 #include "vantage/engine.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 

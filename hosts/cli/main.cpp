@@ -298,15 +298,20 @@ int plugins(const std::string& deployment_path, const std::vector<std::string>& 
     for (const auto& dep : d.dependencies)
       std::cout << " " << vantage::sdk::toString(dep.role) << "." << vantage::sdk::toString(dep.aspect);
     std::cout << "\n";
-    auto value = [](const vantage::sdk::ParameterSpec& p, double v) {
+    auto value = [](const vantage::sdk::ParameterSpec& p, double v) -> std::string {
+      for (const auto& c : p.choices)
+        if (c.value == v) return c.name;
       std::ostringstream out;
       if (p.type == vantage::sdk::ParameterType::Boolean) out << (v != 0 ? "true" : "false");
       else out << v;
       return out.str();
     };
-    for (const auto& p : d.parameters)
+    for (const auto& p : d.parameters) {
       std::cout << "    " << p.name << " = " << value(p, r.parameters.at(p.name)) << (p.unit.empty() ? "" : " " + p.unit)
-                << "  (default " << value(p, p.default_value) << ") " << p.doc << "\n";
+                << "  (default " << value(p, p.default_value);
+      for (std::size_t i = 0; i < p.choices.size(); ++i) std::cout << (i ? " | " : "; one of ") << p.choices[i].name;
+      std::cout << (p.shared ? "; shared" : "") << ") " << p.doc << "\n";
+    }
   }
   if (!report.problems.empty()) {
     std::cout << "load failures:\n";

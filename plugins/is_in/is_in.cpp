@@ -13,12 +13,8 @@ sdk::RelationDescriptor IsIn::describe() {
   d.trigger = sdk::Trigger::OnChange;
   d.dependencies = sdk::poseAndShapeOfBoth();
   d.predicates = {"isIn"};
-  d.parameters = {{"tolerance", sdk::ParameterType::Number, 0.01,
-                   "how far O1's box may stick out of O2's on each side", "m", 0.0, 1.0}};
   return d;
 }
-
-void IsIn::configure(const sdk::Parameters& parameters) { tolerance_ = parameters.number("tolerance"); }
 
 void IsIn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& inner, const sdk::EntityId& outer,
                     sdk::FactSink& out) const {
@@ -32,3 +28,5 @@ void IsIn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
 std::optional<sdk::Locality> IsIn::locality() const { return sdk::Locality{tolerance_, 0.0}; }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::IsIn)

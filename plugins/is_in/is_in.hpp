@@ -5,10 +5,12 @@
 
 namespace vantage::plugins {
 
-class IsIn final : public sdk::Relation {
+class IsIn final : public sdk::ParameterizedRelation<IsIn> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override;
+  static void parameters(sdk::ParameterBinder<IsIn>& p) {
+    p.bind(sdk::boxes::containmentToleranceParameter(), &IsIn::tolerance_);
+  }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& inner, const sdk::EntityId& outer,
                 sdk::FactSink& out) const override;
   std::optional<sdk::Locality> locality() const override;

@@ -4,6 +4,7 @@
 
 #include <random>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::IsIn;
 using vantage::sdk::testing::RelationHarness;
@@ -35,7 +36,7 @@ TEST_CASE("tolerance: sticking out by less than it counts - by more does not", "
 TEST_CASE("a larger tolerance takes in more", "[isIn]") {
   auto scene = crate().box("BOX", {0.1, 0.1, 0.1}).at({0.13, 0, 0.9}).build();
   CHECK(RelationHarness<IsIn>{scene}.facts().empty());
-  CHECK(RelationHarness<IsIn>{scene, {{"tolerance", 0.05}}}.facts().size() == 1);
+  CHECK(RelationHarness<IsIn>{scene, {{"containment_tolerance", 0.05}}}.facts().size() == 1);
 }
 
 TEST_CASE("two equal boxes are not in each other", "[isIn]") {
@@ -94,3 +95,5 @@ TEST_CASE("isIn keeps its contract under random motion, pairs far apart never ev
     REQUIRE(h.contractViolations().empty());
   }
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::IsIn)

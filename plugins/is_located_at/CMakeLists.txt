@@ -1,1 +1,1 @@
-vantage_add_relation_plugin(is_located_at SOURCES is_located_at.cpp plugin.cpp TESTS is_located_at_test.cpp)
+vantage_add_relation_plugin(is_located_at SOURCES is_located_at.cpp TESTS is_located_at_test.cpp)

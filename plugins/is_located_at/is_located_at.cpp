@@ -18,19 +18,7 @@ sdk::RelationDescriptor IsLocatedAt::describe() {
                     {sdk::Role::Subject, sdk::Aspect::Shape},
                     {sdk::Role::Object, sdk::Aspect::Pose}};
   d.predicates = {"isLocatedAt", "isNear", "isFar"};
-  d.parameters = {
-      {"sectors", sdk::ParameterType::Integer, 4, "number of sectors around the agent: 4 or 8", "", 4, 8},
-      {"near_distance", sdk::ParameterType::Number, 1.0,
-       "horizontal distance from the agent's base within which an object is near", "m", 0.0, 100.0},
-  };
   return d;
-}
-
-void IsLocatedAt::configure(const sdk::Parameters& parameters) {
-  sectors_ = static_cast<int>(parameters.integer("sectors"));
-  if (sectors_ != 4 && sectors_ != 8)
-    throw std::invalid_argument("sectors must be 4 or 8, got " + std::to_string(sectors_));
-  near_distance_ = parameters.number("near_distance");
 }
 
 std::string IsLocatedAt::sectorName(double bearing_deg, int sectors) {
@@ -57,3 +45,5 @@ void IsLocatedAt::evaluate(const sdk::EvaluationContext& context, const sdk::Ent
 }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::IsLocatedAt)

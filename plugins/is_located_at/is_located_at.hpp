@@ -9,10 +9,15 @@
 
 namespace vantage::plugins {
 
-class IsLocatedAt final : public sdk::Relation {
+class IsLocatedAt final : public sdk::ParameterizedRelation<IsLocatedAt> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override;
+  static void parameters(sdk::ParameterBinder<IsLocatedAt>& p) {
+    p.choice("sectors", &IsLocatedAt::sectors_, 4, {{"4", 4}, {"8", 8}},
+             "number of sectors around the agent: front, left, back, right (4), and the diagonals between (8)");
+    p.number("near_distance", &IsLocatedAt::near_distance_, 1.0,
+             "horizontal distance from the agent's base within which an object is near", "m", 0.0, 100.0);
+  }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;
 

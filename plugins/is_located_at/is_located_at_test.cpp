@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::IsLocatedAt;
 using vantage::sdk::testing::RelationHarness;
@@ -59,7 +60,7 @@ TEST_CASE("eight sectors", "[isLocatedAt]") {
 
 TEST_CASE("a sector count other than 4 or 8 is rejected", "[isLocatedAt]") {
   CHECK_THROWS_WITH((RelationHarness<IsLocatedAt>{cupAt(0, 1), {{"sectors", 6}}}),
-                    Catch::Contains("sectors must be 4 or 8"));
+                    Catch::Contains("sectors: expected one of 4 | 8"));
 }
 
 TEST_CASE("near within the distance - far beyond - by horizontal distance", "[isLocatedAt]") {
@@ -124,3 +125,5 @@ TEST_CASE("isLocatedAt keeps its contract under random motion", "[isLocatedAt][c
   }
   CHECK(h.contractViolations().empty());
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::IsLocatedAt)

@@ -14,21 +14,7 @@ sdk::RelationDescriptor IsNextTo::describe() {
   d.trigger = sdk::Trigger::OnChange;
   d.dependencies = sdk::poseAndShapeOfBoth();
   d.predicates = {"isNextTo"};
-  d.parameters = {
-      {"reach_factor", sdk::ParameterType::Number, 0.5,
-       "fraction of an object's largest dimension by which its box is grown before testing overlap", "", 0.0, 10.0},
-      {"contact_tolerance", sdk::ParameterType::Number, 0.03,
-       "isOn's contact tolerance: pairs where one rests on the other are not next to each other", "m", 0.0, 1.0},
-      {"containment_tolerance", sdk::ParameterType::Number, 0.01,
-       "isIn's tolerance: pairs where one is inside the other are not next to each other", "m", 0.0, 1.0},
-  };
   return d;
-}
-
-void IsNextTo::configure(const sdk::Parameters& parameters) {
-  reach_factor_ = parameters.number("reach_factor");
-  contact_tolerance_ = parameters.number("contact_tolerance");
-  containment_tolerance_ = parameters.number("containment_tolerance");
 }
 
 void IsNextTo::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& a, const sdk::EntityId& b,
@@ -54,3 +40,5 @@ void IsNextTo::evaluate(const sdk::EvaluationContext& context, const sdk::Entity
 std::optional<sdk::Locality> IsNextTo::locality() const { return sdk::Locality{0.0, reach_factor_}; }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::IsNextTo)

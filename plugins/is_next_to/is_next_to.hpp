@@ -6,10 +6,17 @@
 
 namespace vantage::plugins {
 
-class IsNextTo final : public sdk::Relation {
+class IsNextTo final : public sdk::ParameterizedRelation<IsNextTo> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override;
+  static void parameters(sdk::ParameterBinder<IsNextTo>& p) {
+    p.number("reach_factor", &IsNextTo::reach_factor_, 0.5,
+             "fraction of an object's largest dimension by which its box is grown before testing overlap", "", 0.0,
+             10.0);
+    // isOn's and isIn's own: pairs where one rests on or is inside the other are not next to each other.
+    p.bind(sdk::boxes::contactToleranceParameter(), &IsNextTo::contact_tolerance_);
+    p.bind(sdk::boxes::containmentToleranceParameter(), &IsNextTo::containment_tolerance_);
+  }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& a, const sdk::EntityId& b,
                 sdk::FactSink& out) const override;
   std::optional<sdk::Locality> locality() const override;

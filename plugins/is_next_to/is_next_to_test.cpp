@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <random>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::IsNextTo;
 using vantage::sdk::testing::RelationHarness;
@@ -97,3 +98,5 @@ TEST_CASE("isNextTo keeps its contract under random motion", "[isNextTo][contrac
     REQUIRE(h.contractViolations().empty());
   }
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::IsNextTo)

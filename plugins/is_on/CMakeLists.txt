@@ -1,1 +1,1 @@
-vantage_add_relation_plugin(is_on SOURCES is_on.cpp plugin.cpp TESTS is_on_test.cpp)
+vantage_add_relation_plugin(is_on SOURCES is_on.cpp TESTS is_on_test.cpp)

@@ -13,14 +13,7 @@ sdk::RelationDescriptor IsOn::describe() {
   d.trigger = sdk::Trigger::OnChange;
   d.dependencies = sdk::poseAndShapeOfBoth();
   d.predicates = {"isOn"};
-  d.parameters = {{"contact_tolerance", sdk::ParameterType::Number, 0.03,
-                   "largest gap (or overlap) between O1's bottom and O2's top that still counts as resting", "m",
-                   0.0, 1.0}};
   return d;
-}
-
-void IsOn::configure(const sdk::Parameters& parameters) {
-  contact_tolerance_ = parameters.number("contact_tolerance");
 }
 
 void IsOn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& upper, const sdk::EntityId& lower,
@@ -35,3 +28,5 @@ void IsOn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
 std::optional<sdk::Locality> IsOn::locality() const { return sdk::Locality{contact_tolerance_, 0.0}; }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::IsOn)

@@ -5,10 +5,12 @@
 
 namespace vantage::plugins {
 
-class IsOn final : public sdk::Relation {
+class IsOn final : public sdk::ParameterizedRelation<IsOn> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override;
+  static void parameters(sdk::ParameterBinder<IsOn>& p) {
+    p.bind(sdk::boxes::contactToleranceParameter(), &IsOn::contact_tolerance_);
+  }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& upper, const sdk::EntityId& lower,
                 sdk::FactSink& out) const override;
   std::optional<sdk::Locality> locality() const override;

@@ -4,6 +4,7 @@
 #include <random>
 #include <vantage/sdk/testing/harness.hpp>
 #include <vantage/sdk/testing/matchers.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::IsOn;
 using vantage::sdk::testing::RelationHarness;
@@ -140,3 +141,5 @@ TEST_CASE("isOn keeps its contract under random motion", "[isOn][contract]") {
     REQUIRE(h.contractViolations().empty());
   }
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::IsOn)

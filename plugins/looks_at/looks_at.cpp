@@ -5,7 +5,6 @@ namespace vantage::plugins {
 sdk::RelationDescriptor LooksAt::describe() {
   sdk::RelationDescriptor d = sdk::perspective::descriptor(
       "looksAt", "A looksAt O: share of O's projection in A's field of attention and not occluded", "looksAt");
-  d.parameters.push_back(sdk::perspective::furnitureParameter());
   return d;
 }
 
@@ -20,3 +19,5 @@ void LooksAt::evaluate(const sdk::EvaluationContext& context, const sdk::EntityI
 }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::LooksAt)

@@ -5,12 +5,12 @@
 
 namespace vantage::plugins {
 
-class LooksAt final : public sdk::Relation {
+class LooksAt final : public sdk::ParameterizedRelation<LooksAt> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override {
-    threshold_ = parameters.number("threshold");
-    furniture_ = parameters.flag("furniture");
+  static void parameters(sdk::ParameterBinder<LooksAt>& p) {
+    p.bind(sdk::perspective::thresholdParameter(), &LooksAt::threshold_);
+    p.bind(sdk::perspective::furnitureParameter(), &LooksAt::furniture_);
   }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;

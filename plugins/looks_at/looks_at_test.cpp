@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::LooksAt;
 using vantage::sdk::Vec3;
@@ -73,3 +74,5 @@ TEST_CASE("furniture is not looked at unless the deployment says so", "[looksAt]
   CHECK(RelationHarness<LooksAt>{scene}.facts().empty());
   CHECK(RelationHarness<LooksAt>{scene, {{"furniture", 1}}}.facts().contains({"ACHILE", "looksAt", "SHELF"}));
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::LooksAt)

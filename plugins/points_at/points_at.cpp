@@ -7,9 +7,6 @@ sdk::RelationDescriptor PointsAt::describe() {
       "pointsAt", "A pointsAt O: the finger's axis meets O first, or O's unoccluded share of the pointing cone passes the threshold",
       "pointsAt");
   d.version = "1.1.0";  // the axis rule
-  d.parameters.push_back(sdk::perspective::furnitureParameter());
-  d.parameters.push_back(
-      {"aperture", sdk::ParameterType::Number, 30.0, "full opening of the pointing cone", "deg", 1.0, 180.0});
   return d;
 }
 
@@ -31,3 +28,5 @@ void PointsAt::evaluate(const sdk::EvaluationContext& context, const sdk::Entity
 }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::PointsAt)

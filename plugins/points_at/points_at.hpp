@@ -5,13 +5,13 @@
 
 namespace vantage::plugins {
 
-class PointsAt final : public sdk::Relation {
+class PointsAt final : public sdk::ParameterizedRelation<PointsAt> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override {
-    threshold_ = parameters.number("threshold");
-    aperture_ = parameters.number("aperture");
-    furniture_ = parameters.flag("furniture");
+  static void parameters(sdk::ParameterBinder<PointsAt>& p) {
+    p.bind(sdk::perspective::thresholdParameter(), &PointsAt::threshold_);
+    p.bind(sdk::perspective::furnitureParameter(), &PointsAt::furniture_);
+    p.number("aperture", &PointsAt::aperture_, 30.0, "full opening of the pointing cone", "deg", 1.0, 180.0);
   }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;

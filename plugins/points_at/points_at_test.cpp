@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::PointsAt;
 using vantage::sdk::Pointing;
@@ -99,3 +100,5 @@ TEST_CASE("what the finger's axis meets is pointed at, however close, and the co
   CHECK(h.facts().contains({"ACHILE", "pointsAt", "BOWL"}));
   CHECK(h.contractViolations().empty());
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::PointsAt)

@@ -1,1 +1,1 @@
-vantage_add_relation_plugin(reachable SOURCES reachable.cpp plugin.cpp TESTS reachable_test.cpp)
+vantage_add_relation_plugin(reachable SOURCES reachable.cpp TESTS reachable_test.cpp)

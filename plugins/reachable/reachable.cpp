@@ -17,11 +17,6 @@ sdk::RelationDescriptor Reachable::describe() {
   d.dependencies.push_back({sdk::Role::AnyEntity, sdk::Aspect::Pose});
   d.dependencies.push_back({sdk::Role::AnyEntity, sdk::Aspect::Shape});
   d.predicates = {"isReachable"};
-  d.parameters = {{"tolerance", sdk::ParameterType::Number, 0.05,
-                   "τ: how close to the object's centre an end effector must get", "m", 0.001, 1.0},
-                  {"max_solves", sdk::ParameterType::Integer, 32,
-                   "the search's budget: inverse-kinematics runs per query before giving up (false+ or false-)", "",
-                   1, 1000}};
   return d;
 }
 
@@ -44,3 +39,5 @@ void Reachable::evaluate(const sdk::EvaluationContext& context, const sdk::Entit
 }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::Reachable)

@@ -5,17 +5,25 @@
 
 namespace vantage::plugins {
 
-class Reachable final : public sdk::Relation {
+class Reachable final : public sdk::ParameterizedRelation<Reachable> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override {
-    options_.tolerance = parameters.number("tolerance");
-    options_.max_solves = static_cast<int>(parameters.integer("max_solves"));
+  static void parameters(sdk::ParameterBinder<Reachable>& p) {
+    p.number("tolerance", &Reachable::tolerance_, 0.05, "τ: how close to the object's centre an end effector must get",
+             "m", 0.001, 1.0);
+    p.integer("max_solves", &Reachable::max_solves_, 32,
+              "the search's budget: inverse-kinematics runs per query before giving up (false+ or false-)", 1, 1000);
   }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;
 
  private:
+  void configured() override {
+    options_.tolerance = tolerance_;
+    options_.max_solves = max_solves_;
+  }
+  double tolerance_ = 0.05;
+  int max_solves_ = 32;
   sdk::ReachOptions options_;
 };
 

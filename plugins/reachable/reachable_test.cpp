@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::Reachable;
 using vantage::sdk::testing::HarnessBase;
@@ -101,3 +102,5 @@ TEST_CASE("the tolerance decides how close the hand must get", "[reachable]") {
   RelationHarness<Reachable> loose{scene, {{"tolerance", 0.3}}};
   CHECK(ask(loose, "BALL", "ACHILE").value == "true");
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::Reachable)

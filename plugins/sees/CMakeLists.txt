@@ -1,1 +1,1 @@
-vantage_add_relation_plugin(sees SOURCES sees.cpp plugin.cpp TESTS sees_test.cpp)
+vantage_add_relation_plugin(sees SOURCES sees.cpp TESTS sees_test.cpp)

@@ -18,3 +18,5 @@ void Sees::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
 }
 
 }  // namespace vantage::plugins
+
+VANTAGE_EXPORT_RELATION(vantage::plugins::Sees)

@@ -5,10 +5,12 @@
 
 namespace vantage::plugins {
 
-class Sees final : public sdk::Relation {
+class Sees final : public sdk::ParameterizedRelation<Sees> {
  public:
   static sdk::RelationDescriptor describe();
-  void configure(const sdk::Parameters& parameters) override { threshold_ = parameters.number("threshold"); }
+  static void parameters(sdk::ParameterBinder<Sees>& p) {
+    p.bind(sdk::perspective::thresholdParameter(), &Sees::threshold_);
+  }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;
 

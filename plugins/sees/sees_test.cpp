@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 #include <vantage/sdk/testing/harness.hpp>
+#include <vantage/sdk/testing/contract.hpp>
 
 using vantage::plugins::Sees;
 using vantage::sdk::testing::HarnessBase;
@@ -175,3 +176,5 @@ TEST_CASE("sees keeps its contract under random motion of objects, agents and ga
   }
   CHECK(h.contractViolations().empty());
 }
+
+VANTAGE_RELATION_CONTRACT_TEST(vantage::plugins::Sees)

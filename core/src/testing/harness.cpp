@@ -1,13 +1,14 @@
 // The unit-test host for one relation: the core's real scene, geometry and scheduler.
 #include "vantage/sdk/testing/harness.hpp"
 
+#include <cmath>
 #include <set>
 
-#include "../geometry.hpp"
-#include "../mesh_loader.hpp"
-#include "../plugin_loader.hpp"
-#include "../scene.hpp"
-#include "../scheduler.hpp"
+#include "queries/geometry.hpp"
+#include "world/mesh_loader.hpp"
+#include "loading/plugin_loader.hpp"
+#include "world/scene.hpp"
+#include "scheduling/scheduler.hpp"
 
 namespace vantage::sdk::testing {
 
@@ -43,13 +44,29 @@ struct HarnessBase::Impl {
 };
 
 HarnessBase::HarnessBase(RelationDescriptor descriptor, std::unique_ptr<Relation> relation, const SceneSpec& scene,
-                         const std::map<std::string, double>& parameters)
+                         const std::map<std::string, double>& parameters, unsigned threads)
     : impl_(std::make_unique<Impl>()) {
   if (std::string why = core::validateDescriptor(descriptor); !why.empty())
     throw std::invalid_argument("invalid descriptor for '" + descriptor.name + "': " + why);
   std::map<std::string, double> values = defaultParameters(descriptor).values();
   for (const auto& [k, v] : parameters) {
     if (!values.count(k)) throw std::invalid_argument("relation '" + descriptor.name + "' has no parameter '" + k + "'");
+    // The deployment's checks, so that a test sees what a config would.
+    for (const auto& spec : descriptor.parameters) {
+      if (spec.name != k) continue;
+      if (spec.type == ParameterType::Choice) {
+        std::string names;
+        bool known = false;
+        for (const auto& c : spec.choices) {
+          names += (names.empty() ? "" : " | ") + c.name;
+          known = known || c.value == v;
+        }
+        if (!known) throw std::invalid_argument(k + ": expected one of " + names + ", got " + std::to_string(v));
+      } else if (v < spec.min || v > spec.max || (spec.type == ParameterType::Integer && v != std::floor(v))) {
+        throw std::invalid_argument(k + ": " + std::to_string(v) + " is not a valid " + toString(spec.type) +
+                                    " in [" + std::to_string(spec.min) + ", " + std::to_string(spec.max) + "]");
+      }
+    }
     values[k] = v;
   }
   relation->configure(Parameters{values});
@@ -60,7 +77,8 @@ HarnessBase::HarnessBase(RelationDescriptor descriptor, std::unique_ptr<Relation
   slot.descriptor = std::move(descriptor);
   slot.relation = std::move(relation);
   impl_->scheduler.add(std::move(slot));
-  impl_->scheduler.setAudit(true);
+  impl_->scheduler.setAudit(threads <= 1);
+  impl_->scheduler.setThreads(threads);
   for (const auto& e : scene.entities) impl_->add(e);
   step();
 }
@@ -92,12 +110,19 @@ Delta HarnessBase::query(const EntityId& subject, const EntityId& object) {
 
 FactSet HarnessBase::recomputed() const { return FactSet{impl_->scheduler.recomputeFromScratch()}; }
 
-std::size_t HarnessBase::lastEvaluations() const { return impl_->scheduler.stats(impl_->name).last_step_evaluations; }
+FactSet HarnessBase::recomputedLocally() const { return FactSet{impl_->scheduler.recomputeFromScratch(false)}; }
 
-std::vector<std::string> HarnessBase::contractViolations() const {
+std::vector<std::string> HarnessBase::auditViolations() const {
   std::vector<std::string> out = impl_->scheduler.auditViolations();
   for (const auto& f : impl_->scheduler.failures())
     out.push_back(f.relation + "(" + f.subject + ", " + f.object + "): " + f.message);
+  return out;
+}
+
+std::size_t HarnessBase::lastEvaluations() const { return impl_->scheduler.stats(impl_->name).last_step_evaluations; }
+
+std::vector<std::string> HarnessBase::contractViolations() const {
+  std::vector<std::string> out = auditViolations();
   if (impl_->scheduler.trigger(impl_->name) != Trigger::OnDemand) {
     auto describe = [](const Fact& f) { return f.model + "|" + f.subject + " " + f.predicate + " " + f.object; };
     std::set<std::string> inc, full;

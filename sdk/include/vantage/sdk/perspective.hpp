@@ -33,8 +33,8 @@ inline ParameterSpec furnitureParameter() {
 }
 
 /// The descriptor the perspective relations share: (object, agent) pairs, moderate cost, on
-/// change, the dependencies above, the threshold parameter; each adds its own name, summary,
-/// predicate and any further parameters.
+/// change, the dependencies above; each adds its own name, summary and predicate, and binds
+/// thresholdParameter() and any further parameters in its parameters().
 inline RelationDescriptor descriptor(std::string name, std::string summary, std::string predicate) {
   RelationDescriptor d;
   d.name = std::move(name);
@@ -47,7 +47,6 @@ inline RelationDescriptor descriptor(std::string name, std::string summary, std:
   d.concurrent = true;  // stateless: each pair is one visibility query
   d.dependencies = dependencies();
   d.predicates = {std::move(predicate)};
-  d.parameters = {thresholdParameter()};
   return d;
 }
 

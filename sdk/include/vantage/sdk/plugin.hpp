@@ -3,9 +3,14 @@
 /// @brief Exporting relations from a shared library: the registry, the ABI stamp and the
 /// one export macro.
 ///
-/// A plugin library defines one registration function and exports it:
+/// A library that provides one relation exports it with one line, at namespace scope in the
+/// relation's own source file:
 /// @code
-/// void registerRelations(vantage::sdk::Registry& registry) { registry.add<IsOn>(); }
+/// VANTAGE_EXPORT_RELATION(vantage::plugins::IsOn)
+/// @endcode
+/// A library with several defines a registration function instead:
+/// @code
+/// void registerRelations(vantage::sdk::Registry& registry) { registry.add<IsOn>(); registry.add<IsIn>(); }
 /// VANTAGE_EXPORT_RELATIONS(registerRelations)
 /// @endcode
 /// The loader first lists the library's symbols without running it, then checks the ABI
@@ -18,6 +23,7 @@
 #include <memory>
 #include <type_traits>
 
+#include "vantage/sdk/parameters.hpp"
 #include "vantage/sdk/relation.hpp"
 #include "vantage/sdk/version.hpp"
 
@@ -34,17 +40,20 @@ class Registry {
   virtual void add(RelationDescriptor descriptor, RelationFactory factory) = 0;
 
   /// Registers `T`, which must derive from Relation, be default-constructible and have a
-  /// `static RelationDescriptor describe()`.
+  /// `static RelationDescriptor describe()` (and, for bound parameters, a static
+  /// `parameters()`: see ParameterizedRelation).
   template <class T>
   void add() {
     static_assert(std::is_base_of_v<Relation, T>, "a relation must derive from vantage::sdk::Relation");
-    static_assert(std::is_default_constructible_v<T>, "a relation must be default-constructible");
-    add(T::describe(), [] { return std::unique_ptr<Relation>(std::make_unique<T>()); });
+    static_assert(!std::is_abstract_v<T>, "a relation must override evaluate() (it is abstract)");
+    static_assert(std::is_default_constructible_v<T>,
+                  "a relation must be default-constructible: parameters come through configure()");
+    add(sdk::describe<T>(), [] { return std::unique_ptr<Relation>(std::make_unique<T>()); });
   }
 };
 
 /// Bumped whenever a type crossing the plugin boundary changes layout or meaning.
-inline constexpr std::uint32_t kAbiVersion = 4;
+inline constexpr std::uint32_t kAbiVersion = 5;
 /// "VNTG": tells a Vantage stamp from an unrelated symbol of the same name.
 inline constexpr std::uint32_t kAbiMagic = 0x564E5447u;
 
@@ -94,4 +103,14 @@ inline constexpr const char* kEntrySymbol = "vantage_register_relations";
   extern "C" BOOST_SYMBOL_EXPORT void vantage_register_relations(                          \
       ::vantage::sdk::Registry& registry) {                                                \
     register_fn(registry);                                                                 \
+  }
+
+/// Exports the one relation class @p relation_class (and the ABI stamp) from a plugin
+/// library. Use it once per library, at namespace scope, in the class's source file.
+#define VANTAGE_EXPORT_RELATION(relation_class)                                              \
+  extern "C" BOOST_SYMBOL_EXPORT const ::vantage::sdk::AbiStamp vantage_abi_stamp =       \
+      ::vantage::sdk::currentAbiStamp();                                                   \
+  extern "C" BOOST_SYMBOL_EXPORT void vantage_register_relations(                          \
+      ::vantage::sdk::Registry& registry) {                                                \
+    registry.add<relation_class>();                                                        \
   }

@@ -52,10 +52,28 @@ inline std::vector<Dependency> poseAndShapeOfBoth() {
 }
 
 /// The type of a parameter's value.
-enum class ParameterType { Number, Integer, Boolean };
+enum class ParameterType {
+  Number,   ///< a real number in [min, max]
+  Integer,  ///< a whole number in [min, max]
+  Boolean,  ///< `true` or `false`
+  Choice,   ///< one of `choices`, written by its name
+};
+
+/// One allowed value of a Choice parameter: its name in configs, and the value it stands for.
+struct ParameterChoice {
+  std::string name;
+  double value = 0.0;
+};
 
 /// One tunable parameter: name, type, default, allowed range and what it means.
 struct ParameterSpec {
+  ParameterSpec() = default;
+  ParameterSpec(std::string name_, ParameterType type_, double default_value_, std::string doc_,
+                std::string unit_ = "", double min_ = -std::numeric_limits<double>::infinity(),
+                double max_ = std::numeric_limits<double>::infinity())
+      : name(std::move(name_)), type(type_), default_value(default_value_), doc(std::move(doc_)),
+        unit(std::move(unit_)), min(min_), max(max_) {}
+
   std::string name;
   ParameterType type = ParameterType::Number;
   double default_value = 0.0;
@@ -63,6 +81,11 @@ struct ParameterSpec {
   std::string unit;  ///< "m", "deg", "" ...
   double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
+  std::vector<ParameterChoice> choices;  ///< for ParameterType::Choice
+  /// One value for every relation that declares it (from the same SDK declaration): set
+  /// under any of them in the deployment, it holds for all, so that relations which must
+  /// agree (isNextTo stays silent where isOn holds) cannot be configured apart.
+  bool shared = false;
 };
 
 /// Everything the host needs to know about a relation before running it.
@@ -153,6 +176,15 @@ inline const char* toString(CostClass c) {
     case CostClass::Cheap: return "cheap";
     case CostClass::Moderate: return "moderate";
     case CostClass::Expensive: return "expensive";
+  }
+  return "?";
+}
+inline const char* toString(ParameterType t) {
+  switch (t) {
+    case ParameterType::Number: return "number";
+    case ParameterType::Integer: return "integer";
+    case ParameterType::Boolean: return "boolean";
+    case ParameterType::Choice: return "choice";
   }
   return "?";
 }

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "vantage/sdk/fact.hpp"
+#include "vantage/sdk/parameters.hpp"
 #include "vantage/sdk/relation.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 
@@ -102,9 +103,11 @@ struct Delta {
 class HarnessBase {
  public:
   /// Builds the scene, configures the relation with the defaults overridden by
-  /// @p parameters, and evaluates every pair once.
+  /// @p parameters, and evaluates every pair once. With @p threads above 1 a concurrent
+  /// relation's pairs are spread over that many threads, unaudited (audited evaluations
+  /// record what they read, one at a time).
   HarnessBase(RelationDescriptor descriptor, std::unique_ptr<Relation> relation, const SceneSpec& scene,
-              const std::map<std::string, double>& parameters = {});
+              const std::map<std::string, double>& parameters = {}, unsigned threads = 1);
   ~HarnessBase();
   HarnessBase(const HarnessBase&) = delete;
   HarnessBase& operator=(const HarnessBase&) = delete;
@@ -128,6 +131,12 @@ class HarnessBase {
   Delta query(const EntityId& subject, const EntityId& object);
   /// Every pair evaluated from scratch, ignoring incremental state.
   FactSet recomputed() const;
+  /// The pairs the relation's locality keeps (all, without one) evaluated from scratch, on
+  /// the engine's own path (culling, ray packets, the harness's threads).
+  FactSet recomputedLocally() const;
+  /// Reads of undeclared dependencies and evaluations that threw or broke the fact contract,
+  /// so far.
+  std::vector<std::string> auditViolations() const;
   /// Pairs evaluated in the last step().
   std::size_t lastEvaluations() const;
 
@@ -148,8 +157,9 @@ class HarnessBase {
 template <class R>
 class RelationHarness : public HarnessBase {
  public:
-  explicit RelationHarness(const SceneSpec& scene, const std::map<std::string, double>& parameters = {})
-      : HarnessBase(R::describe(), std::make_unique<R>(), scene, parameters) {}
+  explicit RelationHarness(const SceneSpec& scene, const std::map<std::string, double>& parameters = {},
+                           unsigned threads = 1)
+      : HarnessBase(sdk::describe<R>(), std::make_unique<R>(), scene, parameters, threads) {}
 };
 
 }  // namespace vantage::sdk::testing

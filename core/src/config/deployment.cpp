@@ -1,0 +1,181 @@
+#include "vantage/deployment.hpp"
+
+#include <filesystem>
+#include <regex>
+
+#include "config/deployment_parse.hpp"
+#include "config/yaml_support.hpp"
+
+namespace vantage {
+
+const std::vector<std::string>& contractRelationNames() {
+  static const std::vector<std::string> names{"sees",        "looksAt", "pointsAt", "reachable",
+                                              "isLocatedAt", "isOn",    "isIn",     "isNextTo"};
+  return names;
+}
+
+void Deployment::merge(const Deployment& over) {
+  for (const auto& p : over.plugin_paths) plugin_paths.push_back(p);
+  if (over.policy) policy = over.policy;
+  for (const auto& [name, setting] : over.relations) {
+    auto it = relations.find(name);
+    if (it == relations.end()) {
+      relations[name] = setting;
+      continue;
+    }
+    RelationSetting& mine = it->second;
+    mine.where = setting.where;
+    if (setting.enabled) mine.enabled = setting.enabled;
+    if (setting.trigger) mine.trigger = setting.trigger;
+    if (setting.period) mine.period = setting.period;
+    for (const auto& [k, v] : setting.parameters) mine.parameters[k] = v;
+  }
+  if (!over.builtin_rules) builtin_rules = false;
+  for (const auto& r : over.rules) rules.push_back(r);
+  asserted_predicates.insert(over.asserted_predicates.begin(), over.asserted_predicates.end());
+  if (over.ontology) ontology = over.ontology;
+  if (over.mirror) mirror = over.mirror;
+}
+
+Deployment loadDeployment(const std::string& path) {
+  core::YamlReader reader(path);
+  const YAML::Node root = reader.load();
+  if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
+  reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
+                                  "asserted_predicates"});
+  if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
+    reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
+  Deployment d;
+  d.file = path;
+  core::parseDeploymentKeys(reader, root, std::filesystem::path(path).parent_path().string(), d);
+  return d;
+}
+
+}  // namespace vantage
+
+namespace vantage::core {
+
+void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std::string& base_dir, Deployment& d) {
+  namespace fs = std::filesystem;
+  if (const YAML::Node plugins = node["plugins"]) {
+    r.checkKeys(plugins, "plugins", {"paths", "policy"});
+    if (const YAML::Node paths = plugins["paths"]) {
+      r.expectSequence(paths, "plugins.paths");
+      for (const auto& p : paths) {
+        fs::path dir = r.str(p, "plugins.paths");
+        if (dir.is_relative()) dir = fs::path(base_dir) / dir;
+        d.plugin_paths.push_back(dir.lexically_normal().string());
+      }
+    }
+    if (const YAML::Node policy = plugins["policy"]) {
+      const std::string s = r.str(policy, "plugins.policy");
+      if (s == "lenient") d.policy = LoadPolicy::Lenient;
+      else if (s == "strict") d.policy = LoadPolicy::Strict;
+      else r.fail(policy, "plugins.policy", "expected 'lenient' or 'strict', got '" + s + "'");
+    }
+  }
+  if (const YAML::Node relations = node["relations"]) {
+    r.expectMap(relations, "relations");
+    for (const auto& kv : relations) {
+      const std::string name = r.identifier(kv.first, "relations");
+      const std::string field = "relations." + name;
+      RelationSetting s;
+      s.name = name;
+      s.where = r.where(kv.first);
+      if (kv.second.IsNull()) {
+        d.relations[name] = s;
+        continue;
+      }
+      r.expectMap(kv.second, field);
+      for (const auto& item : kv.second) {
+        const std::string key = item.first.as<std::string>();
+        if (key == "enabled") {
+          s.enabled = r.boolean(item.second, field + ".enabled");
+        } else if (key == "trigger") {
+          const std::string t = r.str(item.second, field + ".trigger");
+          if (t == "on_change") s.trigger = sdk::Trigger::OnChange;
+          else if (t == "periodic") s.trigger = sdk::Trigger::Periodic;
+          else if (t == "on_demand") s.trigger = sdk::Trigger::OnDemand;
+          else r.fail(item.second, field + ".trigger", "expected on_change, periodic or on_demand, got '" + t + "'");
+        } else if (key == "period") {
+          s.period = r.positive(item.second, field + ".period");
+        } else {
+          if (!item.second.IsScalar()) r.fail(item.second, field + "." + key, "a parameter value is a number or a boolean");
+          s.parameters[key] = ParameterSetting{item.second.Scalar(), r.where(item.first)};
+        }
+      }
+      d.relations[name] = s;
+    }
+  }
+  if (const YAML::Node b = node["builtin_rules"]) d.builtin_rules = r.boolean(b, "builtin_rules");
+  if (const YAML::Node rules = node["rules"]) {
+    r.expectSequence(rules, "rules");
+    for (std::size_t i = 0; i < rules.size(); ++i) {
+      const YAML::Node rule = rules[i];
+      const std::string field = "rules[" + std::to_string(i) + "]";
+      r.checkKeys(rule, field, {"name", "inverse", "as", "symmetric", "rule"});
+      const std::string name = rule["name"] ? r.identifier(rule["name"], field + ".name") : "rule" + std::to_string(i);
+      const int kinds = (rule["inverse"] ? 1 : 0) + (rule["symmetric"] ? 1 : 0) + (rule["rule"] ? 1 : 0);
+      if (kinds != 1) r.fail(rule, field, "give exactly one of 'inverse' (with 'as'), 'symmetric' or 'rule'");
+      RuleSetting s;
+      s.where = r.where(rule);
+      if (rule["inverse"]) {
+        if (!rule["as"]) r.fail(rule, field, "an inverse rule needs 'as' (the inverse predicate)");
+        s.rule = inverseRule(name, r.identifier(rule["inverse"], field + ".inverse"), r.identifier(rule["as"], field + ".as"));
+      } else if (rule["symmetric"]) {
+        s.rule = symmetricRule(name, r.identifier(rule["symmetric"], field + ".symmetric"));
+      } else {
+        try {
+          s.rule = parseRule(name, r.str(rule["rule"], field + ".rule"));
+        } catch (const std::invalid_argument& e) {
+          r.fail(rule["rule"], field + ".rule", e.what());
+        }
+      }
+      d.rules.push_back(std::move(s));
+    }
+  }
+  auto absoluteIri = [&](const YAML::Node& n, const std::string& field) {
+    static const std::regex iri(R"(^[A-Za-z][A-Za-z0-9+.-]*:[^<>"{}|^`\\ ]+$)");
+    const std::string value = r.str(n, field);
+    if (!std::regex_match(value, iri)) r.fail(n, field, "'" + value + "' is not an absolute IRI (like http://example.org/ns#)");
+    return value;
+  };
+  if (const YAML::Node o = node["ontology"]) {
+    r.checkKeys(o, "ontology", {"entities", "predicates_namespace", "graphs", "predicates", "literal_objects"});
+    Ontology ontology;
+    if (o["entities"]) ontology.entities = absoluteIri(o["entities"], "ontology.entities");
+    if (o["predicates_namespace"])
+      ontology.predicates_namespace = absoluteIri(o["predicates_namespace"], "ontology.predicates_namespace");
+    if (o["graphs"]) ontology.graphs = absoluteIri(o["graphs"], "ontology.graphs");
+    if (const YAML::Node p = o["predicates"]) {
+      r.expectMap(p, "ontology.predicates");
+      for (const auto& kv : p) {
+        const std::string name = r.identifier(kv.first, "ontology.predicates");
+        ontology.predicates[name] = absoluteIri(kv.second, "ontology.predicates." + name);
+      }
+    }
+    if (const YAML::Node l = o["literal_objects"]) {
+      r.expectSequence(l, "ontology.literal_objects");
+      ontology.literal_objects.clear();
+      for (const auto& item : l) ontology.literal_objects.insert(r.identifier(item, "ontology.literal_objects"));
+    }
+    d.ontology = std::move(ontology);
+  }
+  if (const YAML::Node a = node["asserted_predicates"]) {
+    r.expectSequence(a, "asserted_predicates");
+    for (const auto& item : a) d.asserted_predicates.insert(r.identifier(item, "asserted_predicates"));
+  }
+  if (const YAML::Node m = node["mirror"]) {
+    r.checkKeys(m, "mirror", {"sparql", "clear"});
+    if (!m["sparql"]) r.fail(m, "mirror", "a mirror needs 'sparql' (the SPARQL Update endpoint URL)");
+    MirrorSetting mirror;
+    mirror.where = r.where(m);
+    mirror.sparql = r.str(m["sparql"], "mirror.sparql");
+    if (mirror.sparql.rfind("http://", 0) != 0)
+      r.fail(m["sparql"], "mirror.sparql", "'" + mirror.sparql + "' is not an http:// URL");
+    if (m["clear"]) mirror.clear = r.boolean(m["clear"], "mirror.clear");
+    d.mirror = std::move(mirror);
+  }
+}
+
+}  // namespace vantage::core

@@ -1,0 +1,427 @@
+#include "vantage/scenario.hpp"
+
+#include <filesystem>
+#include <set>
+
+#include "world/bodies.hpp"
+#include "config/deployment_parse.hpp"
+#include "world/mesh_loader.hpp"
+#include "config/yaml_support.hpp"
+
+namespace vantage {
+namespace {
+namespace fs = std::filesystem;
+using core::YamlReader;
+using core::RobotModel;
+using core::jointValueProblem;
+
+class ScenarioParser {
+ public:
+  explicit ScenarioParser(const std::string& path)
+      : r_(path), dir_(fs::path(path).parent_path().string()) {}
+
+  Scenario parse() {
+    const YAML::Node root = r_.load();
+    if (!root.IsMap()) r_.fail(root, "", "a scenario is a mapping");
+    r_.checkKeys(root, "", {"format", "name", "self", "deployment", "settings", "agents", "objects", "steps",
+                        "import"});
+    if (!root["format"]) r_.fail(root, "format", "missing (expected 'format: vantage-scenario/1')");
+    if (r_.str(root["format"], "format") != "vantage-scenario/1")
+      r_.fail(root["format"], "format", "expected 'vantage-scenario/1', got '" + root["format"].Scalar() + "'");
+
+    Scenario s;
+    s.file = r_.file();
+    if (root["name"]) s.name = r_.str(root["name"], "name");
+    if (root["deployment"]) {
+      const std::string dep = resolve(r_.str(root["deployment"], "deployment"));
+      if (!fs::exists(dep)) r_.fail(root["deployment"], "deployment", "file '" + dep + "' not found");
+      s.deployment = loadDeployment(dep);
+    }
+    if (const YAML::Node settings = root["settings"]) {
+      r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
+                                              "asserted_predicates"});
+      Deployment over;
+      over.file = r_.file();
+      core::parseDeploymentKeys(r_, settings, dir_, over);
+      if (s.deployment.file.empty()) s.deployment.file = r_.file();
+      s.deployment.merge(over);
+    }
+
+    if (const YAML::Node agents = root["agents"]) {
+      r_.expectSequence(agents, "agents");
+      for (std::size_t i = 0; i < agents.size(); ++i) {
+        s.agents.push_back(agent(agents[i], "agents[" + std::to_string(i) + "]"));
+        declare(agents[i], s.agents.back().id, true);
+      }
+    }
+    if (const YAML::Node objects = root["objects"]) {
+      r_.expectSequence(objects, "objects");
+      for (std::size_t i = 0; i < objects.size(); ++i) {
+        s.objects.push_back(object(objects[i], "objects[" + std::to_string(i) + "]"));
+        declare(objects[i], s.objects.back().id, false);
+      }
+    }
+    if (const YAML::Node imports = root["import"]) {
+      r_.expectSequence(imports, "import");
+      for (std::size_t i = 0; i < imports.size(); ++i) {
+        const std::string field = "import[" + std::to_string(i) + "]";
+        const YAML::Node item = imports[i];
+        r_.checkKeys(item, field, {"file", "model"});
+        if (!item["file"]) r_.fail(item, field, "missing 'file' (an .nq or .ttl file)");
+        KnowledgeImport k;
+        k.where = r_.where(item);
+        k.path = resolve(r_.str(item["file"], field + ".file"));
+        if (!fs::exists(k.path)) r_.fail(item["file"], field + ".file", "file '" + k.path + "' not found");
+        const auto ext = fs::path(k.path).extension().string();
+        if (ext != ".nq" && ext != ".ttl") r_.fail(item["file"], field + ".file", "expected an .nq or .ttl file");
+        if (item["model"]) {
+          k.model = r_.identifier(item["model"], field + ".model");
+          if (!agents_.count(k.model))
+            r_.fail(item["model"], field + ".model", "'" + k.model + "' is not an agent of the scenario");
+        } else if (ext == ".ttl") {
+          r_.fail(item, field, "a Turtle file holds one model: say which with 'model'");
+        }
+        s.imports.push_back(std::move(k));
+      }
+    }
+    if (root["self"]) {
+      const std::string self = r_.identifier(root["self"], "self");
+      if (!agents_.count(self)) r_.fail(root["self"], "self", "'" + self + "' is not an agent of the scenario");
+      s.self = self;
+    } else {
+      for (const auto& a : s.agents)
+        if (a.kind == EntityKind::Robot && s.self.empty()) s.self = a.id;
+      if (s.self.empty() && !s.agents.empty()) s.self = s.agents.front().id;
+    }
+
+    if (const YAML::Node steps = root["steps"]) {
+      r_.expectSequence(steps, "steps");
+      double last = -std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < steps.size(); ++i) {
+        s.steps.push_back(step(steps[i], "steps[" + std::to_string(i) + "]", i));
+        if (s.steps.back().at < last)
+          r_.fail(steps[i]["at"], "steps[" + std::to_string(i) + "].at", "steps must be in time order");
+        last = s.steps.back().at;
+      }
+    }
+    for (const auto& t : named_targets_)
+      if (!ever_.count(t.id)) r_.fail(t.node, t.field, "no entity '" + t.id + "' in this scenario to look or point at");
+    return s;
+  }
+
+ private:
+  std::string resolve(const std::string& p) const {
+    fs::path path(p);
+    if (path.is_relative()) path = fs::path(dir_) / path;
+    return path.lexically_normal().string();
+  }
+
+  void declare(const YAML::Node& n, const EntityId& id, bool agent) {
+    if (agents_.count(id) || objects_.count(id)) r_.fail(n["id"], "id", "'" + id + "' is already used");
+    (agent ? agents_ : objects_).insert(id);
+    ever_.insert(id);
+  }
+
+  void expectKnown(const YAML::Node& n, const std::string& field, const EntityId& id) const {
+    if (!agents_.count(id) && !objects_.count(id))
+      r_.fail(n, field, "unknown id '" + id + "' (not in the scene at this step)");
+  }
+
+  Shape shape(const YAML::Node& n, const std::string& field) {
+    r_.checkKeys(n, field, {"box", "cylinder", "sphere", "mesh", "scale"});
+    const int kinds = (n["box"] ? 1 : 0) + (n["cylinder"] ? 1 : 0) + (n["sphere"] ? 1 : 0) + (n["mesh"] ? 1 : 0);
+    if (kinds != 1) r_.fail(n, field, "give exactly one of box, cylinder, sphere or mesh");
+    if (n["scale"] && !n["mesh"]) r_.fail(n["scale"], field + ".scale", "only a mesh takes a scale");
+    if (n["box"]) {
+      const Vec3 size = r_.vec3(n["box"], field + ".box");
+      if ((size.array() <= 0).any()) r_.fail(n["box"], field + ".box", "sizes must be greater than 0");
+      return sdk::BoxShape{size};
+    }
+    if (n["cylinder"]) {
+      const YAML::Node c = n["cylinder"];
+      if (!c.IsSequence() || c.size() != 2) r_.fail(c, field + ".cylinder", "expected [radius, height]");
+      return sdk::CylinderShape{r_.positive(c[0], field + ".cylinder[0]"), r_.positive(c[1], field + ".cylinder[1]")};
+    }
+    if (n["sphere"]) return sdk::SphereShape{r_.positive(n["sphere"], field + ".sphere")};
+    const std::string file = resolve(r_.str(n["mesh"], field + ".mesh"));
+    const double scale = n["scale"] ? r_.positive(n["scale"], field + ".scale") : 1.0;
+    try {
+      return core::loadMesh(file, scale);
+    } catch (const InputError& e) {
+      r_.fail(n["mesh"], field + ".mesh", e.what());
+    }
+  }
+
+  ObjectSpec object(const YAML::Node& n, const std::string& field) {
+    r_.checkKeys(n, field, {"id", "shape", "pose", "movable"});
+    ObjectSpec o;
+    if (!n["id"]) r_.fail(n, field, "missing 'id'");
+    o.id = r_.identifier(n["id"], field + ".id");
+    if (!n["shape"]) r_.fail(n, field, "missing 'shape'");
+    o.shape = shape(n["shape"], field + ".shape");
+    if (!n["pose"]) r_.fail(n, field, "missing 'pose'");
+    o.pose = r_.pose(n["pose"], field + ".pose");
+    if (n["movable"]) o.movable = r_.boolean(n["movable"], field + ".movable");
+    return o;
+  }
+
+  std::optional<Vec3> gaze(const YAML::Node& n, const std::string& field) const {
+    if (n.IsNull()) return std::nullopt;
+    r_.checkKeys(n, field, {"target"});
+    if (!n["target"]) r_.fail(n, field, "missing 'target'");
+    if (n["target"].IsScalar()) return std::nullopt;  // an entity: see targetEntity
+    return r_.vec3(n["target"], field + ".target");
+  }
+
+  // A target named by entity (`target: MUG`), followed as it moves; "" for a point.
+  std::string targetEntity(const YAML::Node& n, const std::string& field) {
+    if (!n.IsMap() || !n["target"] || !n["target"].IsScalar()) return "";
+    const std::string id = r_.identifier(n["target"], field + ".target");
+    named_targets_.push_back({id, n["target"], field + ".target"});
+    return id;
+  }
+
+  std::optional<sdk::Pointing> pointing(const YAML::Node& n, const std::string& field, EntityKind kind) {
+    if (n.IsNull()) return std::nullopt;
+    r_.checkKeys(n, field, {"hand", "target"});
+    sdk::Pointing p;
+    p.hand = kind == EntityKind::Human ? "right" : "";
+    if (n["hand"]) p.hand = r_.str(n["hand"], field + ".hand");
+    if (kind == EntityKind::Human && p.hand != "left" && p.hand != "right")
+      r_.fail(n["hand"], field + ".hand", "a human points with 'left' or 'right', got '" + p.hand + "'");
+    if (!n["target"]) r_.fail(n, field, "missing 'target'");
+    if (n["target"].IsScalar()) p.target_entity = targetEntity(n, field);
+    else p.target = r_.vec3(n["target"], field + ".target");
+    return p;
+  }
+
+  std::map<std::string, double> joints(const YAML::Node& n, const std::string& field) const {
+    r_.expectMap(n, field);
+    std::map<std::string, double> out;
+    for (const auto& kv : n) out[r_.str(kv.first, field)] = r_.number(kv.second, field + "." + kv.first.Scalar());
+    return out;
+  }
+
+  AgentSpec agent(const YAML::Node& n, const std::string& field) {
+    r_.checkKeys(n, field, {"id", "kind", "pose", "height", "posture", "gaze", "pointing", "urdf", "joints", "camera",
+                            "end_effectors"});
+    AgentSpec a;
+    if (!n["id"]) r_.fail(n, field, "missing 'id'");
+    a.id = r_.identifier(n["id"], field + ".id");
+    if (!n["kind"]) r_.fail(n, field, "missing 'kind' (human or robot)");
+    const std::string kind = r_.str(n["kind"], field + ".kind");
+    if (kind == "human") a.kind = EntityKind::Human;
+    else if (kind == "robot") a.kind = EntityKind::Robot;
+    else r_.fail(n["kind"], field + ".kind", "expected 'human' or 'robot', got '" + kind + "'");
+    if (!n["pose"]) r_.fail(n, field, "missing 'pose'");
+    a.pose = r_.pose(n["pose"], field + ".pose");
+
+    const bool human = a.kind == EntityKind::Human;
+    for (const char* key : {"height", "posture"})
+      if (n[key] && !human) r_.fail(n[key], field + "." + key, "only a human has a " + std::string(key));
+    for (const char* key : {"urdf", "joints", "camera", "end_effectors"})
+      if (n[key] && human) r_.fail(n[key], field + "." + key, "only a robot has " + std::string(key));
+
+    if (n["height"]) {
+      a.state.height = r_.number(n["height"], field + ".height");
+      if (a.state.height < 0.5 || a.state.height > 2.5)
+        r_.fail(n["height"], field + ".height", "a human height is between 0.5 and 2.5 m");
+    }
+    if (n["posture"]) {
+      const std::string p = r_.str(n["posture"], field + ".posture");
+      if (p == "standing") a.state.posture = sdk::Posture::Standing;
+      else if (p == "sitting") a.state.posture = sdk::Posture::Sitting;
+      else r_.fail(n["posture"], field + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
+    }
+    if (n["gaze"]) {
+      a.state.gaze_target = gaze(n["gaze"], field + ".gaze");
+      a.state.gaze_entity = targetEntity(n["gaze"], field + ".gaze");
+    }
+    if (n["pointing"]) a.state.pointing = pointing(n["pointing"], field + ".pointing", a.kind);
+    if (n["urdf"]) {
+      a.urdf = resolve(r_.str(n["urdf"], field + ".urdf"));
+      if (!fs::is_regular_file(a.urdf)) r_.fail(n["urdf"], field + ".urdf", "file '" + a.urdf + "' not found");
+    }
+    if (n["joints"]) a.joints = joints(n["joints"], field + ".joints");
+    if (const YAML::Node cam = n["camera"]) {
+      r_.checkKeys(cam, field + ".camera", {"link", "pose", "fov", "foa"});
+      CameraSpec c;
+      if (cam["link"]) c.link = r_.str(cam["link"], field + ".camera.link");
+      if (cam["pose"]) c.offset = r_.pose(cam["pose"], field + ".camera.pose");
+      auto angles = [&](const char* key, double& h, double& v) {
+        const YAML::Node f = cam[key];
+        if (!f) return;
+        const std::string fld = field + ".camera." + key;
+        if (!f.IsSequence() || f.size() != 2) r_.fail(f, fld, "expected [horizontal, vertical] in degrees");
+        h = r_.positive(f[0], fld + "[0]");
+        v = r_.positive(f[1], fld + "[1]");
+        // A camera's image is a plane: its field spans less than 180 degrees either way.
+        if (h >= 180 || v >= 180)
+          r_.fail(f, fld, "a camera's field is below 180 degrees either way (got " + f[0].as<std::string>() + " x " +
+                              f[1].as<std::string>() + "); a wider sensor is several cameras");
+      };
+      angles("fov", c.fov_h, c.fov_v);
+      angles("foa", c.foa_h, c.foa_v);
+      if (cam["foa"] && (c.foa_h > c.fov_h || c.foa_v > c.fov_v))
+        r_.fail(cam["foa"], field + ".camera.foa", "the field of attention lies within the field of view (" +
+                                                       std::to_string(static_cast<int>(c.fov_h)) + " x " +
+                                                       std::to_string(static_cast<int>(c.fov_v)) + " degrees)");
+      a.camera = c;
+    }
+    if (const YAML::Node ee = n["end_effectors"]) {
+      r_.expectSequence(ee, field + ".end_effectors");
+      for (const auto& e : ee) a.end_effectors.push_back(r_.str(e, field + ".end_effectors"));
+    }
+    // The URDF's own names and limits, checked here so that `check` and `run` agree and the
+    // error points at this file's line.
+    if (!a.urdf.empty()) {
+      const auto model = RobotModel::load(a.urdf);  // a bad URDF is an error naming it
+      models_[a.id] = model;
+      if (const YAML::Node j = n["joints"])
+        for (const auto& kv : j)
+          if (const std::string problem = jointValueProblem(*model, kv.first.Scalar(), a.joints.at(kv.first.Scalar()));
+              !problem.empty())
+            r_.fail(kv.second, field + ".joints." + kv.first.Scalar(), problem);
+      if (a.camera && !a.camera->link.empty() && !model->hasLink(a.camera->link))
+        r_.fail(n["camera"]["link"], field + ".camera.link", "'" + a.camera->link + "' is not a link of " + model->file());
+      if (const YAML::Node ee = n["end_effectors"])
+        for (std::size_t i = 0; i < ee.size(); ++i)
+          if (!model->hasLink(a.end_effectors[i]))
+            r_.fail(ee[i], field + ".end_effectors[" + std::to_string(i) + "]",
+                    "'" + a.end_effectors[i] + "' is not a link of " + model->file());
+    } else if (a.camera && !a.camera->link.empty()) {
+      r_.fail(n["camera"]["link"], field + ".camera.link", "a camera link needs the robot's 'urdf'");
+    } else if (n["joints"]) {
+      r_.fail(n["joints"], field + ".joints", "joints need the robot's 'urdf'");
+    }
+    kinds_[a.id] = a.kind;
+    return a;
+  }
+
+  ScenarioStep step(const YAML::Node& n, const std::string& field, std::size_t index) {
+    r_.checkKeys(n, field, {"at", "label", "move", "agents", "remove", "add", "query"});
+    ScenarioStep s;
+    s.where = r_.where(n);
+    if (!n["at"]) r_.fail(n, field, "missing 'at' (the step's time in seconds)");
+    s.at = r_.number(n["at"], field + ".at");
+    // Unlabelled, a step is labelled by its number from 1: the number `--at` takes.
+    s.label = n["label"] ? r_.str(n["label"], field + ".label") : std::to_string(index + 1);
+
+    if (const YAML::Node remove = n["remove"]) {
+      r_.expectSequence(remove, field + ".remove");
+      for (const auto& id : remove) {
+        const EntityId e = r_.identifier(id, field + ".remove");
+        expectKnown(id, field + ".remove", e);
+        agents_.erase(e);
+        objects_.erase(e);
+        s.remove.push_back(e);
+      }
+    }
+    if (const YAML::Node add = n["add"]) {
+      r_.expectSequence(add, field + ".add");
+      for (std::size_t i = 0; i < add.size(); ++i) {
+        const std::string f = field + ".add[" + std::to_string(i) + "]";
+        if (add[i].IsMap() && add[i]["kind"]) {
+          s.add_agents.push_back(agent(add[i], f));
+          declare(add[i], s.add_agents.back().id, true);
+        } else {
+          s.add_objects.push_back(object(add[i], f));
+          declare(add[i], s.add_objects.back().id, false);
+        }
+      }
+    }
+    if (const YAML::Node move = n["move"]) {
+      r_.expectMap(move, field + ".move");
+      for (const auto& kv : move) {
+        const EntityId id = r_.identifier(kv.first, field + ".move");
+        expectKnown(kv.first, field + ".move", id);
+        s.moves.emplace_back(id, r_.pose(kv.second, field + ".move." + id));
+      }
+    }
+    if (const YAML::Node agents = n["agents"]) {
+      r_.expectMap(agents, field + ".agents");
+      for (const auto& kv : agents) {
+        const EntityId id = r_.identifier(kv.first, field + ".agents");
+        if (!agents_.count(id)) r_.fail(kv.first, field + ".agents", "'" + id + "' is not an agent in the scene");
+        const std::string f = field + ".agents." + id;
+        r_.checkKeys(kv.second, f, {"gaze", "pointing", "joints", "posture"});
+        AgentUpdate u;
+        u.id = id;
+        if (kv.second["gaze"]) {
+          u.gaze_set = true;
+          u.gaze = gaze(kv.second["gaze"], f + ".gaze");
+          u.gaze_entity = targetEntity(kv.second["gaze"], f + ".gaze");
+        }
+        if (kv.second["pointing"]) {
+          u.pointing_set = true;
+          u.pointing = pointing(kv.second["pointing"], f + ".pointing", kindOf(id));
+        }
+        if (const YAML::Node j = kv.second["joints"]) {
+          u.joints = joints(j, f + ".joints");
+          const auto model = models_.find(id);
+          if (model == models_.end()) r_.fail(j, f + ".joints", "'" + id + "' has no URDF: it has no joints");
+          for (const auto& jv : j)
+            if (const std::string problem = jointValueProblem(*model->second, jv.first.Scalar(), u.joints.at(jv.first.Scalar()));
+                !problem.empty())
+              r_.fail(jv.second, f + ".joints." + jv.first.Scalar(), problem);
+        }
+        if (const YAML::Node posture = kv.second["posture"]) {
+          if (kindOf(id) != EntityKind::Human) r_.fail(posture, f + ".posture", "only a human has a posture");
+          const std::string p = r_.str(posture, f + ".posture");
+          if (p == "standing") u.posture = sdk::Posture::Standing;
+          else if (p == "sitting") u.posture = sdk::Posture::Sitting;
+          else r_.fail(posture, f + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
+        }
+        s.agents.push_back(std::move(u));
+      }
+    }
+    if (const YAML::Node query = n["query"]) {
+      r_.expectSequence(query, field + ".query");
+      for (std::size_t i = 0; i < query.size(); ++i) {
+        const std::string f = field + ".query[" + std::to_string(i) + "]";
+        const YAML::Node q = query[i];
+        r_.checkKeys(q, f, {"relation", "agent", "object"});
+        for (const char* key : {"relation", "agent", "object"})
+          if (!q[key]) r_.fail(q, f, std::string("missing '") + key + "'");
+        QuerySpec spec{r_.identifier(q["relation"], f + ".relation"), r_.identifier(q["agent"], f + ".agent"),
+                       r_.identifier(q["object"], f + ".object"), r_.where(q)};
+        if (!agents_.count(spec.agent)) r_.fail(q["agent"], f + ".agent", "'" + spec.agent + "' is not an agent in the scene");
+        expectKnown(q["object"], f + ".object", spec.object);
+        s.queries.push_back(std::move(spec));
+      }
+    }
+    return s;
+  }
+
+  EntityKind kindOf(const EntityId& id) const {
+    auto it = kinds_.find(id);
+    return it == kinds_.end() ? EntityKind::Human : it->second;
+  }
+
+  YamlReader r_;
+  std::string dir_;
+  std::set<EntityId> agents_, objects_;
+  std::map<EntityId, EntityKind> kinds_;
+  std::map<EntityId, std::shared_ptr<const RobotModel>> models_;  // robots with a URDF, by id
+  struct NamedTarget {
+    EntityId id;
+    YAML::Node node;
+    std::string field;
+  };
+  std::vector<NamedTarget> named_targets_;
+  std::set<EntityId> ever_;  // every id declared, in the scene or in a step  // gaze and pointing targets named by entity, checked at the end
+};
+
+}  // namespace
+
+Scenario loadScenario(const std::string& path) {
+  if (!fs::exists(path)) throw InputError(path, 0, "scenario file not found");
+  try {
+    return ScenarioParser(path).parse();
+  } catch (const YAML::Exception& e) {
+    // Anything yaml-cpp itself rejects past parsing (a malformed key, for instance).
+    throw InputError(path, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
+}
+
+}  // namespace vantage

@@ -1,0 +1,134 @@
+#include "vantage/replay.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <iomanip>
+#include <sstream>
+
+#include "knowledge/fact_json.hpp"
+#include "vantage/rdf.hpp"
+#include "vantage/error.hpp"
+
+namespace vantage {
+
+ScenarioReplay::ScenarioReplay(Scenario scenario, EngineOptions options)
+    : scenario_(std::move(scenario)), steps_(scenario_.steps) {
+  if (steps_.empty()) {
+    ScenarioStep initial;
+    initial.label = "0";
+    initial.where = {scenario_.file, 0};
+    steps_.push_back(initial);
+  }
+  // Prior knowledge is read first: its errors come before any work, and rules may use its
+  // predicates.
+  Deployment deployment = scenario_.deployment;
+  const Ontology ontology = deployment.ontology.value_or(Ontology{});
+  for (const auto& k : scenario_.imports) {
+    imported_.push_back(importFacts(k.path, ontology, k.model));
+    for (const auto& f : imported_.back()) {
+      deployment.asserted_predicates.insert(f.predicate);
+      if (std::none_of(scenario_.agents.begin(), scenario_.agents.end(), [&](const AgentSpec& a) { return a.id == f.model; }))
+        throw InputError(k.path, 0, "fact '" + f.subject + " " + f.predicate + " " + f.object + "' is for model '" +
+                                        f.model + "', which is no agent of the scenario");
+    }
+  }
+  engine_ = std::make_unique<Engine>(deployment, std::move(options));
+  for (const auto& a : scenario_.agents) engine_->addAgent(a);
+  for (const auto& o : scenario_.objects) engine_->addObject(o);
+}
+
+StepOutcome ScenarioReplay::run(std::size_t index) {
+  if (index != next_) throw std::logic_error("scenario steps must be run in order");
+  ++next_;
+  const ScenarioStep& s = steps_.at(index);
+  StepOutcome out;
+  out.step = &s;
+  Engine& e = *engine_;
+  for (const auto& id : s.remove) e.remove(id);
+  for (const auto& a : s.add_agents) e.addAgent(a);
+  for (const auto& o : s.add_objects) e.addObject(o);
+  for (const auto& [id, pose] : s.moves) e.move(id, pose);
+  for (const auto& u : s.agents) {
+    if (u.gaze_set && !u.gaze_entity.empty()) e.setGazeAt(u.id, u.gaze_entity);
+    else if (u.gaze_set) e.setGaze(u.id, u.gaze);
+    if (u.pointing_set) e.setPointing(u.id, u.pointing);
+    if (!u.joints.empty()) e.setJoints(u.id, u.joints);
+    if (u.posture) {
+      PerceptionUpdate posture;
+      AgentUpdate change;
+      change.id = u.id;
+      change.posture = u.posture;
+      posture.agents.push_back({change, "posture of '" + u.id + "'"});
+      e.apply(posture);
+    }
+  }
+  const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
+  if (index == 0) {
+    for (std::size_t i = 0; i < scenario_.imports.size(); ++i) {
+      const std::string& path = scenario_.imports[i].path;
+      e.setUpdateTag(tag + " import " + std::filesystem::path(path).filename().string());
+      auto changes = e.assertFacts(imported_[i], "import " + path, s.at);
+      out.changes.insert(out.changes.end(), changes.begin(), changes.end());
+    }
+  }
+  e.setUpdateTag(tag);
+  auto stepped = e.step(s.at);
+  out.changes.insert(out.changes.end(), stepped.begin(), stepped.end());
+  int query_number = 0;
+  for (const auto& q : s.queries) {
+    e.setUpdateTag(tag + " query " + std::to_string(++query_number));
+    if (!e.hasRelation(q.relation)) {
+      out.notices.push_back(InputError(q.where.file, q.where.line,
+                                       "query: relation '" + q.relation + "' is not available")
+                                .what());
+      continue;
+    }
+    auto answer = e.query(q.relation, q.agent, q.object, s.at);
+    out.changes.insert(out.changes.end(), answer.begin(), answer.end());
+  }
+  return out;
+}
+
+std::vector<StepOutcome> ScenarioReplay::runAll() {
+  std::vector<StepOutcome> out;
+  while (next_ < steps_.size()) out.push_back(run(next_));
+  return out;
+}
+
+std::string toJsonLine(const FactChange& change, const std::string& step_label, std::uint64_t update,
+                       std::uint64_t seq) {
+  const FactRecord& f = change.fact;
+  nlohmann::ordered_json j;
+  j["t"] = change.time;
+  j["step"] = step_label;
+  if (update) j["update"] = update;
+  if (seq) j["seq"] = seq;
+  j["op"] = change.op == FactChange::Op::Add ? "add" : "remove";
+  j["model"] = f.model;
+  j["subject"] = f.subject;
+  j["predicate"] = f.predicate;
+  j["object"] = f.object;
+  j["inferred"] = f.inferred;
+  if (f.inferred) {
+    j["rule"] = f.source;
+    j["premises"] = f.premises;
+  } else {
+    j["relation"] = f.source;
+  }
+  j["since"] = f.since;
+  if (!f.measurement.empty()) j["measurement"] = core::measurementToJson(f.measurement);
+  return j.dump();
+}
+
+std::string toTextLine(const FactChange& change) {
+  const FactRecord& f = change.fact;
+  std::ostringstream out;
+  out << (change.op == FactChange::Op::Add ? "+ " : "- ") << "[" << f.model << "] " << f.subject << " " << f.predicate
+      << " " << f.object;
+  if (f.inferred) out << "   (inferred by " << f.source << ")";
+  return out.str();
+}
+
+}  // namespace vantage

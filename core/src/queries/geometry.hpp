@@ -1,0 +1,177 @@
+#pragma once
+// The geometry facade: every query a relation may ask (sdk::GeometryQueries), answered by
+// the parts of this folder: collision (FCL), visibility (ray scene, sampling, kept views, the
+// paper's pixel grid) and reach (kinematic chains, collision-aware IK).
+//
+// Thread safety: sync() brings what the queries read up to date (ray scene, FCL geometry,
+// chains) and runs alone, between steps. The queries may then run on any number of threads:
+// they read that state, keep their scratch on their own stack, lease the kept view they
+// update, and count with atomics. How visibility works (naive, from scratch) is an argument
+// of the query, not a setting: see withMode().
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <tuple>
+
+#include "queries/collision.hpp"
+#include "queries/ray_scene.hpp"
+#include "queries/visibility/kept_views.hpp"
+#include "queries/visibility/sampling.hpp"
+#include "world/kinematics.hpp"
+#include "world/scene.hpp"
+#include "vantage/sdk/scene_view.hpp"
+
+namespace vantage::core {
+
+// How one evaluation's visibility queries work.
+struct QueryMode {
+  // The baseline: every sample's two rays cast one at a time, nothing culled. Results equal
+  // the fast path's but for rays grazing an edge.
+  bool naive = false;
+  // Views traced anew and not kept: a recomputation from scratch.
+  bool from_scratch = false;
+};
+
+class Geometry;
+
+// The queries of one Geometry in one mode: what a recomputation hands its relations.
+class ModedGeometry final : public sdk::GeometryQueries {
+ public:
+  ModedGeometry(const Geometry& geometry, QueryMode mode) : geometry_(geometry), mode_(mode) {}
+  double distance(const EntityId& a, const EntityId& b) const override;
+  std::optional<sdk::Viewpoint> viewpoint(const EntityId& agent, sdk::ViewKind kind) const override;
+  sdk::Visibility visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                             double threshold) const override;
+  std::optional<EntityId> alongAxis(const EntityId& viewer, const sdk::Viewpoint& from) const override;
+  using sdk::GeometryQueries::reach;
+  sdk::Reach reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const override;
+
+ private:
+  const Geometry& geometry_;
+  QueryMode mode_;
+};
+
+class Geometry final : public sdk::GeometryQueries {
+ public:
+  explicit Geometry(const Scene& scene) : scene_(scene) {}
+  ~Geometry() override;
+
+  double distance(const EntityId& a, const EntityId& b) const override;
+  std::optional<sdk::Viewpoint> viewpoint(const EntityId& agent, sdk::ViewKind kind) const override;
+  sdk::Visibility visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                             double threshold) const override {
+    return visibility(viewer, from, target, threshold, QueryMode{});
+  }
+  sdk::Visibility visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                             double threshold, const QueryMode& mode) const;
+  std::optional<EntityId> alongAxis(const EntityId& viewer, const sdk::Viewpoint& from) const override;
+  using sdk::GeometryQueries::reach;
+  // The search for a collision-free posture (reach.cpp).
+  sdk::Reach reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const override;
+
+  // These queries in @p mode.
+  ModedGeometry withMode(QueryMode mode) const { return ModedGeometry(*this, mode); }
+
+  // The chains an agent reaches with (cached per body model).
+  const std::vector<KinematicChain>& chainsOf(const Entity& agent) const;
+  // What the chain at posture @p q collides with: entities of the environment (all but
+  // @p agent and @p target) and @p agent itself for self-collisions.
+  std::vector<EntityId> collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
+                                   const EntityId& target) const;
+  // How deep the chain at posture @p q goes into @p blockers (the deepest contact, metres;
+  // @p agent among them for self-collisions).
+  double penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
+                     const std::vector<EntityId>& blockers) const;
+  // Pairs of a chain's links (two or more joints apart) that collide at posture @p q.
+  std::set<std::pair<std::string, std::string>> selfContacts(const KinematicChain& chain, const Eigen::VectorXd& q) const;
+  // IK solves run since construction, and the time spent in them.
+  std::uint64_t ikSolves() const { return ik_solves_.load(); }
+  double ikSeconds() const { return 1e-9 * static_cast<double>(ik_nanoseconds_.load()); }
+
+  // Brings what the queries read up to date: the ray-casting scene, the FCL geometry of
+  // every entity and the chains of every agent; drops the kept views and warm starts of
+  // entities gone. The scheduler calls it before evaluating, never during.
+  void sync();
+
+  // Rays per axis of the sampling window around a target: the target's projection gets
+  // about this squared many rays, whatever its size and distance.
+  void setSamplesPerAxis(int n) { samples_per_axis_ = n; }
+  int samplesPerAxis() const { return samples_per_axis_; }
+  // The paper's method instead of the window: a fixed @p width x @p height pixel grid over
+  // each view's field (0 = off).
+  void setPixelGrid(int width, int height) {
+    grid_width_ = width;
+    grid_height_ = height;
+  }
+  const RayScene& rays() const { return rays_; }
+  KeptViews& keptViews() { return views_; }
+  const KeptViews& keptViews() const { return views_; }
+
+ private:
+  struct Tally;
+  // What some samples of a grid met already, by sample: kUnknown, kNotTarget (not part of
+  // the target's projection), kOutside (part of it, out of the field), or the sample's
+  // seen_by code into `occluders`.
+  struct Known {
+    static constexpr int kUnknown = -1, kNotTarget = -2, kOutside = -3;
+    std::vector<int> result;
+    std::vector<EntityId> occluders;
+  };
+  // Traces the samples of @p sampling but those @p known gives; @p outside receives the
+  // indices of the samples of the target's projection outside the field.
+  void traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
+                    const Sampling& sampling, KeptView& entry, const Known* known = nullptr,
+                    std::vector<std::uint32_t>* outside = nullptr) const;
+  static Tally tallyOf(const KeptView& entry, bool& uniform);
+  // Brings @p entry up to date by recasting the rays motions may have changed; false when
+  // the viewer or the target changed (or the change log no longer reaches back), and the
+  // view must be traced anew.
+  bool refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
+               KeptView& entry) const;
+  sdk::Visibility naiveVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                  const sdk::Aabb& box, double threshold) const;
+  sdk::Visibility pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                      const sdk::Aabb& box, double threshold) const;
+  // Whether a ray from @p eye along @p direction, stopped at @p distance by another entity,
+  // met the surface @p target rests on at the contact: the hit lies no higher than the
+  // target's bottom (within kContact) and the target's own surface is within kContact
+  // beyond it. Such a ray sees the target: its support does not hide it.
+  static constexpr double kContact = 0.01;
+  bool supportAtContact(const EntityId& target, const sdk::Aabb& box, const Vec3& eye, const Vec3& direction,
+                        double distance) const {
+    return (eye + distance * direction).z() <= box.min.z() + kContact &&
+           rays_.hitsAloneWithin(target, eye, direction, distance + kContact);
+  }
+
+  class ObstacleField;
+ public:
+  struct PlacedLink;  // one link's geometry at a posture (reach.cpp)
+ private:
+  // The chain's link geometry at posture @p q.
+  std::vector<PlacedLink> placedLinks(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q) const;
+  // Calls f(geometry, pose, world box) for each collision shape of @p e (an agent's body
+  // parts, or the object's shape) until f returns true.
+  template <class F>
+  void forEachCollisionShape(const Entity& e, F&& f) const;
+  void forgetWarmStartsOfGone();
+
+  const Scene& scene_;
+  RayScene rays_;
+  CollisionShapes shapes_;
+  KeptViews views_;
+  mutable std::mutex chains_mutex_;  // chains are built by sync(); one a query outside a step needs, here
+  mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key; never erased
+  // The posture of the last answer by agent, target and end effector: the next query's first seed.
+  mutable std::mutex warm_mutex_;
+  mutable std::map<std::tuple<EntityId, EntityId, std::string>, Eigen::VectorXd> warm_starts_;
+  mutable std::atomic<std::uint64_t> ik_solves_{0};
+  mutable std::atomic<std::uint64_t> ik_nanoseconds_{0};
+  int samples_per_axis_ = 40;
+  int grid_width_ = 0, grid_height_ = 0;
+};
+
+}  // namespace vantage::core

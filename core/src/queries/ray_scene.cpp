@@ -1,0 +1,515 @@
+#include "queries/ray_scene.hpp"
+
+#include <functional>
+
+#include <thread>
+
+#include <algorithm>
+#include <cmath>
+#include <chrono>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+namespace vantage::core {
+namespace {
+
+struct Triangles {
+  std::vector<Vec3> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
+
+// Primitives are tessellated finely enough that their silhouettes are within 0.5% of the
+// true ones (48 segments around).
+constexpr int kSegments = 48;
+
+Triangles tessellate(const Shape& shape) {
+  Triangles t;
+  if (const auto* b = std::get_if<sdk::BoxShape>(&shape)) {
+    const Vec3 h = 0.5 * b->size;
+    for (int i = 0; i < 8; ++i) t.vertices.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(), i & 4 ? h.z() : -h.z());
+    const std::uint32_t faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) {
+      t.triangles.push_back({f[0], f[1], f[2]});
+      t.triangles.push_back({f[0], f[2], f[3]});
+    }
+  } else if (const auto* c = std::get_if<sdk::CylinderShape>(&shape)) {
+    const double hz = 0.5 * c->height;
+    for (int i = 0; i < kSegments; ++i) {
+      const double a = 2 * M_PI * i / kSegments;
+      t.vertices.emplace_back(c->radius * std::cos(a), c->radius * std::sin(a), -hz);
+      t.vertices.emplace_back(c->radius * std::cos(a), c->radius * std::sin(a), hz);
+    }
+    const auto bottom = static_cast<std::uint32_t>(t.vertices.size());
+    t.vertices.emplace_back(0, 0, -hz);
+    t.vertices.emplace_back(0, 0, hz);
+    for (std::uint32_t i = 0; i < kSegments; ++i) {
+      const std::uint32_t j = (i + 1) % kSegments;
+      t.triangles.push_back({2 * i, 2 * j, 2 * j + 1});
+      t.triangles.push_back({2 * i, 2 * j + 1, 2 * i + 1});
+      t.triangles.push_back({bottom, 2 * j, 2 * i});
+      t.triangles.push_back({bottom + 1, 2 * i + 1, 2 * j + 1});
+    }
+  } else if (const auto* s = std::get_if<sdk::SphereShape>(&shape)) {
+    const int rings = kSegments / 2;
+    for (int r = 0; r <= rings; ++r) {
+      const double phi = M_PI * r / rings;
+      for (int i = 0; i < kSegments; ++i) {
+        const double a = 2 * M_PI * i / kSegments;
+        t.vertices.emplace_back(s->radius * std::sin(phi) * std::cos(a), s->radius * std::sin(phi) * std::sin(a),
+                                s->radius * std::cos(phi));
+      }
+    }
+    for (std::uint32_t r = 0; r < static_cast<std::uint32_t>(rings); ++r)
+      for (std::uint32_t i = 0; i < kSegments; ++i) {
+        const std::uint32_t j = (i + 1) % kSegments;
+        const std::uint32_t p00 = r * kSegments + i, p01 = r * kSegments + j, p10 = (r + 1) * kSegments + i,
+                            p11 = (r + 1) * kSegments + j;
+        t.triangles.push_back({p00, p10, p11});
+        t.triangles.push_back({p00, p11, p01});
+      }
+  } else if (const auto* m = std::get_if<sdk::MeshShape>(&shape)) {
+    t.vertices = m->vertices;
+    t.triangles = m->triangles;
+  }
+  return t;
+}
+
+void setTransform(RTCGeometry geometry, const Pose& pose) {
+  float m[12];  // 3x4 column major
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 3; ++r) m[c * 3 + r] = static_cast<float>(pose.matrix()(r, c));
+  rtcSetGeometryTransform(geometry, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, m);
+}
+
+RTCRayHit makeRay(const Vec3& o, const Vec3& d, float tnear) {
+  RTCRayHit rh{};
+  rh.ray.org_x = static_cast<float>(o.x());
+  rh.ray.org_y = static_cast<float>(o.y());
+  rh.ray.org_z = static_cast<float>(o.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = std::numeric_limits<float>::infinity();
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
+// A ray query's context that also carries the viewer's parts to see through: Embree hands
+// the context back to the filter, which rejects hits on those instances.
+// Every query passes one: the filter on agents' body parts reads it.
+struct SkipContext {
+  RTCIntersectContext base;  // first, so that a pointer to it is a pointer to the whole
+  const unsigned* skipped = nullptr;
+  std::size_t count = 0;
+};
+
+// The filter of the prototypes of agents' body parts (the parts a viewpoint may ignore): only
+// rays meeting such a part pay for it, not every candidate hit in the scene.
+void skipIgnoredParts(const RTCFilterFunctionNArguments* args) {
+  const auto* context = reinterpret_cast<const SkipContext*>(args->context);
+  if (context->count == 0) return;
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    const unsigned instance = RTCHitN_instID(args->hit, args->N, i, 0);
+    for (std::size_t k = 0; k < context->count; ++k)
+      if (context->skipped[k] == instance) {
+        args->valid[i] = 0;
+        break;
+      }
+  }
+}
+
+void initContext(SkipContext& c, const std::vector<unsigned>& skipped = {}) {
+  rtcInitIntersectContext(&c.base);
+  c.skipped = skipped.data();
+  c.count = skipped.size();
+}
+
+void setRay16(RTCRay16& r, int k, const Vec3& o, const Vec3& d) {
+  r.org_x[k] = static_cast<float>(o.x());
+  r.org_y[k] = static_cast<float>(o.y());
+  r.org_z[k] = static_cast<float>(o.z());
+  r.dir_x[k] = static_cast<float>(d.x());
+  r.dir_y[k] = static_cast<float>(d.y());
+  r.dir_z[k] = static_cast<float>(d.z());
+  r.tnear[k] = 0.0f;
+  r.tfar[k] = std::numeric_limits<float>::infinity();
+  r.mask[k] = 0xFFFFFFFFu;
+  r.time[k] = 0.0f;
+  r.flags[k] = 0;
+}
+
+std::vector<std::pair<std::string, std::pair<const Shape*, Pose>>> partsOf(const Entity& e) {
+  std::vector<std::pair<std::string, std::pair<const Shape*, Pose>>> out;
+  if (e.body) {
+    std::map<std::string, int> seen;
+    for (const auto& p : e.body->parts) {
+      const int n = seen[p.name]++;
+      out.push_back({n == 0 ? p.name : p.name + "#" + std::to_string(n), {p.shape.get(), p.pose}});
+    }
+  } else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
+    out.push_back({"", {&e.shape, e.pose}});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string shapeKey(const Shape& shape) {
+  std::ostringstream k;
+  k.precision(9);
+  if (const auto* b = std::get_if<sdk::BoxShape>(&shape)) k << "box " << b->size.transpose();
+  else if (const auto* c = std::get_if<sdk::CylinderShape>(&shape)) k << "cylinder " << c->radius << " " << c->height;
+  else if (const auto* s = std::get_if<sdk::SphereShape>(&shape)) k << "sphere " << s->radius;
+  else if (const auto* m = std::get_if<sdk::MeshShape>(&shape)) k << "mesh " << static_cast<const void*>(m->vertices.data());
+  else k << "none";
+  return k.str();
+}
+
+RayScene::RayScene() {
+  device_ = rtcNewDevice("threads=1");
+  if (!device_) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+  top_ = rtcNewScene(device_);
+  // Instances move every update: favour fast rebuilds of the top level over its quality.
+  // The context filter lets a viewer see through its own ignored parts.
+  rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
+  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
+}
+
+RayScene::~RayScene() {
+  for (auto& [key, p] : prototypes_) rtcReleaseScene(p.scene);
+  rtcReleaseScene(top_);
+  rtcReleaseDevice(device_);
+}
+
+std::size_t RayScene::instances() const {
+  std::size_t n = 0;
+  for (const auto& [id, list] : instances_) n += list.size();
+  return n;
+}
+
+RTCScene RayScene::prototypeFor(const std::string& key, const Shape& shape, bool body_part) {
+  Prototype& p = prototypes_[key];
+  if (p.scene && body_part && !p.filtered) {
+    // Shared with an object so far: now a viewpoint may ignore it too.
+    RTCGeometry g = rtcGetGeometry(p.scene, 0);
+    rtcSetGeometryIntersectFilterFunction(g, skipIgnoredParts);
+    rtcCommitGeometry(g);
+    rtcCommitScene(p.scene);
+    p.filtered = true;
+  }
+  if (!p.scene) {
+    const Triangles t = tessellate(shape);
+    p.scene = rtcNewScene(device_);
+    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), t.vertices.size()));
+    for (std::size_t i = 0; i < t.vertices.size(); ++i)
+      for (int k = 0; k < 3; ++k) v[3 * i + k] = static_cast<float>(t.vertices[i][k]);
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                               3 * sizeof(unsigned), t.triangles.size()));
+    for (std::size_t i = 0; i < t.triangles.size(); ++i)
+      for (int k = 0; k < 3; ++k) idx[3 * i + k] = t.triangles[i][k];
+    if (body_part) rtcSetGeometryIntersectFilterFunction(g, skipIgnoredParts);
+    p.filtered = body_part;
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(p.scene, g);
+    rtcReleaseGeometry(g);
+    rtcSetSceneBuildQuality(p.scene, RTC_BUILD_QUALITY_MEDIUM);
+    rtcCommitScene(p.scene);
+  }
+  ++p.users;
+  return p.scene;
+}
+
+void RayScene::releasePrototype(const std::string& key) {
+  auto it = prototypes_.find(key);
+  if (it == prototypes_.end()) return;
+  if (--it->second.users == 0) {
+    rtcReleaseScene(it->second.scene);
+    prototypes_.erase(it);
+  }
+}
+
+void RayScene::place(Instance& instance, const Pose& pose) {
+  RTCGeometry g = rtcGetGeometry(top_, instance.geom_id);
+  setTransform(g, pose);
+  rtcCommitGeometry(g);
+  instance.pose = pose;
+  instance.inverse = pose.inverse();
+  dirty_ = true;
+}
+
+void RayScene::removeEntity(const EntityId& id) {
+  auto it = instances_.find(id);
+  if (it == instances_.end()) return;
+  for (auto& inst : it->second) {
+    rtcDetachGeometry(top_, inst->geom_id);
+    if (inst->geom_id < by_geom_id_.size()) by_geom_id_[inst->geom_id] = nullptr;
+    releasePrototype(inst->key);
+  }
+  instances_.erase(it);
+  dirty_ = true;
+}
+
+void RayScene::sync(const Scene& scene) {
+  if (scene.revision() == synced_revision_) return;
+  synced_revision_ = scene.revision();
+  std::vector<EntityId> changed;
+  // Entities gone from the scene.
+  for (auto it = instances_.begin(); it != instances_.end();) {
+    const EntityId id = it->first;
+    ++it;
+    if (!scene.contains(id)) {
+      removeEntity(id);
+      synced_.erase(id);
+      changed.push_back(id);
+    }
+  }
+  for (auto it = synced_.begin(); it != synced_.end();) {  // gone without instances (no shape)
+    if (!scene.contains(it->first)) {
+      changed.push_back(it->first);
+      it = synced_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  for (const auto& [id, entity] : scene.all()) {
+    auto& seen = synced_[id];
+    if (seen == entity.revision && instances_.count(id)) continue;
+    if (seen != entity.revision) changed.push_back(id);
+    seen = entity.revision;
+    const auto parts = partsOf(entity);
+    auto& current = instances_[id];
+    bool same = current.size() == parts.size();
+    for (std::size_t i = 0; same && i < parts.size(); ++i)
+      same = current[i]->part == parts[i].first && current[i]->key == shapeKey(*parts[i].second.first);
+    if (same) {
+      for (std::size_t i = 0; i < parts.size(); ++i)
+        if (!current[i]->pose.isApprox(parts[i].second.second, 1e-12)) place(*current[i], parts[i].second.second);
+      continue;
+    }
+    // A new entity, or its parts changed: its instances are made anew.
+    removeEntity(id);
+    auto& fresh = instances_[id];
+    for (const auto& [part, shape_pose] : parts) {
+      auto inst = std::make_unique<Instance>();
+      inst->entity = id;
+      inst->part = part;
+      inst->key = shapeKey(*shape_pose.first);
+      inst->prototype = prototypeFor(inst->key, *shape_pose.first, entity.body != nullptr);
+      RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+      rtcSetGeometryInstancedScene(g, inst->prototype);
+      rtcSetGeometryTimeStepCount(g, 1);
+      inst->geom_id = rtcAttachGeometry(top_, g);
+      rtcReleaseGeometry(g);
+      if (by_geom_id_.size() <= inst->geom_id) by_geom_id_.resize(inst->geom_id + 1, nullptr);
+      by_geom_id_[inst->geom_id] = inst.get();
+      place(*inst, shape_pose.second);
+      fresh.push_back(std::move(inst));
+    }
+  }
+  if (dirty_) {
+    rtcCommitScene(top_);
+    dirty_ = false;
+  }
+  if (!changed.empty()) {
+    log_.emplace_back(++epoch_, std::move(changed));
+    if (log_.size() > kLogEpochs) log_.pop_front();
+  }
+}
+
+std::optional<std::set<EntityId>> RayScene::changedSince(std::uint64_t since) const {
+  std::set<EntityId> out;
+  if (since >= epoch_) return out;
+  if (log_.empty() || log_.front().first > since + 1) return std::nullopt;
+  for (const auto& [epoch, ids] : log_)
+    if (epoch > since) out.insert(ids.begin(), ids.end());
+  return out;
+}
+
+const std::vector<EntityId>& RayScene::lastChanged() const {
+  static const std::vector<EntityId> kNone;
+  return log_.empty() ? kNone : log_.back().second;
+}
+
+std::vector<unsigned> RayScene::ignoredIds(const EntityId& viewer, const std::vector<std::string>& ignored) const {
+  std::vector<unsigned> out;
+  if (ignored.empty()) return out;
+  auto it = instances_.find(viewer);
+  if (it == instances_.end()) return out;
+  for (const auto& inst : it->second)
+    if (std::find(ignored.begin(), ignored.end(), inst->part) != ignored.end()) out.push_back(inst->geom_id);
+  return out;
+}
+
+std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& direction, const EntityId& viewer,
+                                            const std::vector<std::string>& ignored) const {
+  const std::vector<unsigned> skipped = ignoredIds(viewer, ignored);
+  SkipContext context;
+  initContext(context, skipped);
+  RTCRayHit rh = makeRay(origin, direction, 0.0f);
+  ++rays_;
+  rtcIntersect1(top_, &context.base, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  const Instance* inst = rh.hit.instID[0] < by_geom_id_.size() ? by_geom_id_[rh.hit.instID[0]] : nullptr;
+  if (!inst) return std::nullopt;
+  return Hit{&inst->entity, &inst->part, rh.ray.tfar};
+}
+
+void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
+                         const EntityId& viewer, const std::vector<std::string>& ignored,
+                         std::vector<const EntityId*>& hits, std::vector<float>* distances) const {
+  const std::vector<unsigned> skipped = ignoredIds(viewer, ignored);
+  SkipContext context;
+  initContext(context, skipped);
+  context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // one origin, neighbouring directions
+  hits.assign(which.size(), nullptr);
+  if (distances) distances->assign(which.size(), std::numeric_limits<float>::infinity());
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  for (std::size_t first = 0; first < which.size(); first += 16) {
+    const int n = static_cast<int>(std::min<std::size_t>(16, which.size() - first));
+    for (int k = 0; k < 16; ++k) {
+      valid[k] = k < n ? -1 : 0;
+      setRay16(packet.ray, k, origin, directions[which[first + std::min(k, n - 1)]]);
+      packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rays_ += static_cast<std::uint64_t>(n);
+    rtcIntersect16(valid, top_, &context.base, &packet);
+    for (int k = 0; k < n; ++k) {
+      const unsigned id = packet.hit.instID[0][k];
+      if (packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID || id >= by_geom_id_.size() || !by_geom_id_[id]) continue;
+      hits[first + static_cast<std::size_t>(k)] = &by_geom_id_[id]->entity;
+      if (distances) (*distances)[first + static_cast<std::size_t>(k)] = packet.ray.tfar[k];
+    }
+  }
+}
+
+void RayScene::hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
+                              const std::vector<std::uint32_t>& which, std::vector<char>& alone) const {
+  alone.assign(which.size(), 0);
+  auto it = instances_.find(entity);
+  if (it == instances_.end()) return;
+  SkipContext skip;
+  initContext(skip);
+  RTCIntersectContext& context = skip.base;
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRay16 packet;
+  alignas(64) int valid[16];
+  for (const auto& inst : it->second) {
+    // Into the instance's frame: a rigid transform keeps distances.
+    const Vec3 o = inst->inverse * origin;
+    for (std::size_t first = 0; first < which.size(); first += 16) {
+      const int n = static_cast<int>(std::min<std::size_t>(16, which.size() - first));
+      bool any = false;
+      for (int k = 0; k < 16; ++k) {
+        const std::size_t at = first + static_cast<std::size_t>(std::min(k, n - 1));
+        valid[k] = k < n && !alone[at] ? -1 : 0;
+        any = any || valid[k] != 0;
+        setRay16(packet, k, o, inst->inverse.linear() * directions[which[at]]);
+      }
+      if (!any) continue;
+      rays_ += static_cast<std::uint64_t>(n);
+      rtcOccluded16(valid, inst->prototype, &context, &packet);
+      for (int k = 0; k < n; ++k)
+        if (valid[k] && packet.tfar[k] < 0.0f) alone[first + static_cast<std::size_t>(k)] = 1;  // occluded: hit
+    }
+  }
+}
+
+bool RayScene::hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const {
+  return hitsAloneWithin(entity, origin, direction, std::numeric_limits<double>::infinity());
+}
+
+bool RayScene::hitsAloneWithin(const EntityId& entity, const Vec3& origin, const Vec3& direction,
+                               double max_distance) const {
+  auto it = instances_.find(entity);
+  if (it == instances_.end()) return false;
+  SkipContext skip;
+  initContext(skip);
+  RTCIntersectContext& context = skip.base;
+  for (const auto& inst : it->second) {
+    // Into the instance's frame: a rigid transform keeps distances.
+    RTCRayHit rh = makeRay(inst->inverse * origin, inst->inverse.linear() * direction, 0.0f);
+    if (std::isfinite(max_distance)) rh.ray.tfar = static_cast<float>(max_distance);
+    ++rays_;
+    rtcIntersect1(inst->prototype, &context, &rh);
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) return true;
+  }
+  return false;
+}
+
+std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, const std::vector<Vec3>& box_min,
+                                               const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed,
+                                               unsigned threads) const {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::size_t> eye(0, eyes.size() - 1), box(0, box_min.size() - 1);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const std::size_t packets = std::max<std::size_t>(1, rays / 16);
+  std::vector<Vec3> origins(packets * 16), directions(packets * 16);
+  for (std::size_t p = 0; p < packets; ++p) {
+    const Vec3 o = eyes[eye(rng)];
+    const std::size_t b = box(rng);
+    for (std::size_t k = 0; k < 16; ++k) {
+      const Vec3 t = box_min[b] + (box_max[b] - box_min[b]).cwiseProduct(Vec3(unit(rng), unit(rng), unit(rng)));
+      origins[16 * p + k] = o;
+      directions[16 * p + k] = (t - o).normalized();
+    }
+  }
+  using Clock = std::chrono::steady_clock;
+  threads = std::max(1u, threads);
+  std::atomic<std::uint64_t> hits{0};
+  // Packets [first, last) on each thread, all at once: the ceiling of as many threads as the
+  // engine's queries use.
+  auto onThreads = [&](const std::function<void(std::size_t, std::size_t)>& run) {
+    const auto t0 = Clock::now();
+    std::vector<std::thread> pool;
+    for (unsigned k = 1; k < threads; ++k) pool.emplace_back(run, packets * k / threads, packets * (k + 1) / threads);
+    run(0, packets / threads);
+    for (auto& t : pool) t.join();
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  const double single_s = onThreads([&](std::size_t first, std::size_t last) {
+    SkipContext skip;
+    initContext(skip);
+    std::uint64_t mine = 0;
+    for (std::size_t i = 16 * first; i < 16 * last; ++i) {
+      RTCRayHit rh = makeRay(origins[i], directions[i], 0.0f);
+      rtcIntersect1(top_, &skip.base, &rh);
+      mine += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    }
+    hits += mine;
+  });
+  const double packet_s = onThreads([&](std::size_t first, std::size_t last) {
+    SkipContext skip;
+    initContext(skip);
+    skip.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    std::uint64_t mine = 0;
+    for (std::size_t p = first; p < last; ++p) {
+      for (int k = 0; k < 16; ++k) {
+        valid[k] = -1;
+        setRay16(packet.ray, k, origins[16 * p + k], directions[16 * p + k]);
+        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+      }
+      rtcIntersect16(valid, top_, &skip.base, &packet);
+      for (int k = 0; k < 16; ++k) mine += packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+    }
+    hits += mine;
+  });
+  if (hits == 0) return {0.0, 0.0};
+  const double n = static_cast<double>(origins.size());
+  return {n / single_s / 1e6, n / packet_s / 1e6};
+}
+
+}  // namespace vantage::core

@@ -1,0 +1,121 @@
+#pragma once
+// An Embree scene of all the geometry: every object and every agent's body parts, each an
+// instance of a shared prototype. Moving an entity updates instance transforms only; a
+// prototype is built once per distinct shape.
+
+#include <embree3/rtcore.h>
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <deque>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "world/scene.hpp"
+
+namespace vantage::core {
+
+class RayScene {
+ public:
+  RayScene();
+  ~RayScene();
+  RayScene(const RayScene&) = delete;
+  RayScene& operator=(const RayScene&) = delete;
+
+  // Brings the Embree scene up to date with @p scene. Cheap when nothing changed.
+  void sync(const Scene& scene);
+
+  struct Hit {
+    const EntityId* entity;
+    const std::string* part;
+    double distance;
+  };
+  // The first surface along the ray from @p origin (unit @p direction), skipping the parts of
+  // @p viewer named in @p ignored.
+  std::optional<Hit> cast(const Vec3& origin, const Vec3& direction, const EntityId& viewer,
+                          const std::vector<std::string>& ignored) const;
+  // Whether the ray meets @p entity's own geometry, all else absent (the object "rendered alone").
+  bool hitsAlone(const EntityId& entity, const Vec3& origin, const Vec3& direction) const;
+  // The same within @p max_distance along the ray.
+  bool hitsAloneWithin(const EntityId& entity, const Vec3& origin, const Vec3& direction, double max_distance) const;
+
+  // The batch forms of cast() and hitsAlone(): rays from one origin along directions[i] for
+  // each i in @p which, traced 16 at a time. cast: hits[k] is the entity the k-th ray meets
+  // first (nullptr for none), and distances[k], when asked for, how far along the ray.
+  // hitsAlone: alone[k] is whether the k-th ray meets @p entity.
+  void castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
+                 const EntityId& viewer, const std::vector<std::string>& ignored,
+                 std::vector<const EntityId*>& hits, std::vector<float>* distances = nullptr) const;
+  void hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
+                      const std::vector<std::uint32_t>& which, std::vector<char>& alone) const;
+
+  // Syncs that changed something each start a new epoch and remember who changed (moved,
+  // reshaped, appeared or went), for the last kLogEpochs epochs.
+  static constexpr std::size_t kLogEpochs = 64;
+  std::uint64_t epoch() const { return epoch_; }
+  // Who changed after epoch @p since; nullopt when the log no longer reaches back so far.
+  std::optional<std::set<EntityId>> changedSince(std::uint64_t since) const;
+  // Who changed in the latest epoch.
+  const std::vector<EntityId>& lastChanged() const;
+
+  // Mrays/s of the top-level scene cast one at a time and in packets of 16, on @p threads
+  // threads at once: each packet from one of @p eyes towards random points of one box (min,
+  // max); not counted in raysCast().
+  std::pair<double, double> throughput(const std::vector<Vec3>& eyes, const std::vector<Vec3>& box_min,
+                                       const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed,
+                                       unsigned threads = 1) const;
+
+  // Rays cast since construction (both kinds), for benchmarks.
+  std::uint64_t raysCast() const { return rays_.load(std::memory_order_relaxed); }
+  std::size_t prototypes() const { return prototypes_.size(); }
+  std::size_t instances() const;
+
+ private:
+  struct Prototype {
+    RTCScene scene = nullptr;
+    int users = 0;
+    bool filtered = false;  // has the ignored-parts filter
+  };
+  struct Instance {
+    EntityId entity;
+    std::string part;
+    std::string key;  // prototype key
+    RTCScene prototype = nullptr;
+    unsigned geom_id = RTC_INVALID_GEOMETRY_ID;
+    Pose pose = Pose::Identity();
+    Pose inverse = Pose::Identity();
+  };
+  struct Wanted {
+    std::string part;
+    const Shape* shape;
+    std::string key;
+    Pose pose;
+  };
+
+  std::vector<unsigned> ignoredIds(const EntityId& viewer, const std::vector<std::string>& ignored) const;
+  // The prototype of @p shape; a body part's gets the filter that skips ignored parts.
+  RTCScene prototypeFor(const std::string& key, const Shape& shape, bool body_part);
+  void releasePrototype(const std::string& key);
+  void place(Instance& instance, const Pose& pose);
+  void removeEntity(const EntityId& id);
+
+  RTCDevice device_ = nullptr;
+  RTCScene top_ = nullptr;
+  std::map<std::string, Prototype> prototypes_;
+  std::map<EntityId, std::vector<std::unique_ptr<Instance>>> instances_;
+  std::vector<Instance*> by_geom_id_;
+  std::map<EntityId, std::uint64_t> synced_;  // each entity's revision last synced
+  std::uint64_t synced_revision_ = 0;         // the scene's
+  std::uint64_t epoch_ = 0;
+  std::deque<std::pair<std::uint64_t, std::vector<EntityId>>> log_;
+  bool dirty_ = true;
+  mutable std::atomic<std::uint64_t> rays_{0};  // queries may run on several threads
+};
+
+// A key equal for equal shapes: primitives by their dimensions, meshes by identity.
+std::string shapeKey(const Shape& shape);
+
+}  // namespace vantage::core

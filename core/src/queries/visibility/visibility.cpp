@@ -1,0 +1,268 @@
+// Visibility by window sampling, with kept views (formulas 1 to 3 of the paper, computed
+// by ray casting): the path every perspective relation takes.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "queries/geometry.hpp"
+#include "queries/visibility/tally.hpp"
+
+namespace vantage::core {
+
+void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                            const sdk::Aabb& box, const Sampling& sampling, KeptView& entry, const Known* known,
+                            std::vector<std::uint32_t>* outside) const {
+  const Vec3 eye = from.pose.translation();
+  const Eigen::Matrix3d to_view = from.pose.linear().transpose();
+  entry.samples.clear();
+  entry.weights.clear();
+  entry.seen_by.clear();
+  entry.occluders.clear();
+  entry.outside_weight = 0;
+  entry.outside_samples = 0;
+  const FieldTest field(from.field);
+  std::vector<std::uint32_t> in_view, out_of_view;
+  for (std::uint32_t k = 0; k < sampling.directions.size(); ++k) {
+    const int was = known ? known->result[k] : Known::kUnknown;
+    if (was == Known::kUnknown) {
+      (field.contains(to_view * sampling.directions[k]) ? in_view : out_of_view).push_back(k);
+    } else if (was == Known::kOutside) {
+      ++entry.outside_samples;
+      entry.outside_weight += sampling.weights[k];
+      if (outside) outside->push_back(k);
+    } else if (was >= 0) {
+      entry.samples.push_back(k);
+      entry.weights.push_back(static_cast<float>(sampling.weights[k]));
+      entry.seen_by.push_back(was == 0 ? 0 : entry.occluderIndex(known->occluders[static_cast<std::size_t>(was) - 1]));
+    }
+  }
+
+  // In the field, the scene ray comes first: when it meets the target, the target alone is
+  // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
+  // something else needs the target-alone test.
+  // A ray stopped beyond where it leaves the target's box, or that misses the box, does not
+  // meet the target either.
+  auto exitOf = [&](std::uint32_t k) {
+    const auto inside = clipToBox(eye, sampling.directions[k], std::numeric_limits<double>::infinity(), box);
+    return inside ? inside->second : -1.0;
+  };
+  std::vector<const EntityId*> hits;
+  std::vector<float> distances;
+  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits, &distances);
+  std::vector<std::uint32_t> blocked;
+  std::vector<const EntityId*> blockers;
+  std::vector<float> blocked_at;
+  for (std::size_t i = 0; i < in_view.size(); ++i) {
+    if (!hits[i]) continue;
+    if (*hits[i] == target) {
+      entry.samples.push_back(in_view[i]);
+      entry.weights.push_back(static_cast<float>(sampling.weights[in_view[i]]));
+      entry.seen_by.push_back(0);
+      continue;
+    }
+    const double exit = exitOf(in_view[i]);
+    if (exit < 0 || distances[i] > exit + 1e-4 * (1.0 + exit)) continue;
+    blocked.push_back(in_view[i]);
+    blockers.push_back(hits[i]);
+    blocked_at.push_back(distances[i]);
+  }
+  std::vector<char> alone;
+  rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
+  for (std::size_t i = 0; i < blocked.size(); ++i) {
+    if (!alone[i]) continue;
+    entry.samples.push_back(blocked[i]);
+    entry.weights.push_back(static_cast<float>(sampling.weights[blocked[i]]));
+    const bool contact = supportAtContact(target, box, eye, sampling.directions[blocked[i]], blocked_at[i]);
+    entry.seen_by.push_back(contact ? 0 : entry.occluderIndex(*blockers[i]));
+  }
+  std::erase_if(out_of_view, [&](std::uint32_t k) { return exitOf(k) < 0; });
+  rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
+  for (std::size_t i = 0; i < out_of_view.size(); ++i) {
+    if (!alone[i]) continue;
+    ++entry.outside_samples;
+    entry.outside_weight += sampling.weights[out_of_view[i]];
+    if (outside) outside->push_back(out_of_view[i]);
+  }
+}
+
+Geometry::Tally Geometry::tallyOf(const KeptView& entry, bool& uniform) {
+  Tally tally;
+  tally.samples = static_cast<int>(entry.samples.size()) + entry.outside_samples;
+  tally.total = entry.outside_weight;
+  bool seen = false;
+  std::vector<double> hidden(entry.occluders.size() + 1, 0.0);  // by occluder index
+  for (std::size_t i = 0; i < entry.samples.size(); ++i) {
+    const double w = entry.weights[i];
+    tally.total += w, tally.in_field += w;
+    hidden[entry.seen_by[i]] += w;
+    seen = seen || entry.seen_by[i] == 0;
+  }
+  tally.visible = hidden[0];
+  std::size_t occluders = 0;
+  for (std::size_t k = 1; k < hidden.size(); ++k)
+    if (hidden[k] > 0) {
+      tally.hidden_by[entry.occluders[k - 1]] += hidden[k];
+      ++occluders;
+    }
+  const int kinds = seen + (occluders > 0) + (entry.outside_samples > 0);
+  uniform = kinds == 1 && occluders <= 1;
+  return tally;
+}
+
+bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                       const sdk::Aabb& box, KeptView& entry) const {
+  const auto movers = rays_.changedSince(entry.epoch);
+  if (!movers || movers->count(viewer) || movers->count(target)) return false;
+  entry.epoch = rays_.epoch();
+  if (movers->empty()) return true;
+  // Only the rays a mover blocked before, or whose way to the target it now crosses, can
+  // have changed: they alone are cast again.
+  const Vec3 eye = from.pose.translation();
+  std::vector<const sdk::Aabb*> boxes;  // movers now somewhere between the eye and the target
+  for (const auto& id : *movers)
+    if (scene_.contains(id) && mayCross(eye, box, scene_.entity(id).world_box)) boxes.push_back(&scene_.entity(id).world_box);
+  std::vector<std::uint16_t> moved;  // occluder indices of movers
+  for (std::size_t k = 0; k < entry.occluders.size(); ++k)
+    if (movers->count(entry.occluders[k])) moved.push_back(static_cast<std::uint16_t>(k + 1));
+  const bool blocked_by_mover = std::any_of(entry.seen_by.begin(), entry.seen_by.end(), [&](std::uint16_t k) {
+    return k != 0 && std::find(moved.begin(), moved.end(), k) != moved.end();
+  });
+  if (boxes.empty() && !blocked_by_mover) return true;
+  const int n = entry.samples_per_axis;
+  const Window window = windowOf(eye, box, n, entry.full_axis);
+  Sampling sphere;  // only when too close for a window
+  if (!window.valid) sphere = samplingDirections(eye, box, n);
+  std::vector<std::array<int, 4>> cells;  // per mover box, the window cells it may cover
+  bool any_cell = !window.valid;
+  for (const auto* b : boxes) {
+    const auto c = window.cellsCovering(eye, *b);
+    any_cell = any_cell || !c;
+    cells.push_back(c.value_or(std::array<int, 4>{0, n, 0, n}));
+  }
+  std::vector<Vec3> again;
+  std::vector<std::uint32_t> slots;
+  for (std::size_t i = 0; i < entry.samples.size(); ++i) {
+    const std::uint32_t k = entry.samples[i];
+    const int ci = static_cast<int>(k) / n, cj = static_cast<int>(k) % n;
+    bool recast = std::find(moved.begin(), moved.end(), entry.seen_by[i]) != moved.end();
+    auto covers = [&](const std::array<int, 4>& c) { return ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3]; };
+    const bool maybe = any_cell || std::any_of(cells.begin(), cells.end(), covers);
+    if (!recast && !maybe) continue;
+    double weight = 0;
+    const Vec3 d = window.valid ? window.direction(ci, cj, weight) : sphere.directions[k];
+    if (!recast) {
+      // Up to where the ray leaves the target's box: the target is met before that.
+      const auto inside = clipToBox(eye, d, std::numeric_limits<double>::infinity(), box);
+      const double length = inside ? inside->second : -1.0;
+      for (std::size_t b = 0; b < boxes.size() && length >= 0 && !recast; ++b) {
+        if (covers(cells[b]) && clipToBox(eye, d, length, *boxes[b])) recast = true;
+      }
+    }
+    if (recast) {
+      again.push_back(d);
+      slots.push_back(static_cast<std::uint32_t>(i));
+    }
+  }
+  if (again.empty()) return true;
+  std::vector<std::uint32_t> all(again.size());
+  for (std::uint32_t k = 0; k < all.size(); ++k) all[k] = k;
+  std::vector<const EntityId*> hits;
+  std::vector<float> distances;
+  rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits, &distances);
+  for (std::size_t j = 0; j < again.size(); ++j)
+    entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target || supportAtContact(target, box, eye, again[j], distances[j])
+                                  ? 0
+                                  : entry.occluderIndex(*hits[j]);
+  return true;
+}
+
+sdk::Visibility Geometry::naiveVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                          const sdk::Aabb& box, double threshold) const {
+  const Vec3 eye = from.pose.translation();
+  const Eigen::Matrix3d to_view = from.pose.linear().transpose();
+  Tally tally;
+  {
+    // The baseline: every sample, two rays each (the target alone, then the scene), one at a time.
+    const Sampling sampling = samplingDirections(eye, box, samples_per_axis_);
+    const FieldTest field(from.field);
+    for (std::size_t k = 0; k < sampling.directions.size(); ++k) {
+      const Vec3& d = sampling.directions[k];
+      if (!rays_.hitsAlone(target, eye, d)) continue;  // not part of P(O)
+      ++tally.samples;
+      tally.total += sampling.weights[k];
+      if (!field.contains(to_view * d)) continue;
+      tally.in_field += sampling.weights[k];
+      const auto hit = rays_.cast(eye, d, viewer, from.ignored_parts);
+      if (!hit || *hit->entity == target || supportAtContact(target, box, eye, d, hit->distance))
+        tally.visible += sampling.weights[k];
+      else tally.hidden_by[*hit->entity] += sampling.weights[k];
+    }
+    return tally.result(threshold);
+  }
+}
+
+sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
+                                     double threshold, const QueryMode& mode) const {
+  const sdk::Aabb box = scene_.box(target);  // records the target's pose and shape
+  if (grid_width_ > 0) return pixelGridVisibility(viewer, from, target, box, threshold);
+  if (mode.naive) return naiveVisibility(viewer, from, target, box, threshold);
+  const Vec3 eye = from.pose.translation();
+  Tally tally;
+
+  // Wholly outside the field: nothing of it is in view, and no ray needs casting.
+  if (outsideField(box, from.pose, from.field)) return tally.result(threshold);
+
+  // The samples of this view of the target, kept from its last evaluation: while neither the
+  // viewer nor the target changed, only the rays that something else's motion may have
+  // changed are cast again.
+  std::string ignored;
+  for (const auto& part : from.ignored_parts) ignored += part + "\n";
+  // The view is this query's own until it returns: leased from the kept views, or scratch.
+  KeptView scratch;
+  std::optional<KeptViews::Lease> lease;
+  if (!mode.from_scratch)
+    lease.emplace(const_cast<KeptViews&>(views_).lease({viewer, target, static_cast<int>(from.field.shape),
+                                                         from.field.horizontal_deg, from.field.vertical_deg, ignored}));
+  KeptView& entry = lease ? **lease : scratch;
+  bool uniform = false;
+  if (entry.epoch != 0 && entry.full_axis == samples_per_axis_ && entry.view.matrix() == from.pose.matrix() &&
+      refresh(viewer, from, target, box, entry)) {
+    tally = tallyOf(entry, uniform);
+    if (entry.samples_per_axis == samples_per_axis_ || (uniform && tally.samples >= 8)) return tally.result(threshold);
+  }
+  entry.epoch = rays_.epoch();
+  entry.view = from.pose;
+  entry.full_axis = samples_per_axis_;
+
+  // A coarse pass first; when all its samples agree (all seen, all hidden by one same
+  // entity, or all out of the field) its shares stand, as a finer grid could only find
+  // details smaller than a coarse cell. Otherwise the full grid is traced.
+  const int coarse = std::max(4, samples_per_axis_ / 2);
+  Known known;
+  if (coarse < samples_per_axis_) {
+    entry.samples_per_axis = coarse;
+    const Window window = windowOf(eye, box, coarse, samples_per_axis_);
+    std::vector<std::uint32_t> outside;
+    traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse, samples_per_axis_), entry, nullptr,
+                 &outside);
+    tally = tallyOf(entry, uniform);
+    if (uniform && tally.samples >= 8) return tally.result(threshold);
+    if (window.valid && 2 * coarse == samples_per_axis_) {
+      // The coarse samples are samples of the full grid too: what they met stands.
+      known.result.assign(static_cast<std::size_t>(samples_per_axis_ * samples_per_axis_), Known::kUnknown);
+      for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(coarse * coarse); ++k)
+        known.result[window.fineIndex(k)] = Known::kNotTarget;
+      for (std::size_t i = 0; i < entry.samples.size(); ++i) known.result[window.fineIndex(entry.samples[i])] = entry.seen_by[i];
+      for (const auto k : outside) known.result[window.fineIndex(k)] = Known::kOutside;
+      known.occluders = entry.occluders;
+    }
+  }
+  entry.samples_per_axis = samples_per_axis_;
+  traceSamples(viewer, from, target, box, samplingDirections(eye, box, samples_per_axis_), entry,
+               known.result.empty() ? nullptr : &known);
+  tally = tallyOf(entry, uniform);
+  return tally.result(threshold);
+}
+
+}  // namespace vantage::core

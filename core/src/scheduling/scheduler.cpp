@@ -1,0 +1,445 @@
+#include "scheduling/scheduler.hpp"
+
+#include <algorithm>
+#include <sstream>
+#include <stdexcept>
+
+namespace vantage::core {
+namespace {
+
+class CollectingSink final : public sdk::FactSink {
+ public:
+  void state(sdk::Fact fact) override { facts.push_back(std::move(fact)); }
+  std::vector<sdk::Fact> facts;
+};
+
+class AuditRecorder final : public ReadRecorder {
+ public:
+  void read(const EntityId& id, sdk::Aspect aspect) override { reads.emplace(id, aspect); }
+  std::set<std::pair<EntityId, sdk::Aspect>> reads;
+};
+
+bool declares(const sdk::RelationDescriptor& d, sdk::Role role, sdk::AspectMask mask) {
+  return std::any_of(d.dependencies.begin(), d.dependencies.end(),
+                     [&](const sdk::Dependency& dep) { return dep.role == role && sdk::has(mask, dep.aspect); });
+}
+
+bool sameMeasurement(const sdk::Measurement& a, const sdk::Measurement& b) { return a == b; }
+
+}  // namespace
+
+void Scheduler::add(RelationSlot slot) {
+  const std::string name = slot.descriptor.name;
+  State state;
+  state.slot = std::move(slot);
+  state.locality = state.slot.relation->locality();
+  states_.emplace(name, std::move(state));
+}
+
+bool Scheduler::has(const std::string& relation) const { return states_.count(relation) != 0; }
+
+const sdk::RelationDescriptor& Scheduler::descriptor(const std::string& relation) const {
+  return states_.at(relation).slot.descriptor;
+}
+
+sdk::Trigger Scheduler::trigger(const std::string& relation) const { return states_.at(relation).slot.trigger; }
+
+std::vector<std::string> Scheduler::relationNames() const {
+  std::vector<std::string> out;
+  for (const auto& kv : states_) out.push_back(kv.first);
+  return out;
+}
+
+const RelationStats& Scheduler::stats(const std::string& relation) const { return states_.at(relation).stats; }
+
+std::vector<EntityId> Scheduler::candidates(sdk::ArgumentKind kind) const {
+  switch (kind) {
+    case sdk::ArgumentKind::Object: return scene_.ids(false);
+    case sdk::ArgumentKind::Agent: return scene_.ids(true);
+    case sdk::ArgumentKind::Entity: return scene_.entities();
+  }
+  return {};
+}
+
+bool Scheduler::validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const {
+  if (a == b) return false;
+  if (d.symmetric && !(a < b)) return false;
+  auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
+    if (!scene_.contains(id)) return false;
+    const bool agent = sdk::isAgent(scene_.kind(id));
+    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == agent;
+  };
+  return fits(d.subject, a) && fits(d.object, b);
+}
+
+std::vector<Scheduler::Pair> Scheduler::allPairs(const sdk::RelationDescriptor& d) const {
+  std::vector<Pair> out;
+  const auto subjects = candidates(d.subject);
+  const auto objects = candidates(d.object);
+  for (const auto& a : subjects)
+    for (const auto& b : objects)
+      if (validPair(d, a, b)) out.emplace_back(a, b);
+  return out;
+}
+
+bool Scheduler::near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const {
+  const sdk::Aabb& ba = scene_.entity(a).world_box;
+  const sdk::Aabb& bb = scene_.entity(b).world_box;
+  const double grow = l.margin + l.size_factor * std::max(ba.largestDimension(), bb.largestDimension());
+  return ba.expanded(grow).intersects(bb);
+}
+
+std::vector<Scheduler::Pair> Scheduler::localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const {
+  // Each box grown by its own reach: two boxes that can be near each other have grown boxes
+  // that overlap, so sorting them by their lower x bounds the partners of each.
+  struct Item {
+    const EntityId* id;
+    sdk::Aabb grown;
+    bool subject, object;
+  };
+  std::vector<Item> items;
+  auto fits = [&](sdk::ArgumentKind kind, const Entity& e) {
+    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(e.kind);
+  };
+  for (const auto& [id, e] : scene_.all()) {
+    const bool subject = fits(d.subject, e), object = fits(d.object, e);
+    if (!subject && !object) continue;
+    items.push_back({&id, e.world_box.expanded(l.margin + l.size_factor * e.world_box.largestDimension()), subject, object});
+  }
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.grown.min.x() < b.grown.min.x(); });
+  std::vector<Pair> out;
+  for (std::size_t i = 0; i < items.size(); ++i)
+    for (std::size_t j = i + 1; j < items.size() && items[j].grown.min.x() <= items[i].grown.max.x(); ++j) {
+      if (!items[i].grown.intersects(items[j].grown)) continue;
+      const EntityId& a = *items[i].id;
+      const EntityId& b = *items[j].id;
+      if (!near(l, a, b)) continue;
+      if (d.symmetric) {
+        if (validPair(d, std::min(a, b), std::max(a, b))) out.emplace_back(std::min(a, b), std::max(a, b));
+        continue;
+      }
+      if (items[i].subject && items[j].object && validPair(d, a, b)) out.emplace_back(a, b);
+      if (items[j].subject && items[i].object && validPair(d, b, a)) out.emplace_back(b, a);
+    }
+  return out;
+}
+
+std::vector<Scheduler::Pair> Scheduler::candidatePairs(const State& s) const {
+  return s.locality ? localPairs(s.slot.descriptor, *s.locality) : allPairs(s.slot.descriptor);
+}
+
+std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const ChangeSet& changes) const {
+  const auto& d = s.slot.descriptor;
+  std::set<Pair> out;
+  bool everything = false;
+  for (const auto& [id, mask] : changes.changed)
+    if (declares(d, sdk::Role::AnyEntity, mask)) everything = true;
+  if (!changes.added.empty() || !changes.removed.empty())
+    for (const auto& dep : d.dependencies)
+      if (dep.role == sdk::Role::AnyEntity) everything = true;
+  if (everything) {
+    for (auto& p : candidatePairs(s)) out.insert(std::move(p));
+    for (const auto& [pair, facts] : s.stated) out.insert(pair);  // to withdraw what no longer holds
+    return out;
+  }
+
+  std::set<EntityId> as_subject, as_object;
+  for (const auto& [id, mask] : changes.changed) {
+    if (!scene_.contains(id)) continue;
+    const bool subject_dep = declares(d, sdk::Role::Subject, mask);
+    const bool object_dep = declares(d, sdk::Role::Object, mask);
+    // A symmetric relation's pair is stored once, so either role may hold the entity.
+    if (subject_dep || (d.symmetric && object_dep)) as_subject.insert(id);
+    if (object_dep || (d.symmetric && subject_dep)) as_object.insert(id);
+  }
+  for (const auto& id : changes.added) {
+    as_subject.insert(id);
+    as_object.insert(id);
+  }
+  const auto subjects = candidates(d.subject);
+  const auto objects = candidates(d.object);
+
+  // Occluders: an entity that moved, appeared or went may have started or stopped hiding
+  // something; only the pairs whose lines of sight it may cross are re-evaluated.
+  std::vector<std::pair<EntityId, sdk::Aabb>> movers;
+  auto betweenDeclared = [&](sdk::AspectMask mask) { return declares(d, sdk::Role::Between, mask); };
+  const sdk::AspectMask all = 0xFF;
+  for (const auto& [id, mask] : changes.changed) {
+    if (!betweenDeclared(mask)) continue;
+    if (auto it = changes.previous_boxes.find(id); it != changes.previous_boxes.end()) movers.emplace_back(id, it->second);
+    if (scene_.contains(id)) movers.emplace_back(id, scene_.entity(id).world_box);
+  }
+  if (betweenDeclared(all)) {
+    for (const auto& id : changes.added)
+      if (scene_.contains(id)) movers.emplace_back(id, scene_.entity(id).world_box);
+    for (const auto& id : changes.removed)
+      if (auto it = changes.previous_boxes.find(id); it != changes.previous_boxes.end()) movers.emplace_back(id, it->second);
+  }
+  if (!movers.empty()) {
+    // Subjects and objects are candidates of their kinds already: only the pair's own
+    // conditions are left to check, with the entities looked up once each.
+    std::vector<const Entity*> subject_entities, object_entities;
+    for (const auto& a : subjects) subject_entities.push_back(&scene_.entity(a));
+    for (const auto& b : objects) object_entities.push_back(&scene_.entity(b));
+    for (std::size_t i = 0; i < subjects.size(); ++i)
+      for (std::size_t j = 0; j < objects.size(); ++j) {
+        const EntityId &a = subjects[i], &b = objects[j];
+        if (a == b || (d.symmetric && !(a < b))) continue;
+        for (const auto& [id, box] : movers)
+          if (id != a && id != b && mayLieBetween(*subject_entities[i], *object_entities[j], box)) {
+            out.emplace(a, b);
+            break;
+          }
+      }
+  }
+  if (as_subject.empty() && as_object.empty()) return out;
+  if (s.locality) {
+    // Only the pairs near enough to state something, and those that stated something last.
+    for (const auto& [pair, facts] : s.stated)
+      if (as_subject.count(pair.first) || as_object.count(pair.second)) out.insert(pair);
+    if (as_subject.size() + as_object.size() > 64) {
+      for (auto& p : localPairs(d, *s.locality))
+        if (as_subject.count(p.first) || as_object.count(p.second)) out.insert(std::move(p));
+      return out;
+    }
+    for (const auto& a : as_subject)
+      for (const auto& b : objects)
+        if (validPair(d, a, b) && near(*s.locality, a, b)) out.emplace(a, b);
+    for (const auto& b : as_object)
+      for (const auto& a : subjects)
+        if (validPair(d, a, b) && near(*s.locality, a, b)) out.emplace(a, b);
+    return out;
+  }
+  for (const auto& a : as_subject)
+    for (const auto& b : objects)
+      if (validPair(d, a, b)) out.emplace(a, b);
+  for (const auto& b : as_object)
+    for (const auto& a : subjects)
+      if (validPair(d, a, b)) out.emplace(a, b);
+  return out;
+}
+
+std::vector<sdk::Fact> Scheduler::evaluate(const State& s, const EntityId& subject, const EntityId& object,
+                                           const sdk::GeometryQueries& queries) const {
+  const auto& d = s.slot.descriptor;
+  CollectingSink sink;
+  AuditRecorder recorder;
+  // Audited evaluations run one at a time (attemptAll): only they touch the scene's recorder.
+  if (audit_) scene_.setRecorder(&recorder);
+  try {
+    s.slot.relation->evaluate(sdk::EvaluationContext{scene_, queries}, subject, object, sink);
+  } catch (...) {
+    if (audit_) scene_.setRecorder(nullptr);
+    throw;
+  }
+  if (audit_) scene_.setRecorder(nullptr);
+
+  if (audit_) {
+    for (const auto& [id, aspect] : recorder.reads) {
+      const auto mask = static_cast<sdk::AspectMask>(aspect);
+      const bool ok = declares(d, sdk::Role::AnyEntity, mask) ||
+                      (id == subject && declares(d, sdk::Role::Subject, mask)) ||
+                      (id == object && declares(d, sdk::Role::Object, mask)) ||
+                      (d.symmetric && (id == subject || id == object) &&
+                       (declares(d, sdk::Role::Subject, mask) || declares(d, sdk::Role::Object, mask)));
+      if (!ok) {
+        std::ostringstream msg;
+        msg << d.name << "(" << subject << ", " << object << ") read the " << sdk::toString(aspect)
+            << " of " << id << " without declaring it";
+        violations_.push_back(msg.str());
+      }
+    }
+  }
+
+  // The contract: declared predicates only, facts about the two arguments only, models
+  // that exist.
+  std::set<FactKey> keys;
+  for (const auto& f : sink.facts) {
+    if (std::find(d.predicates.begin(), d.predicates.end(), f.predicate) == d.predicates.end())
+      throw std::runtime_error("stated undeclared predicate '" + f.predicate + "'");
+    const bool about_arguments = f.subject == subject || f.subject == object;
+    if (!about_arguments)
+      throw std::runtime_error("stated a fact about '" + f.subject + "', which is not one of its arguments");
+    if (!f.model.empty() && (!scene_.contains(f.model) || !sdk::isAgent(scene_.kind(f.model))))
+      throw std::runtime_error("stated a fact in the model of '" + f.model + "', which is not an agent");
+    if (!keys.insert(keyOf(f)).second)
+      throw std::runtime_error("stated '" + f.subject + " " + f.predicate + " " + f.object + "' twice");
+  }
+  return std::move(sink.facts);
+}
+
+Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair, const sdk::GeometryQueries& queries) const {
+  try {
+    return {evaluate(s, pair.first, pair.second, queries), std::nullopt};
+  } catch (const std::exception& e) {
+    return {{}, std::string(e.what())};
+  } catch (...) {
+    return {{}, std::string("a non-standard exception")};
+  }
+}
+
+std::vector<Scheduler::Outcome> Scheduler::attemptAll(const State& s, const std::vector<Pair>& pairs, bool parallel,
+                                                      const sdk::GeometryQueries& queries) const {
+  std::vector<Outcome> out(pairs.size());
+  if (parallel && pool_ && s.slot.descriptor.concurrent && !audit_) {
+    pool_->forEach(pairs.size(), [&](std::size_t i) { out[i] = attempt(s, pairs[i], queries); });
+  } else {
+    for (std::size_t i = 0; i < pairs.size(); ++i) out[i] = attempt(s, pairs[i], queries);
+  }
+  return out;
+}
+
+void Scheduler::evaluateInto(State& s, const Pair& pair, double time, std::vector<BaseChange>& out) {
+  record(s, pair, attempt(s, pair, geometry_), time, out);
+}
+
+void Scheduler::evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out) {
+  const std::vector<Pair> ordered(pairs.begin(), pairs.end());
+  auto outcomes = attemptAll(s, ordered, true, geometry_);
+  for (std::size_t i = 0; i < ordered.size(); ++i) record(s, ordered[i], std::move(outcomes[i]), time, out);
+}
+
+void Scheduler::record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out) {
+  ++s.stats.evaluations;
+  ++s.stats.last_step_evaluations;
+  if (outcome.failure) {
+    ++s.stats.failures;
+    failures_.push_back({s.slot.descriptor.name, pair.first, pair.second, *outcome.failure, time});
+    return;  // the pair keeps what it stated last
+  }
+  std::vector<sdk::Fact> fresh = std::move(outcome.facts);
+  auto& old = s.stated[pair];
+  std::map<FactKey, const sdk::Fact*> before;
+  for (const auto& f : old) before.emplace(keyOf(f), &f);
+  std::set<FactKey> now;
+  for (const auto& f : fresh) now.insert(keyOf(f));
+  const std::string& name = s.slot.descriptor.name;
+  for (const auto& f : old)
+    if (!now.count(keyOf(f))) out.push_back({BaseChange::Op::Remove, f, name});
+  for (const auto& f : fresh) {
+    auto it = before.find(keyOf(f));
+    if (it == before.end()) {
+      out.push_back({BaseChange::Op::Add, f, name});
+    } else if (!sameMeasurement(it->second->measurement, f.measurement)) {
+      out.push_back({BaseChange::Op::Update, f, name});
+    }
+  }
+  if (fresh.empty()) {
+    s.stated.erase(pair);
+  } else {
+    old = std::move(fresh);
+  }
+}
+
+std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
+  std::vector<BaseChange> out;
+  geometry_.sync();
+  for (auto& [name, s] : states_) {
+    s.stats.last_step_evaluations = 0;
+    // Facts about entities that are gone go, whatever the trigger.
+    for (auto it = s.stated.begin(); it != s.stated.end();) {
+      if (changes.removed.count(it->first.first) || changes.removed.count(it->first.second) ||
+          !scene_.contains(it->first.first) || !scene_.contains(it->first.second)) {
+        for (const auto& f : it->second) out.push_back({BaseChange::Op::Remove, f, name});
+        it = s.stated.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    // Facts in the model of an agent that is gone go too.
+    for (auto& [pair, facts] : s.stated) {
+      auto keep = std::stable_partition(facts.begin(), facts.end(), [&](const sdk::Fact& f) {
+        return f.model.empty() || scene_.contains(f.model);
+      });
+      for (auto it = keep; it != facts.end(); ++it) out.push_back({BaseChange::Op::Remove, *it, name});
+      facts.erase(keep, facts.end());
+    }
+
+    switch (s.slot.trigger) {
+      case sdk::Trigger::OnDemand: break;
+      case sdk::Trigger::OnChange:
+        evaluateAll(s, pairsToEvaluate(s, changes), time, out);
+        break;
+      case sdk::Trigger::Periodic:
+        if (time - s.last_run >= s.slot.period) {
+          s.last_run = time;
+          std::set<Pair> pairs;
+          for (auto& p : candidatePairs(s)) pairs.insert(std::move(p));
+          for (const auto& [pair, facts] : s.stated) pairs.insert(pair);
+          evaluateAll(s, pairs, time, out);
+        }
+        break;
+    }
+  }
+  return out;
+}
+
+std::vector<BaseChange> Scheduler::query(const std::string& relation, const EntityId& subject,
+                                         const EntityId& object, double time) {
+  return queryMany(relation, {{subject, object}}, time);
+}
+
+std::vector<BaseChange> Scheduler::queryMany(const std::string& relation,
+                                             const std::vector<std::pair<EntityId, EntityId>>& asked, double time) {
+  auto it = states_.find(relation);
+  if (it == states_.end()) throw std::invalid_argument("no relation '" + relation + "' is running");
+  State& s = it->second;
+  const auto& d = s.slot.descriptor;
+  std::vector<Pair> pairs;
+  std::set<Pair> seen;
+  for (const auto& [subject, object] : asked) {
+    for (const auto& [id, kind] : {std::pair{subject, d.subject}, std::pair{object, d.object}}) {
+      if (!scene_.contains(id)) throw std::invalid_argument("no entity '" + id + "' in the scene");
+      const bool agent = sdk::isAgent(scene_.kind(id));
+      if (kind != sdk::ArgumentKind::Entity && (kind == sdk::ArgumentKind::Agent) != agent)
+        throw std::invalid_argument(relation + " takes " + sdk::toString(kind) + " arguments, and '" + id +
+                                    "' is " + (agent ? "an agent" : "an object"));
+    }
+    Pair pair{subject, object};
+    if (d.symmetric && object < subject) std::swap(pair.first, pair.second);
+    if (pair.first == pair.second) throw std::invalid_argument(relation + " needs two different entities");
+    if (seen.insert(pair).second) pairs.push_back(std::move(pair));
+  }
+  geometry_.sync();
+  std::vector<BaseChange> out;
+  auto outcomes = attemptAll(s, pairs, true, geometry_);
+  for (std::size_t i = 0; i < pairs.size(); ++i) record(s, pairs[i], std::move(outcomes[i]), time, out);
+  return out;
+}
+
+std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
+  std::vector<sdk::Fact> out;
+  geometry_.sync();
+  // Views traced anew, not kept: the incremental state's kept views stay as they are.
+  const ModedGeometry queries = geometry_.withMode(QueryMode{naive, true});
+  for (const auto& [name, s] : states_) {
+    if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    // The naive baseline runs on one thread; failures are reported by the incremental path,
+    // here they simply state nothing.
+    const auto pairs = naive ? allPairs(s.slot.descriptor) : candidatePairs(s);
+    for (auto& outcome : attemptAll(s, pairs, !naive, queries))
+      for (auto& f : outcome.facts) out.push_back(std::move(f));
+  }
+  return out;
+}
+
+std::vector<sdk::Fact> Scheduler::currentFacts(bool include_on_demand) const {
+  std::vector<sdk::Fact> out;
+  for (const auto& [name, s] : states_) {
+    if (!include_on_demand && s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    for (const auto& [pair, facts] : s.stated) out.insert(out.end(), facts.begin(), facts.end());
+  }
+  return out;
+}
+
+std::vector<BaseChange> Scheduler::currentBase(bool include_on_demand) const {
+  std::vector<BaseChange> out;
+  for (const auto& [name, s] : states_) {
+    if (!include_on_demand && s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    for (const auto& [pair, facts] : s.stated)
+      for (const auto& f : facts) out.push_back({BaseChange::Op::Add, f, name});
+  }
+  return out;
+}
+
+}  // namespace vantage::core

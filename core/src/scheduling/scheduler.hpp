@@ -1,0 +1,127 @@
+#pragma once
+// The change-triggered scheduler: evaluates each relation only for the argument pairs whose
+// declared dependencies changed, and turns what the relations state into fact changes.
+
+#include <limits>
+#include <map>
+#include <optional>
+#include <memory>
+#include <set>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "queries/geometry.hpp"
+#include "world/scene.hpp"
+#include "scheduling/changes.hpp"
+#include "scheduling/occlusion_culling.hpp"
+#include "scheduling/worker_pool.hpp"
+#include "vantage/plugins.hpp"
+#include "vantage/sdk/relation.hpp"
+
+namespace vantage::core {
+
+
+struct RelationSlot {
+  std::shared_ptr<const void> keep_alive;  // the plugin library: declared first, freed last
+  sdk::RelationDescriptor descriptor;
+  std::unique_ptr<sdk::Relation> relation;
+  sdk::Trigger trigger = sdk::Trigger::OnChange;
+  double period = 0.0;
+};
+
+// Counters per relation, for reports and benches.
+struct RelationStats {
+  std::uint64_t evaluations = 0;  // pairs evaluated, in all
+  std::uint64_t last_step_evaluations = 0;
+  std::uint64_t failures = 0;
+};
+
+class Scheduler {
+ public:
+  // @p geometry is brought up to date (Geometry::sync) before each evaluation, here alone.
+  Scheduler(const Scene& scene, Geometry& geometry) : scene_(scene), geometry_(geometry) {}
+
+  void add(RelationSlot slot);
+  bool has(const std::string& relation) const;
+  const sdk::RelationDescriptor& descriptor(const std::string& relation) const;
+  sdk::Trigger trigger(const std::string& relation) const;
+  std::vector<std::string> relationNames() const;
+
+  // Brings every scheduled relation up to date with @p changes (taken from the scene).
+  std::vector<BaseChange> step(const ChangeSet& changes, double time);
+  // Evaluates one pair of an on-demand (or any) relation now.
+  std::vector<BaseChange> query(const std::string& relation, const EntityId& subject,
+                                const EntityId& object, double time);
+  // The same for many pairs of one relation at once: spread over the worker pool when the
+  // relation is concurrent, recorded in the order given.
+  std::vector<BaseChange> queryMany(const std::string& relation, const std::vector<std::pair<EntityId, EntityId>>& pairs,
+                                    double time);
+  // Every pair of every on-change and periodic relation evaluated anew, the incremental state
+  // left alone. Naive: all pairs, visibility one ray at a time without culling (a baseline
+  // and a check); otherwise the pairs and rays the engine's own culling keeps.
+  std::vector<sdk::Fact> recomputeFromScratch(bool naive = true) const;
+  // The facts currently stated by on-change and periodic relations.
+  std::vector<sdk::Fact> currentFacts(bool include_on_demand = false) const;
+  // The same, as additions attributed to their relation.
+  std::vector<BaseChange> currentBase(bool include_on_demand) const;
+
+  // When on, every evaluation records what it read, and reads of undeclared dependencies
+  // are kept as contract violations.
+  void setAudit(bool on) { audit_ = on; }
+
+  // Threads that evaluate the pairs of relations declaring themselves concurrent (1: all on
+  // the caller). Audited evaluations always run on the caller.
+  void setThreads(unsigned threads) { pool_ = threads > 1 ? std::make_unique<WorkerPool>(threads) : nullptr; }
+  unsigned threads() const { return pool_ ? pool_->threads() : 1; }
+  const std::vector<std::string>& auditViolations() const { return violations_; }
+
+  const std::vector<RuntimeFailure>& failures() const { return failures_; }
+  const RelationStats& stats(const std::string& relation) const;
+
+ private:
+  using Pair = std::pair<EntityId, EntityId>;
+  struct State {
+    RelationSlot slot;
+    std::map<Pair, std::vector<sdk::Fact>> stated;  // what each pair last stated
+    double last_run = -std::numeric_limits<double>::infinity();
+    RelationStats stats;
+    std::optional<sdk::Locality> locality;  // as the relation promised after configure()
+  };
+
+  std::vector<EntityId> candidates(sdk::ArgumentKind kind) const;
+  std::vector<Pair> allPairs(const sdk::RelationDescriptor& d) const;
+  // The pairs a relation may state something about: all, or those its locality keeps.
+  std::vector<Pair> candidatePairs(const State& s) const;
+  // The valid pairs whose boxes meet as @p l says, found by sweeping boxes along x.
+  std::vector<Pair> localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const;
+  bool near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const;
+  std::set<Pair> pairsToEvaluate(const State& s, const ChangeSet& changes) const;
+  bool validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const;
+  // Evaluates one pair; throws (with the plugin's message) on failure or contract breach.
+  std::vector<sdk::Fact> evaluate(const State& s, const EntityId& subject, const EntityId& object,
+                                  const sdk::GeometryQueries& queries) const;
+  // What evaluating one pair gave: its facts, or why it failed.
+  struct Outcome {
+    std::vector<sdk::Fact> facts;
+    std::optional<std::string> failure;
+  };
+  Outcome attempt(const State& s, const Pair& pair, const sdk::GeometryQueries& queries) const;
+  // Every pair's outcome, in order; spread over the pool when the relation is concurrent.
+  std::vector<Outcome> attemptAll(const State& s, const std::vector<Pair>& pairs, bool parallel,
+                                  const sdk::GeometryQueries& queries) const;
+  // Turns a pair's outcome into fact changes against what it stated last.
+  void record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out);
+  void evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out);
+  void evaluateInto(State& s, const Pair& pair, double time, std::vector<BaseChange>& out);
+
+  const Scene& scene_;
+  Geometry& geometry_;
+  std::map<std::string, State> states_;
+  bool audit_ = false;
+  mutable std::vector<std::string> violations_;
+  std::vector<RuntimeFailure> failures_;
+  std::unique_ptr<WorkerPool> pool_;
+};
+
+}  // namespace vantage::core

@@ -1,0 +1,109 @@
+#pragma once
+// The synchronized scene: what perception last reported, and what changed since the last step.
+
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "world/bodies.hpp"
+#include "vantage/entities.hpp"
+#include "vantage/sdk/scene_view.hpp"
+
+namespace vantage::core {
+
+struct Entity {
+  EntityId id;
+  EntityKind kind = EntityKind::Object;
+  Pose pose = Pose::Identity();
+  Shape shape;
+  bool movable = true;
+  sdk::AgentState agent;
+  std::optional<AgentSpec> agent_spec;  // robots' URDF, camera, joints...
+  std::shared_ptr<const RobotModel> robot;  // robots with a URDF
+  std::shared_ptr<const AgentBody> body;    // agents: parts and viewpoints, at the current state
+  sdk::Aabb local_box;                  // of the shape, in the entity frame
+  sdk::Aabb world_box;
+  std::uint64_t shape_revision = 0;     // bumps on shape changes, for geometry caches
+  std::uint64_t revision = 0;           // bumps on any change, for the ray scene
+};
+
+// What changed since the scheduler last looked.
+struct ChangeSet {
+  std::map<EntityId, sdk::AspectMask> changed;
+  std::set<EntityId> added;
+  std::set<EntityId> removed;
+  // World boxes of changed and removed entities before their first change: with the
+  // current boxes, where they may have stopped or started hiding something.
+  std::map<EntityId, sdk::Aabb> previous_boxes;
+  bool empty() const { return changed.empty() && added.empty() && removed.empty(); }
+};
+
+// Receives every (entity, aspect) a relation reads, to audit declared dependencies.
+class ReadRecorder {
+ public:
+  virtual ~ReadRecorder() = default;
+  virtual void read(const EntityId& id, sdk::Aspect aspect) = 0;
+};
+
+class Scene final : public sdk::SceneView {
+ public:
+  // Adds or replaces an entity; a mesh shape must already hold its triangles.
+  void add(Entity entity);
+  void remove(const EntityId& id);
+  void setPose(const EntityId& id, const Pose& pose);
+  // With @p entity, the gaze follows that entity's centre.
+  void setGaze(const EntityId& id, std::optional<Vec3> target, const EntityId& entity = "");
+  void setPointing(const EntityId& id, std::optional<sdk::Pointing> pointing);
+  // A robot's joint values (as written: degrees or metres), merged into its current ones.
+  void setJoints(const EntityId& id, const std::map<std::string, double>& joints);
+  // A human's posture: its body changes shape where it stands.
+  void setPosture(const EntityId& id, sdk::Posture posture);
+
+  const Entity& entity(const EntityId& id) const;
+  const std::map<EntityId, Entity>& all() const { return entities_; }
+  // Bumps on every change of any entity, its removal included.
+  std::uint64_t revision() const { return next_revision_; }
+  std::vector<EntityId> ids(bool agents) const;
+
+  // Hands the accumulated changes over and starts a new change set.
+  ChangeSet takeChanges();
+  const ChangeSet& pendingChanges() const { return pending_; }
+
+  void setRecorder(ReadRecorder* recorder) const { recorder_ = recorder; }
+
+  // sdk::SceneView
+  std::vector<EntityId> entities() const override;
+  bool contains(const EntityId& id) const override;
+  EntityKind kind(const EntityId& id) const override;
+  bool movable(const EntityId& id) const override;
+  Pose pose(const EntityId& id) const override;
+  const Shape& shape(const EntityId& id) const override;
+  sdk::Aabb box(const EntityId& id) const override;
+  sdk::AgentState agent(const EntityId& id) const override;
+
+ private:
+  Entity& mutableEntity(const EntityId& id);
+  void mark(const EntityId& id, sdk::AspectMask aspects);
+  void rebuild(Entity& e);  // world box, and an agent's body
+  // Agents whose gaze or pointing follows entity @p id: their targets and bodies anew.
+  void refreshFollowersOf(const EntityId& id);
+  std::set<EntityId> followers_;  // agents with a gaze or pointing target named by entity
+  void record(const EntityId& id, sdk::Aspect aspect) const {
+    if (recorder_) recorder_->read(id, aspect);
+  }
+
+  std::map<EntityId, Entity> entities_;
+  ChangeSet pending_;
+  std::uint64_t next_shape_revision_ = 1;
+  std::uint64_t next_revision_ = 1;
+  mutable ReadRecorder* recorder_ = nullptr;
+};
+
+// The box of a shape in its own frame.
+sdk::Aabb localBox(const Shape& shape);
+// The world-aligned box of a shape placed at a pose (exact for meshes and boxes).
+sdk::Aabb worldBox(const Shape& shape, const sdk::Aabb& local, const Pose& pose);
+
+}  // namespace vantage::core

@@ -1,7 +1,0 @@
-#include "is_on.hpp"
-
-namespace {
-void registerRelations(vantage::sdk::Registry& registry) { registry.add<vantage::plugins::IsOn>(); }
-}  // namespace
-
-VANTAGE_EXPORT_RELATIONS(registerRelations)
