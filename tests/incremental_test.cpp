@@ -1,5 +1,6 @@
 // Incremental evaluation equals full recomputation, over seeded random perception.
 #include <catch2/catch.hpp>
+#include <vantage/diagnostics.hpp>
 
 #include <algorithm>
 #include <random>
@@ -158,12 +159,12 @@ TEST_CASE("on several threads the engine states what it states on one, measureme
     one.step(step + 1.0);
     four.step(step + 1.0);
     INFO("step " << step);
-    const auto a = render(one.statedFacts()), b = render(four.statedFacts());
+    const auto a = render(vantage::Diagnostics(one).statedFacts()), b = render(vantage::Diagnostics(four).statedFacts());
     REQUIRE(a == b);
     visible += static_cast<std::size_t>(std::count_if(a.begin(), a.end(), [](const std::string& f) {
       return f.find("isVisible true") != std::string::npos;
     }));
   }
   CHECK(visible > 30);  // the agents did see things
-  CHECK(render(one.recomputeAll(Engine::Recompute::Culled)) == render(four.recomputeAll(Engine::Recompute::Culled)));
+  CHECK(render(vantage::Diagnostics(one).recomputeAll(vantage::Diagnostics::Recompute::Culled)) == render(vantage::Diagnostics(four).recomputeAll(vantage::Diagnostics::Recompute::Culled)));
 }

@@ -1,5 +1,6 @@
 // The change-triggered scheduler, seen through the embedding API with relations linked in.
 #include <catch2/catch.hpp>
+#include <vantage/diagnostics.hpp>
 
 #include <chrono>
 #include <mutex>
@@ -56,18 +57,18 @@ TEST_CASE("only the pairs whose declared dependencies changed are re-evaluated",
   Engine e({}, onlyWatch());
   scene(e, 5);
   e.step(0);
-  CHECK(e.lastStepEvaluations().at("watch") == 10);  // 5 objects x 2 agents
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 10);  // 5 objects x 2 agents
   e.move("O3", sdk::testing::poseAt({0.5, 0.5, 0.8}));
   e.step(1);
-  CHECK(e.lastStepEvaluations().at("watch") == 2);   // O3 with each agent
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 2);   // O3 with each agent
   e.setGaze("ACHILE", Vec3{1, 0, 1});
   e.step(2);
-  CHECK(e.lastStepEvaluations().at("watch") == 5);   // every object with ACHILE
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 5);   // every object with ACHILE
   e.move("ACHILE", sdk::testing::poseAt({0, 1, 0}));  // the agent's pose is not a dependency
   e.step(3);
-  CHECK(e.lastStepEvaluations().at("watch") == 0);
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 0);
   e.step(4);
-  CHECK(e.lastStepEvaluations().at("watch") == 0);   // nothing changed
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 0);   // nothing changed
 }
 
 TEST_CASE("adding and removing entities evaluates the new pairs and withdraws the old facts", "[scheduler]") {
@@ -76,7 +77,7 @@ TEST_CASE("adding and removing entities evaluates the new pairs and withdraws th
   e.step(0);
   e.addObject(box("NEW", {0.1, 0.1, 0.1}, {0.5, 0, 0.8}));
   auto changes = e.step(1);
-  CHECK(e.lastStepEvaluations().at("watch") == 2);
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 2);
   CHECK(changed(changes, FactChange::Op::Add, "ACHILE", "NEW", "isSeenBy", "ACHILE"));
   e.remove("NEW");
   changes = e.step(2);
@@ -110,7 +111,7 @@ TEST_CASE("on_demand: facts appear only through a query, and are the same facts"
   scene(lazy, 3);
   scene(eager, 3);
   CHECK(lazy.step(0).empty());
-  CHECK(lazy.lastStepEvaluations().at("watch") == 0);
+  CHECK(vantage::Diagnostics(lazy).lastStepEvaluations().at("watch") == 0);
   eager.step(0);
   const auto answer = lazy.query("watch", "ACHILE", "O1", 0.5);
   CHECK(changed(answer, FactChange::Op::Add, "ACHILE", "O1", "isSeenBy", "ACHILE"));
@@ -127,11 +128,11 @@ TEST_CASE("periodic: every pair once per period of scene time", "[scheduler]") {
   Engine e(d, onlyWatch());
   scene(e, 2);
   e.step(0.0);
-  CHECK(e.lastStepEvaluations().at("watch") == 4);
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 4);
   e.step(0.5);
-  CHECK(e.lastStepEvaluations().at("watch") == 0);
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 0);
   e.step(1.0);
-  CHECK(e.lastStepEvaluations().at("watch") == 4);
+  CHECK(vantage::Diagnostics(e).lastStepEvaluations().at("watch") == 4);
 }
 
 TEST_CASE("subscribers see every change in order, until they unsubscribe", "[scheduler]") {

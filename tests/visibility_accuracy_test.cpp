@@ -6,7 +6,11 @@
 #include <cmath>
 #include <iostream>
 #include <random>
+#include <atomic>
+#include <chrono>
+#include <optional>
 #include <set>
+#include <thread>
 
 #include "queries/geometry.hpp"
 #include "world/scene.hpp"
@@ -166,4 +170,62 @@ TEST_CASE("the paper's fixed pixel grid: right for targets of many pixels, blind
   const auto bead_window = geometry.visibility("CAM", eyes, "BEAD", 0.5);
   CHECK(bead_window.status == sdk::Visibility::Status::Seen);
   CHECK(bead_window.samples > 100);  // the window gives it its full share of rays
+}
+
+TEST_CASE("kept views stay within their memory bound, dropping the least recently used, answers unchanged",
+          "[visibility]") {
+  // Thirty targets in a row behind a moving occluder, viewed again and again: a geometry
+  // whose kept views may hold a quarter of what they need gives the same answers as one
+  // without a bound, holds no more than its bound, and traces the dropped views anew.
+  core::Scene scene;
+  core::Geometry unbounded(scene), bounded(scene);
+  scene.add(camera());
+  std::vector<std::string> targets;
+  for (int i = 0; i < 30; ++i) {
+    targets.push_back("T" + std::to_string(i));
+    scene.add(object(targets.back(), sdk::BoxShape{Vec3(0.1, 0.1, 0.1)},
+                     sdk::testing::poseAt({3.0, -1.5 + 0.1 * i, 1.0 + 0.02 * (i % 3)})));
+  }
+  scene.add(object("OCC", sdk::BoxShape{Vec3(0.05, 0.4, 0.4)}, sdk::testing::poseAt({1.5, -0.6, 1.0})));
+  auto sweep = [&](core::Geometry& g) {
+    g.sync();
+    const auto eyes = *g.viewpoint("CAM", sdk::ViewKind::Eyes);
+    std::vector<double> ratios;
+    for (const auto& t : targets) ratios.push_back(g.visibility("CAM", eyes, t, 0.5).ratio);
+    return ratios;
+  };
+  (void)sweep(unbounded);
+  const std::size_t needed = unbounded.keptViews().stats().bytes;
+  bounded.keptViews().setLimit(needed / 4);
+  for (int step = 0; step < 6; ++step) {
+    scene.setPose("OCC", sdk::testing::poseAt({1.5, -0.6 + 0.2 * step, 1.0}));
+    const auto want = sweep(unbounded), got = sweep(bounded);
+    for (std::size_t i = 0; i < want.size(); ++i) CHECK(std::abs(got[i] - want[i]) < 1e-9);
+    CHECK(bounded.keptViews().stats().bytes <= needed / 4);
+  }
+  const auto stats = bounded.keptViews().stats();
+  INFO(stats.views << " views in " << stats.bytes << " bytes of " << needed / 4 << ", " << stats.evictions
+                   << " evictions, " << stats.misses_after_eviction << " misses");
+  CHECK(stats.views < targets.size());
+  CHECK(stats.evictions > 0);
+  CHECK(stats.misses_after_eviction > 0);
+  CHECK(unbounded.keptViews().stats().evictions == 0);
+}
+
+TEST_CASE("kept views: a view leased by one query waits for it, others run alongside", "[visibility]") {
+  core::KeptViews views;
+  const core::KeptViews::Key a{"CAM", "A", 0, 60, 45, ""}, b{"CAM", "B", 0, 60, 45, ""};
+  std::optional<core::KeptViews::Lease> first(views.lease(a));
+  (*first)->samples.push_back(1);
+  std::thread other([&] { views.lease(b)->samples.push_back(2); });  // another view: not held up
+  other.join();
+  std::size_t seen = 0;
+  std::thread same([&] { seen = views.lease(a)->samples.size(); });  // the same view: waits for the first
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  (*first)->samples.push_back(3);
+  first.reset();
+  same.join();
+  CHECK(seen == 2);  // it saw the first lease's view whole, never half-written
+  CHECK(views.stats().views == 2);
+  CHECK(views.stats().leases == 3);
 }

@@ -1,5 +1,7 @@
 #include "vantage/engine.hpp"
 
+#include "vantage/diagnostics.hpp"
+
 #include <algorithm>
 #include <functional>
 #include <thread>
@@ -111,6 +113,8 @@ Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std:
   setVisibilitySampling(options.visibility);
   impl_->scheduler.setThreads(options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency()));
   impl_->configure(deployment, options);
+  const double kept_mib = deployment.kept_views_mib.value_or(Deployment::kDefaultKeptViewsMiB);
+  impl_->geometry.keptViews().setLimit(static_cast<std::size_t>(kept_mib * 1024 * 1024));
   impl_->openJournal(options);
 }
 
@@ -638,7 +642,7 @@ std::vector<FactChange> Engine::query(const std::string& relation, const EntityI
                                       double time) {
   if (!impl_->scheduler.has(relation)) {
     std::vector<std::string> names = impl_->scheduler.relationNames();
-    throw std::invalid_argument("no relation '" + relation + "' is running (running: " + joined(names) + ")");
+    throw UsageError("relation", "no relation '" + relation + "' is running (running: " + joined(names) + ")");
   }
   // Perception reported since the last step is applied first, so the answer is current;
   // both go into one update.
@@ -653,7 +657,7 @@ std::vector<FactChange> Engine::query(const std::string& relation, const EntityI
 }
 
 std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& options) {
-  if (query.empty()) throw std::invalid_argument("the query has no pattern");
+  if (query.empty()) throw UsageError("query", "the query has no pattern");
   std::vector<std::string> models;
   if (options.at) {
     models = impl_->kb->historyModels();
@@ -662,7 +666,7 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
   }
   if (!options.model.empty()) {
     if (std::find(models.begin(), models.end(), options.model) == models.end())
-      throw std::invalid_argument("no model '" + options.model + "' (models: " + joined(models) + ")");
+      throw UsageError("model", "no model '" + options.model + "' (models: " + joined(models) + ")");
     models = {options.model};
   }
   std::vector<QueryAnswer> out;
@@ -712,7 +716,7 @@ std::vector<FactChange> Engine::assertFacts(const std::vector<FactRecord>& facts
 }
 
 int Engine::subscribe(Query query, std::string model, std::function<void(const AnswerChange&)> callback) {
-  if (query.empty()) throw std::invalid_argument("subscribe: the query has no pattern");
+  if (query.empty()) throw UsageError("query", "subscribe: the query has no pattern");
   const int id = impl_->next_subscriber++;
   Impl::QuerySubscription sub{std::move(query), std::move(model), std::move(callback), {}};
   for (const auto& m : impl_->kb->models())
@@ -777,27 +781,33 @@ std::vector<sdk::Fact> sortedFacts(std::vector<sdk::Fact> facts) {
 }
 }  // namespace
 
-std::vector<sdk::Fact> Engine::recomputeAll(Recompute method) const {
-  return sortedFacts(impl_->scheduler.recomputeFromScratch(method == Recompute::Naive));
+std::vector<sdk::Fact> Diagnostics::recomputeAll(Recompute method) const {
+  return sortedFacts(engine_.impl_->scheduler.recomputeFromScratch(method == Recompute::Naive));
 }
-std::vector<sdk::Fact> Engine::statedFacts() const { return sortedFacts(impl_->scheduler.currentFacts()); }
-std::uint64_t Engine::raysCast() const { return impl_->geometry.rays().raysCast(); }
+std::vector<sdk::Fact> Diagnostics::statedFacts() const { return sortedFacts(engine_.impl_->scheduler.currentFacts()); }
+std::uint64_t Diagnostics::raysCast() const { return engine_.impl_->geometry.rays().raysCast(); }
 unsigned Engine::threads() const { return impl_->scheduler.threads(); }
-std::uint64_t Engine::ikSolves() const { return impl_->geometry.ikSolves(); }
-double Engine::ikSeconds() const { return impl_->geometry.ikSeconds(); }
+std::uint64_t Diagnostics::ikSolves() const { return engine_.impl_->geometry.ikSolves(); }
+double Diagnostics::ikSeconds() const { return engine_.impl_->geometry.ikSeconds(); }
+KeptViewStats Diagnostics::keptViews() const {
+  const auto& views = engine_.impl_->geometry.keptViews();
+  const auto s = views.stats();
+  return {s.bytes, s.views, views.limit(), s.leases, s.evictions, s.misses_after_eviction};
+}
 
 void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
   if (sampling.samples_per_axis < 2 || sampling.samples_per_axis > 4096)
-    throw std::invalid_argument("visibility samples_per_axis must be 2 to 4096, not " +
+    throw UsageError("visibility.samples_per_axis", "must be 2 to 4096, not " +
                                 std::to_string(sampling.samples_per_axis));
   if (sampling.grid_width < 2 || sampling.grid_height < 2 || sampling.grid_width > 8192 || sampling.grid_height > 8192)
-    throw std::invalid_argument("visibility grid must be 2 to 8192 pixels a side");
+    throw UsageError("visibility.grid", "must be 2 to 8192 pixels a side");
   impl_->geometry.setSamplesPerAxis(sampling.samples_per_axis);
   impl_->geometry.setPixelGrid(sampling.method == VisibilitySampling::Method::PixelGrid ? sampling.grid_width : 0,
                                sampling.grid_height);
 }
 
-RayThroughput Engine::measureRayThroughput(std::size_t rays, unsigned seed) const {
+RayThroughput Diagnostics::measureRayThroughput(std::size_t rays, unsigned seed) const {
+  auto& impl_ = engine_.impl_;
   impl_->geometry.sync();
   std::vector<Vec3> eyes, targets_min, targets_max;
   for (const auto& [id, e] : impl_->scene.all()) {
@@ -813,7 +823,8 @@ RayThroughput Engine::measureRayThroughput(std::size_t rays, unsigned seed) cons
   return {single, packet, static_cast<std::uint64_t>(rays)};
 }
 
-std::map<std::string, std::uint64_t> Engine::lastStepEvaluations() const {
+std::map<std::string, std::uint64_t> Diagnostics::lastStepEvaluations() const {
+  auto& impl_ = engine_.impl_;
   std::map<std::string, std::uint64_t> out;
   for (const auto& name : impl_->scheduler.relationNames()) out[name] = impl_->scheduler.stats(name).last_step_evaluations;
   return out;

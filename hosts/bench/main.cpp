@@ -26,6 +26,7 @@
 #include "scenes.hpp"
 #include "serve_bench.hpp"
 #include "vantage/engine.hpp"
+#include <vantage/diagnostics.hpp>
 #include "vantage/error.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 
@@ -130,13 +131,13 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
     Mover mover(s, seed);
     for (int u = 1; u <= updates; ++u) {
       mover.apply(trace, *engine);
-      const auto rays0 = engine->raysCast();
+      const auto rays0 = vantage::Diagnostics(*engine).raysCast();
       const auto a = Clock::now();
       engine->step(0.1 * u);
       out.incremental.samples.push_back(msSince(a));
-      out.rays.samples.push_back(static_cast<double>(engine->raysCast() - rays0));
-      for (const auto& [name, n] : engine->lastStepEvaluations()) out.evaluations[name] += n;
-      if (u % naive_every == 0) stated[u] = keys(engine->statedFacts());
+      out.rays.samples.push_back(static_cast<double>(vantage::Diagnostics(*engine).raysCast() - rays0));
+      for (const auto& [name, n] : vantage::Diagnostics(*engine).lastStepEvaluations()) out.evaluations[name] += n;
+      if (u % naive_every == 0) stated[u] = keys(vantage::Diagnostics(*engine).statedFacts());
     }
   }
   auto engine = makeEngine(s, options, withoutReachability());
@@ -147,7 +148,7 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
     engine->step(0.1 * u);
     if (u % naive_every != 0) continue;
     const auto b = Clock::now();
-    const auto naive = engine->recomputeAll();
+    const auto naive = vantage::Diagnostics(*engine).recomputeAll();
     out.naive.samples.push_back(msSince(b));
     const auto want = keys(naive);
     const auto& got = stated[u];
@@ -173,7 +174,7 @@ Stats fullRecomputation(const vantage::Engine& engine, int repeats) {
   Stats s;
   for (int k = 0; k < repeats; ++k) {
     const auto t0 = Clock::now();
-    (void)engine.recomputeAll(vantage::Engine::Recompute::Culled);
+    (void)vantage::Diagnostics(engine).recomputeAll(vantage::Diagnostics::Recompute::Culled);
     s.samples.push_back(msSince(t0));
   }
   return s;
@@ -192,13 +193,13 @@ RayEfficiency rayEfficiency(const BuiltScene& s, const vantage::EngineOptions& o
   auto engine = makeEngine(s, options, perspectiveOnly());
   engine->step(0.0);
   RayEfficiency r;
-  const auto rays0 = engine->raysCast();
+  const auto rays0 = vantage::Diagnostics(*engine).raysCast();
   const auto t0 = Clock::now();
-  (void)engine->recomputeAll(vantage::Engine::Recompute::Culled);
+  (void)vantage::Diagnostics(*engine).recomputeAll(vantage::Diagnostics::Recompute::Culled);
   r.ms = msSince(t0);
-  r.rays = engine->raysCast() - rays0;
+  r.rays = vantage::Diagnostics(*engine).raysCast() - rays0;
   r.achieved_mrays = static_cast<double>(r.rays) / r.ms / 1000.0;
-  r.ceiling = engine->measureRayThroughput(1 << 20, seed);
+  r.ceiling = vantage::Diagnostics(*engine).measureRayThroughput(1 << 20, seed);
   return r;
 }
 
@@ -256,7 +257,7 @@ std::vector<MethodAccuracy> visibilityAccuracy(const BuiltScene& s, const vantag
   vantage::VisibilitySampling dense;
   dense.samples_per_axis = 160;
   engine->setVisibilitySampling(dense);
-  const auto reference = visibleViews(engine->recomputeAll(vantage::Engine::Recompute::Naive));
+  const auto reference = visibleViews(vantage::Diagnostics(*engine).recomputeAll(vantage::Diagnostics::Recompute::Naive));
   std::vector<MethodAccuracy> out;
   for (const auto method : {vantage::VisibilitySampling::Method::Window, vantage::VisibilitySampling::Method::PixelGrid}) {
     vantage::VisibilitySampling sampling;
@@ -267,7 +268,7 @@ std::vector<MethodAccuracy> visibilityAccuracy(const BuiltScene& s, const vantag
                    ? "engine (window, 20x20 then 40x40)"
                    : "paper (fixed " + std::to_string(sampling.grid_width) + "x" + std::to_string(sampling.grid_height) + " grid)";
     const auto t0 = Clock::now();
-    const auto views = visibleViews(engine->recomputeAll(vantage::Engine::Recompute::Culled));
+    const auto views = visibleViews(vantage::Diagnostics(*engine).recomputeAll(vantage::Diagnostics::Recompute::Culled));
     m.ms = msSince(t0);
     int agree = 0;
     double sum = 0, small_sum = 0;
@@ -312,7 +313,7 @@ GridCell gridCell(int objects, int agents, const vantage::EngineOptions& options
   auto engine = makeEngine(s, options, withoutReachability());
   engine->step(0.0);
   c.heap_mib = heapMiB() - heap0;
-  c.facts = engine->statedFacts().size();
+  c.facts = vantage::Diagnostics(*engine).statedFacts().size();
   c.full_ms = fullRecomputation(*engine, objects * agents >= 3000 ? 1 : 3).pct(0.5);
   Mover mover(s, seed);
   Stats inc;
@@ -325,7 +326,7 @@ GridCell gridCell(int objects, int agents, const vantage::EngineOptions& options
   c.incremental_ms = inc.pct(0.5);
   if (with_naive) {
     const auto t0 = Clock::now();
-    (void)engine->recomputeAll(vantage::Engine::Recompute::Naive);
+    (void)vantage::Diagnostics(*engine).recomputeAll(vantage::Diagnostics::Recompute::Naive);
     c.naive_ms = msSince(t0);
   }
   return c;
@@ -358,8 +359,8 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
   e.step(0.0);
   ReachResult r;
   double total_ms = 0;
-  const std::uint64_t solves0 = e.ikSolves();
-  const double solver0 = e.ikSeconds();
+  const std::uint64_t solves0 = vantage::Diagnostics(e).ikSolves();
+  const double solver0 = vantage::Diagnostics(e).ikSeconds();
   for (int i = 0; i < targets; ++i) {
     e.move("TARGET", poseAt({x(rng), y(rng), z(rng)}));
     e.step(1.0 + i);
@@ -371,8 +372,8 @@ ReachResult reachBench(const std::string& urdf, const vantage::EngineOptions& op
     ++r.queries;
   }
   r.per_query_us = total_ms * 1000.0 / targets;
-  r.solves = e.ikSolves() - solves0;
-  r.solves_per_s = static_cast<double>(r.solves) / std::max(1e-9, e.ikSeconds() - solver0);
+  r.solves = vantage::Diagnostics(e).ikSolves() - solves0;
+  r.solves_per_s = static_cast<double>(r.solves) / std::max(1e-9, vantage::Diagnostics(e).ikSeconds() - solver0);
   const int far_queries = 200;
   const auto t0 = Clock::now();
   for (int i = 0; i < far_queries; ++i) e.query("reachable", "PANDA", "FAR", 1.0 + targets + i);
@@ -515,7 +516,7 @@ int main(int argc, char** argv) {
       const double heap = heapMiB() - heap0;
       const Stats f = fullRecomputation(*engine, large ? 3 : spec.objects >= 100 ? 10 : 30);
       full[spec.name] = f;
-      const std::size_t facts = engine->statedFacts().size();
+      const std::size_t facts = vantage::Diagnostics(*engine).statedFacts().size();
       engine.reset();
       const auto one = one_object.find(spec.name);
       const double naive50 = one != one_object.end() ? one->second.naive.pct(0.5) : 0;

@@ -66,6 +66,11 @@ struct Deployment {
   /// How facts map to RDF (export, import, mirror); ORO's names when not given.
   std::optional<Ontology> ontology;
   std::optional<MirrorSetting> mirror;
+  /// The memory bound of visibility's kept views, in MiB (`visibility.kept_views_mib`;
+  /// 0: none). Beyond it the least recently used views go, and are traced anew when next
+  /// asked for. Default: kDefaultKeptViewsMiB.
+  std::optional<double> kept_views_mib;
+  static constexpr double kDefaultKeptViewsMiB = 512;
 
   /// Overlays @p over on this one.
   void merge(const Deployment& over);

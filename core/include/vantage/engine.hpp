@@ -45,14 +45,6 @@ struct VisibilitySampling {
   int grid_height = 240;
 };
 
-/// Raw ray throughput of the engine's ray-casting scene (the geometry visibility queries use),
-/// on as many threads at once as the engine evaluates with.
-struct RayThroughput {
-  double single_mrays_per_s = 0;  ///< rtcIntersect1, one ray at a time
-  double packet_mrays_per_s = 0;  ///< rtcIntersect16, coherent packets from one eye
-  std::uint64_t rays = 0;         ///< cast by each of the two
-};
-
 struct EngineOptions {
   /// Searched after the deployment's paths and before VANTAGE_PLUGIN_PATH.
   std::vector<std::string> plugin_paths;
@@ -210,35 +202,12 @@ class Engine {
   /// Re-evaluates every pair from scratch and lists every fact on which that differs from
   /// the incremental state ("" when they agree): the check behind incremental evaluation.
   std::vector<std::string> incrementalDiscrepancies() const;
-  /// Pairs evaluated during the last step, per relation.
-  std::map<std::string, std::uint64_t> lastStepEvaluations() const;
-
-  /// How recomputeAll() works.
-  enum class Recompute {
-    Naive,   ///< every pair; visibility two rays a sample, one ray at a time, nothing culled
-    Culled,  ///< the engine's own path: pair and field culling, packets of rays, its threads
-  };
-  /// Every pair of every on-change and periodic relation evaluated from scratch, leaving the
-  /// incremental state alone, sorted: the baselines of benchmarks.
-  std::vector<sdk::Fact> recomputeAll(Recompute method = Recompute::Naive) const;
-  /// What the on-change and periodic relations state now, sorted like recomputeAll().
-  std::vector<sdk::Fact> statedFacts() const;
-  /// Rays cast by visibility queries since the engine started.
-  std::uint64_t raysCast() const;
   /// Threads evaluating concurrent relations (EngineOptions::threads, resolved).
   unsigned threads() const;
-  /// Inverse-kinematics solves run by reachability since the engine started.
-  std::uint64_t ikSolves() const;
-  /// Seconds spent inside the IK solver by those solves.
-  double ikSeconds() const;
   /// Changes how visibility samples targets from the next evaluation on.
   void setVisibilitySampling(const VisibilitySampling& sampling);
-  /// Casts @p rays rays (in each of the two ways) from the agents' eyes towards points of
-  /// random objects, through the same ray-casting scene the visibility queries use: the
-  /// ceiling their throughput is measured against. Runs on the engine's threads() at once.
-  RayThroughput measureRayThroughput(std::size_t rays, unsigned seed) const;
-
  private:
+  friend class Diagnostics;  // vantage/diagnostics.hpp: measurements for benchmarks and tests
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -1,7 +1,13 @@
 #pragma once
 /// @file error.hpp
-/// @brief The engine's two exception types: bad input from a file (InputError names the file
-/// and line) and a bad call of the embedding API (UpdateError names the field).
+/// @brief The engine's two exception types, one per kind of fault:
+/// - InputError: a file is wrong (scenario, deployment, mesh, URDF, journal, plugin
+///   library): it names the file and line (and the field, in its message);
+/// - UsageError: a call of the embedding API is wrong (an unknown entity, relation or model,
+///   a pose that is not finite, a joint the robot does not have): it names the argument or
+///   update field, and nothing was changed. Hosts map it to their protocol's errors (the
+///   live host answers `{"op": "error", "field": ..., "message": ...}`).
+/// Anything else escaping the engine is a defect.
 
 #include <stdexcept>
 #include <string>
@@ -28,12 +34,12 @@ class InputError : public std::runtime_error {
   int line_;
 };
 
-/// A perception update or request the engine refuses (an unknown entity, a pose that is not
-/// finite, a joint the robot does not have): `field: what is wrong`. Nothing was changed.
-/// Hosts map it to their protocol's errors.
-class UpdateError : public std::invalid_argument {
+/// A call of the embedding API the engine refuses: a perception update (an unknown entity, a
+/// pose that is not finite, a joint the robot does not have) or a request (an unknown
+/// relation or model, an empty query): `field: what is wrong`. Nothing was changed.
+class UsageError : public std::invalid_argument {
  public:
-  UpdateError(std::string field, const std::string& message)
+  UsageError(std::string field, const std::string& message)
       : std::invalid_argument(field.empty() ? message : field + ": " + message),
         field_(std::move(field)),
         message_(message) {}
@@ -46,5 +52,8 @@ class UpdateError : public std::invalid_argument {
   std::string field_;
   std::string message_;
 };
+
+/// The name UsageError had when it covered perception updates alone.
+using UpdateError = UsageError;
 
 }  // namespace vantage

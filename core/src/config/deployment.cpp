@@ -35,6 +35,7 @@ void Deployment::merge(const Deployment& over) {
   asserted_predicates.insert(over.asserted_predicates.begin(), over.asserted_predicates.end());
   if (over.ontology) ontology = over.ontology;
   if (over.mirror) mirror = over.mirror;
+  if (over.kept_views_mib) kept_views_mib = over.kept_views_mib;
 }
 
 Deployment loadDeployment(const std::string& path) {
@@ -42,7 +43,7 @@ Deployment loadDeployment(const std::string& path) {
   const YAML::Node root = reader.load();
   if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
   reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                  "asserted_predicates"});
+                                  "asserted_predicates", "visibility"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
   Deployment d;
@@ -164,6 +165,14 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
   if (const YAML::Node a = node["asserted_predicates"]) {
     r.expectSequence(a, "asserted_predicates");
     for (const auto& item : a) d.asserted_predicates.insert(r.identifier(item, "asserted_predicates"));
+  }
+  if (const YAML::Node v = node["visibility"]) {
+    r.checkKeys(v, "visibility", {"kept_views_mib"});
+    if (const YAML::Node k = v["kept_views_mib"]) {
+      const double mib = r.number(k, "visibility.kept_views_mib");
+      if (!(mib >= 0) || mib > 1e6) r.fail(k, "visibility.kept_views_mib", "expected 0 (no bound) to 1000000 MiB");
+      d.kept_views_mib = mib;
+    }
   }
   if (const YAML::Node m = node["mirror"]) {
     r.checkKeys(m, "mirror", {"sparql", "clear"});

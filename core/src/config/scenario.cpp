@@ -39,7 +39,7 @@ class ScenarioParser {
     }
     if (const YAML::Node settings = root["settings"]) {
       r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                              "asserted_predicates"});
+                                              "asserted_predicates", "visibility"});
       Deployment over;
       over.file = r_.file();
       core::parseDeploymentKeys(r_, settings, dir_, over);

@@ -28,7 +28,7 @@ Endpoint parseEndpoint(const std::string& url) {
   static const std::regex pattern(R"(^http://([^/:]+)(?::([0-9]+))?(/.*)?$)");
   std::smatch m;
   if (!std::regex_match(url, m, pattern))
-    throw InputError("", 0, "SPARQL endpoint '" + url + "' is not an http://host[:port]/path URL");
+    throw UsageError("endpoint", "SPARQL endpoint '" + url + "' is not an http://host[:port]/path URL");
   return {m[1], m[2].matched ? std::string(m[2]) : "80", m[3].matched ? std::string(m[3]) : "/"};
 }
 

@@ -1,5 +1,6 @@
 #include "loading/plugin_loader.hpp"
 
+#include <map>
 #include <mutex>
 
 #include <boost/dll/runtime_symbol_info.hpp>
@@ -176,6 +177,19 @@ void PluginLoader::addStatic(sdk::RelationDescriptor descriptor, sdk::RelationFa
   accept(std::move(descriptor), std::move(factory), origin, nullptr);
 }
 
+namespace {
+// Every library ever loaded stays loaded until the process ends, accepted or rejected: code
+// of a library can outlive what refers to it (a thread_local destructor, an atexit handler,
+// a string's allocator), and unloading it then crashes far from the cause.
+// One handle per path suffices: the loader's reference count keeps the rest mapped.
+void keepLoaded(const std::string& path, std::shared_ptr<boost::dll::shared_library> library) {
+  static std::mutex mutex;
+  static auto* kept = new std::map<std::string, std::shared_ptr<boost::dll::shared_library>>();  // never destroyed
+  std::lock_guard lock(mutex);
+  kept->try_emplace(path, std::move(library));
+}
+}  // namespace
+
 void PluginLoader::loadLibrary(const std::string& path) {
   // 1. The symbol table, read without running any of the library's code.
   try {
@@ -201,6 +215,7 @@ void PluginLoader::loadLibrary(const std::string& path) {
     problem(path, "", LoadFailure::NotAPlugin, std::string("cannot be loaded: ") + e.what());
     return;
   }
+  keepLoaded(path, library);
   const auto& stamp = library->get<const sdk::AbiStamp>(sdk::kStampSymbol);
   const sdk::AbiStamp expected = sdk::currentAbiStamp();
   if (stamp.magic != expected.magic) {
