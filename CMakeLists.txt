@@ -11,6 +11,7 @@ endif()
 
 option(VANTAGE_BUILD_TESTS "Build the tests" ON)
 option(VANTAGE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VANTAGE_TSAN "Build with ThreadSanitizer (for the threaded tests)" OFF)
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake ${CMAKE_CURRENT_SOURCE_DIR}/sdk/cmake)
@@ -23,6 +24,10 @@ set(VANTAGE_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/vantage/plugins)
 if(VANTAGE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(VANTAGE_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
