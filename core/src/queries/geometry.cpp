@@ -17,7 +17,7 @@ void Geometry::sync() {
   for (const auto& id : rays_.lastChanged()) gone = gone || !scene_.contains(id);
   if (gone) {
     views_.forget([&](const EntityId& id) { return !scene_.contains(id); });
-    forgetWarmStartsOfGone();
+    reach_.forgetWarmStartsOfGone();
   }
 }
 
@@ -61,6 +61,10 @@ sdk::Visibility ModedGeometry::visibility(const EntityId& viewer, const sdk::Vie
 std::optional<EntityId> ModedGeometry::alongAxis(const EntityId& viewer, const sdk::Viewpoint& from) const {
   return geometry_.alongAxis(viewer, from);
 }
+sdk::Reach Geometry::reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const {
+  return reach_.reach(agent, target, options);
+}
+
 sdk::Reach ModedGeometry::reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const {
   return geometry_.reach(agent, target, options);
 }

@@ -19,6 +19,7 @@
 
 #include "queries/collision.hpp"
 #include "queries/ray_scene.hpp"
+#include "queries/reach.hpp"
 #include "queries/visibility/kept_views.hpp"
 #include "queries/visibility/sampling.hpp"
 #include "world/kinematics.hpp"
@@ -76,21 +77,22 @@ class Geometry final : public sdk::GeometryQueries {
   // These queries in @p mode.
   ModedGeometry withMode(QueryMode mode) const { return ModedGeometry(*this, mode); }
 
-  // The chains an agent reaches with (cached per body model).
-  const std::vector<KinematicChain>& chainsOf(const Entity& agent) const;
-  // What the chain at posture @p q collides with: entities of the environment (all but
-  // @p agent and @p target) and @p agent itself for self-collisions.
+  // The reach search's parts, for tests and the bench (see reach.hpp).
+  const ReachSearch& reachSearch() const { return reach_; }
+  const std::vector<KinematicChain>& chainsOf(const Entity& agent) const { return reach_.chainsOf(agent); }
   std::vector<EntityId> collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
-                                   const EntityId& target) const;
-  // How deep the chain at posture @p q goes into @p blockers (the deepest contact, metres;
-  // @p agent among them for self-collisions).
+                                   const EntityId& target) const {
+    return reach_.collisions(agent, chain, q, target);
+  }
   double penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
-                     const std::vector<EntityId>& blockers) const;
-  // Pairs of a chain's links (two or more joints apart) that collide at posture @p q.
-  std::set<std::pair<std::string, std::string>> selfContacts(const KinematicChain& chain, const Eigen::VectorXd& q) const;
-  // IK solves run since construction, and the time spent in them.
-  std::uint64_t ikSolves() const { return ik_solves_.load(); }
-  double ikSeconds() const { return 1e-9 * static_cast<double>(ik_nanoseconds_.load()); }
+                     const std::vector<EntityId>& blockers) const {
+    return reach_.penetration(agent, chain, q, blockers);
+  }
+  std::set<std::pair<std::string, std::string>> selfContacts(const KinematicChain& chain, const Eigen::VectorXd& q) const {
+    return reach_.selfContacts(chain, q);
+  }
+  std::uint64_t ikSolves() const { return reach_.ikSolves(); }
+  double ikSeconds() const { return reach_.ikSeconds(); }
 
   // Brings what the queries read up to date: the ray-casting scene, the FCL geometry of
   // every entity and the chains of every agent; drops the kept views and warm starts of
@@ -147,29 +149,11 @@ class Geometry final : public sdk::GeometryQueries {
            rays_.hitsAloneWithin(target, eye, direction, distance + kContact);
   }
 
-  class ObstacleField;
- public:
-  struct PlacedLink;  // one link's geometry at a posture (reach.cpp)
- private:
-  // The chain's link geometry at posture @p q.
-  std::vector<PlacedLink> placedLinks(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q) const;
-  // Calls f(geometry, pose, world box) for each collision shape of @p e (an agent's body
-  // parts, or the object's shape) until f returns true.
-  template <class F>
-  void forEachCollisionShape(const Entity& e, F&& f) const;
-  void forgetWarmStartsOfGone();
-
   const Scene& scene_;
   RayScene rays_;
   CollisionShapes shapes_;
   KeptViews views_;
-  mutable std::mutex chains_mutex_;  // chains are built by sync(); one a query outside a step needs, here
-  mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key; never erased
-  // The posture of the last answer by agent, target and end effector: the next query's first seed.
-  mutable std::mutex warm_mutex_;
-  mutable std::map<std::tuple<EntityId, EntityId, std::string>, Eigen::VectorXd> warm_starts_;
-  mutable std::atomic<std::uint64_t> ik_solves_{0};
-  mutable std::atomic<std::uint64_t> ik_nanoseconds_{0};
+  ReachSearch reach_{scene_, shapes_};
   int samples_per_axis_ = 40;
   int grid_width_ = 0, grid_height_ = 0;
 };

@@ -10,7 +10,7 @@
 #include <limits>
 #include <random>
 
-#include "queries/geometry.hpp"
+#include "queries/reach.hpp"
 
 namespace vantage::core {
 namespace {
@@ -76,7 +76,7 @@ void addProxies(KinematicChain& chain, std::size_t frame, const ChainGeometry& g
 }  // namespace
 
 // One link's geometry placed at a posture of its chain.
-struct Geometry::PlacedLink {
+struct ReachSearch::PlacedLink {
   std::shared_ptr<fcl::CollisionGeometry<double>> geometry;
   Pose pose;
   sdk::Aabb box;
@@ -84,7 +84,7 @@ struct Geometry::PlacedLink {
   const std::string* link;
 };
 
-std::vector<Geometry::PlacedLink> Geometry::placedLinks(const Entity& agent, const KinematicChain& chain,
+std::vector<ReachSearch::PlacedLink> ReachSearch::placedLinks(const Entity& agent, const KinematicChain& chain,
                                                         const Eigen::VectorXd& q) const {
   const ChainPosture posture = forward(chain, agent.pose, q);
   std::vector<PlacedLink> links;
@@ -99,13 +99,13 @@ std::vector<Geometry::PlacedLink> Geometry::placedLinks(const Entity& agent, con
 namespace {
 // Two links of one chain that can collide with each other: two or more joints apart, not
 // touching at rest, their boxes overlapping.
-bool selfPair(const KinematicChain& chain, const Geometry::PlacedLink& a, const Geometry::PlacedLink& b) {
+bool selfPair(const KinematicChain& chain, const ReachSearch::PlacedLink& a, const ReachSearch::PlacedLink& b) {
   return b.frame >= a.frame + 2 && a.box.intersects(b.box) && !chain.touching_at_rest.count({*a.link, *b.link});
 }
 }  // namespace
 
 template <class F>
-void Geometry::forEachCollisionShape(const Entity& e, F&& f) const {
+void ReachSearch::forEachCollisionShape(const Entity& e, F&& f) const {
   if (e.body) {
     for (const auto& part : e.body->collision_parts)
       if (f(shapes_.of(part.shape), part.pose, worldBox(*part.shape, part.local_box, part.pose))) return;
@@ -116,9 +116,9 @@ void Geometry::forEachCollisionShape(const Entity& e, F&& f) const {
 
 // The environment of one query, gathered once: what is near the chain's workspace, and the
 // push away from it of the chain's proxy spheres.
-class Geometry::ObstacleField final : public Avoidance {
+class ReachSearch::ObstacleField final : public Avoidance {
  public:
-  ObstacleField(const Geometry& geometry, const Entity& agent, const KinematicChain& chain, const EntityId& target)
+  ObstacleField(const ReachSearch& geometry, const Entity& agent, const KinematicChain& chain, const EntityId& target)
       : chain_(chain) {
     const Vec3 root = (agent.pose * chain.root).translation();
     const sdk::Aabb workspace{root.array() - (chain.reach + kAvoidanceMargin),
@@ -194,7 +194,7 @@ class Geometry::ObstacleField final : public Avoidance {
   std::vector<std::shared_ptr<fcl::CollisionGeometry<double>>> spheres_;
 };
 
-const std::vector<KinematicChain>& Geometry::chainsOf(const Entity& agent) const {
+const std::vector<KinematicChain>& ReachSearch::chainsOf(const Entity& agent) const {
   std::string key;
   if (agent.kind == EntityKind::Human) {
     key = "human " + std::to_string(agent.agent.height) + (agent.agent.posture == sdk::Posture::Sitting ? " sitting" : "");
@@ -218,7 +218,7 @@ const std::vector<KinematicChain>& Geometry::chainsOf(const Entity& agent) const
   return chains_.emplace(key, std::move(chains)).first->second;
 }
 
-std::set<std::pair<std::string, std::string>> Geometry::selfContacts(const KinematicChain& chain,
+std::set<std::pair<std::string, std::string>> ReachSearch::selfContacts(const KinematicChain& chain,
                                                                     const Eigen::VectorXd& q) const {
   const ChainPosture posture = forward(chain, Pose::Identity(), q);
   std::set<std::pair<std::string, std::string>> out;
@@ -232,7 +232,7 @@ std::set<std::pair<std::string, std::string>> Geometry::selfContacts(const Kinem
   return out;
 }
 
-std::vector<EntityId> Geometry::collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
+std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                                            const EntityId& target) const {
   const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
   std::set<EntityId> blockers;
@@ -262,7 +262,7 @@ std::vector<EntityId> Geometry::collisions(const Entity& agent, const KinematicC
   return {blockers.begin(), blockers.end()};
 }
 
-double Geometry::penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
+double ReachSearch::penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                              const std::vector<EntityId>& blockers) const {
   const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
   double depth = 0;
@@ -283,7 +283,7 @@ double Geometry::penetration(const Entity& agent, const KinematicChain& chain, c
   return depth;
 }
 
-void Geometry::forgetWarmStartsOfGone() {
+void ReachSearch::forgetWarmStartsOfGone() {
   std::lock_guard lock(warm_mutex_);
   for (auto it = warm_starts_.begin(); it != warm_starts_.end();) {
     const auto& [agent, target, ee] = it->first;
@@ -292,7 +292,7 @@ void Geometry::forgetWarmStartsOfGone() {
   }
 }
 
-sdk::Reach Geometry::reach(const EntityId& agent_id, const EntityId& target, const sdk::ReachOptions& options) const {
+sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, const sdk::ReachOptions& options) const {
   const Entity& agent = scene_.entity(agent_id);
   if (!sdk::isAgent(agent.kind)) throw std::out_of_range("'" + agent_id + "' is not an agent: it cannot reach");
   if (!(options.tolerance > 0) || !std::isfinite(options.tolerance))
