@@ -80,7 +80,11 @@ struct TraceResult {
   Stats rays;  // cast by each incremental update
   std::size_t checked = 0;
   std::map<std::string, std::uint64_t> evaluations;  // pairs evaluated over the trace, per relation
+  vantage::KeptViewStats kept_views;                  // at the end of the engine's pass
 };
+
+// The kept views' bound of every engine the bench builds (--kept-views-mib; unset: the default).
+std::optional<double> g_kept_views_mib;
 
 long peakRssKiB() {
   std::ifstream status("/proc/self/status");
@@ -92,6 +96,7 @@ long peakRssKiB() {
 // A deployment with the named relations switched off.
 vantage::Deployment without(const std::vector<std::string>& relations) {
   vantage::Deployment d;
+  d.kept_views_mib = g_kept_views_mib;
   for (const auto& name : relations) {
     vantage::RelationSetting off;
     off.name = name;
@@ -139,6 +144,7 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
       for (const auto& [name, n] : vantage::Diagnostics(*engine).lastStepEvaluations()) out.evaluations[name] += n;
       if (u % naive_every == 0) stated[u] = keys(vantage::Diagnostics(*engine).statedFacts());
     }
+    out.kept_views = vantage::Diagnostics(*engine).keptViews();
   }
   auto engine = makeEngine(s, options, withoutReachability());
   engine->step(0.0);
@@ -405,6 +411,8 @@ int main(int argc, char** argv) {
   app.add_option("--report", report, "write the results as Markdown to this file");
   app.add_option("--plot", plot, "write the scaling curves of the grid as SVG to this file");
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
+  app.add_option("--kept-views-mib", g_kept_views_mib,
+                 "the memory bound of visibility's kept views, MiB (0: none; default: the deployment default)");
   app.add_option("--threads", threads, "the engine's threads (0: one per core; the naive baseline always runs on one)");
   bool serve_only = false, reach_only = false;
   app.add_flag("--reach", reach_only, "measure the reachability search only (needs --panda)");
@@ -501,7 +509,10 @@ int main(int argc, char** argv) {
                   << " / " << fmt(r.rays.max(), 0) << "; pairs evaluated per update:";
         for (const auto& [name, count] : r.evaluations)
           std::cout << " " << name << " " << fmt(double(count) / std::max<std::size_t>(1, r.incremental.samples.size()), 1);
-        std::cout << "\n";
+        std::cout << "\n  kept views: " << fmt(double(r.kept_views.bytes) / (1 << 20), 1) << " MiB in "
+                  << r.kept_views.views << " views (bound " << fmt(double(r.kept_views.limit) / (1 << 20), 0)
+                  << " MiB), " << r.kept_views.evictions << " evicted, " << r.kept_views.misses
+                  << " traced anew after eviction, of " << r.kept_views.leases << " queries\n";
         if (trace == Trace::OneObject) one_object[spec.name] = r;
         md << "| " << spec.name << " | " << spec.agents << " / " << spec.objects << " | " << traceName(trace) << " | " << n
            << " | " << r.incremental.triple() << " | " << r.naive.triple() << " | " << fmt(speedup, 1) << "x | "
