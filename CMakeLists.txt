@@ -26,7 +26,8 @@ if(VANTAGE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(VANTAGE_TSAN)
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  # -Wno-tsan: Boost.Asio fences, which ThreadSanitizer does not model, warn in every file using it.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -Wno-tsan)
   add_link_options(-fsanitize=thread)
 endif()
 

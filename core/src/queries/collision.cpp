@@ -77,13 +77,14 @@ CollisionGeometryPtr CollisionShapes::of(const std::shared_ptr<const Shape>& par
 }
 
 double CollisionShapes::distance(const Entity& a, const Entity& b) const {
-  fcl::CollisionObjectd oa(of(a), a.pose);
-  fcl::CollisionObjectd ob(of(b), b.pose);
+  // The geometry form: a CollisionObject would write the shared geometry's bounding box,
+  // which other threads read.
+  const CollisionGeometryPtr ga = of(a), gb = of(b);
   fcl::DistanceRequestd request;
   request.enable_nearest_points = false;
   request.gjk_solver_type = fcl::GST_LIBCCD;
   fcl::DistanceResultd result;
-  fcl::distance(&oa, &ob, request, result);
+  fcl::distance(ga.get(), a.pose, gb.get(), b.pose, request, result);
   return std::max(0.0, result.min_distance);
 }
 

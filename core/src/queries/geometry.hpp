@@ -152,7 +152,7 @@ class Geometry final : public sdk::GeometryQueries {
   const Scene& scene_;
   RayScene rays_;
   CollisionShapes shapes_;
-  KeptViews views_;
+  mutable KeptViews views_;  // synchronized inside: leased one view per query
   ReachSearch reach_{scene_, shapes_};
   int samples_per_axis_ = 40;
   int grid_width_ = 0, grid_height_ = 0;

@@ -20,21 +20,20 @@ constexpr int kRefineIterations = 80;      // of a collision-aware run from a co
 
 bool collide(const std::shared_ptr<fcl::CollisionGeometry<double>>& a, const Pose& pa,
              const std::shared_ptr<fcl::CollisionGeometry<double>>& b, const Pose& pb) {
-  fcl::CollisionObjectd oa(a, pa), ob(b, pb);
+  // The geometry form: a CollisionObject would write the shared geometry's bounding box.
   fcl::CollisionRequestd request;
   request.gjk_solver_type = fcl::GST_LIBCCD;
   fcl::CollisionResultd result;
-  return fcl::collide(&oa, &ob, request, result) > 0;
+  return fcl::collide(a.get(), pa, b.get(), pb, request, result) > 0;
 }
 
 // The deepest contact between two geometries; 0 when they do not touch.
 double contactDepth(const std::shared_ptr<fcl::CollisionGeometry<double>>& a, const Pose& pa,
                     const std::shared_ptr<fcl::CollisionGeometry<double>>& b, const Pose& pb) {
-  fcl::CollisionObjectd oa(a, pa), ob(b, pb);
   fcl::CollisionRequestd request(16, true);
   request.gjk_solver_type = fcl::GST_LIBCCD;
   fcl::CollisionResultd result;
-  if (fcl::collide(&oa, &ob, request, result) == 0) return 0.0;
+  if (fcl::collide(a.get(), pa, b.get(), pb, request, result) == 0) return 0.0;
   double depth = 0.0;
   for (std::size_t i = 0; i < result.numContacts(); ++i) {
     const double d = result.getContact(i).penetration_depth;
@@ -145,20 +144,19 @@ class ReachSearch::ObstacleField final : public Avoidance {
         if (boxDistance(o.box, centre) > proxy.radius + kAvoidanceMargin) continue;
         Pose at = Pose::Identity();
         at.translation() = centre;
-        fcl::CollisionObjectd sphere(spheres_[k], at), obstacle(o.geometry, o.pose);
         // Apart: the distance and nearest points (closed form for primitives). Touching or
         // penetrating: the contact's depth and normal, so the push grows with the depth.
         fcl::DistanceRequestd request(true);
         request.gjk_solver_type = fcl::GST_LIBCCD;
         fcl::DistanceResultd result;
-        fcl::distance(&sphere, &obstacle, request, result);
+        fcl::distance(spheres_[k].get(), at, o.geometry.get(), o.pose, request, result);
         double d = result.min_distance;
         Vec3 direction = result.nearest_points[0] - result.nearest_points[1];
         if (!(d > 1e-6)) {
           fcl::CollisionRequestd contact_request(4, true);
           contact_request.gjk_solver_type = fcl::GST_LIBCCD;
           fcl::CollisionResultd contact;
-          fcl::collide(&sphere, &obstacle, contact_request, contact);
+          fcl::collide(spheres_[k].get(), at, o.geometry.get(), o.pose, contact_request, contact);
           d = 0;
           direction = Vec3::Zero();
           for (std::size_t c = 0; c < contact.numContacts(); ++c) {

@@ -222,7 +222,7 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   KeptView scratch;
   std::optional<KeptViews::Lease> lease;
   if (!mode.from_scratch)
-    lease.emplace(const_cast<KeptViews&>(views_).lease({viewer, target, static_cast<int>(from.field.shape),
+    lease.emplace(views_.lease({viewer, target, static_cast<int>(from.field.shape),
                                                          from.field.horizontal_deg, from.field.vertical_deg, ignored}));
   KeptView& entry = lease ? **lease : scratch;
   bool uniform = false;
