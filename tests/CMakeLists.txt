@@ -131,3 +131,9 @@ endif()
 add_test(NAME "serve: the Python perception client of docs/serve.md"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serve_python_test.sh $<TARGET_FILE:vantage> ${PROJECT_SOURCE_DIR})
 set_tests_properties("serve: the Python perception client of docs/serve.md" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+# A module sees only the headers of the modules it may use (core/CMakeLists.txt).
+add_test(NAME "layering: a core module cannot include the headers of one it may not use"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${CMAKE_CXX_COMPILER}
+                 "$<TARGET_PROPERTY:vantage_core_knowledge,INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>"
+                 "$<TARGET_PROPERTY:vantage_core_world,INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>")
