@@ -2,6 +2,7 @@
 // perception, every promise compared step by step.
 #include "vantage/sdk/testing/contract.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <set>
@@ -319,13 +320,15 @@ std::vector<BrokenPromise> checkRelationContract(const std::string& library, con
         one->step();
         many->step();
       }
-      if (on_demand) {
-        for (int q = 0; q < 3; ++q) {
-          const auto [s, o] = perception.pair(d.subject, d.object);
-          if (s == o) continue;
-          one->query(s, o);
-          many->query(s, o);
+      if (on_demand) {  // a query's pairs at once, as the engine's ask() evaluates them
+        std::vector<std::pair<EntityId, EntityId>> pairs;
+        for (int q = 0; q < 4; ++q) {
+          auto pair = perception.pair(d.subject, d.object);
+          if (pair.first != pair.second && std::find(pairs.begin(), pairs.end(), pair) == pairs.end())
+            pairs.push_back(std::move(pair));
         }
+        one->query(pairs);
+        many->query(pairs);
       }
       const std::set<std::string> incremental = keys(one->facts());
       if (!on_demand) {

@@ -108,6 +108,13 @@ Delta HarnessBase::query(const EntityId& subject, const EntityId& object) {
   return impl_->toDelta(changes);
 }
 
+Delta HarnessBase::query(const std::vector<std::pair<EntityId, EntityId>>& pairs) {
+  auto changes = impl_->scheduler.step(impl_->scene.takeChanges(), impl_->time);
+  auto answer = impl_->scheduler.queryMany(impl_->name, pairs, impl_->time);
+  changes.insert(changes.end(), answer.begin(), answer.end());
+  return impl_->toDelta(changes);
+}
+
 FactSet HarnessBase::recomputed() const { return FactSet{impl_->scheduler.recomputeFromScratch()}; }
 
 FactSet HarnessBase::recomputedLocally() const { return FactSet{impl_->scheduler.recomputeFromScratch(false)}; }

@@ -61,8 +61,7 @@ std::vector<BrokenPromise> checkRelationContract(const std::string& library, con
 /// A Catch2 test case checking every promise of the relation contract for @p relation_class,
 /// loaded from `VANTAGE_PLUGIN_LIBRARY`; each broken promise fails the test by name.
 #define VANTAGE_RELATION_CONTRACT_TEST(relation_class)                                                        \
-  TEST_CASE(#relation_class " keeps the relation contract (export, dependencies, facts, incremental, "       \
-                            "locality, determinism, threads)") {                                            \
+  TEST_CASE(#relation_class " keeps the relation contract on seeded random perception") {                    \
     const auto broken = ::vantage::sdk::testing::checkRelationContract(                                      \
         VANTAGE_PLUGIN_LIBRARY, ::vantage::sdk::describe<relation_class>());                                 \
     for (const auto& b : broken) FAIL_CHECK(b.promise << ": " << b.detail);                                  \

@@ -129,6 +129,9 @@ class HarnessBase {
   Delta step();
   /// Evaluates one pair now, whatever the trigger (how queries reach on-demand relations).
   Delta query(const EntityId& subject, const EntityId& object);
+  /// Evaluates these pairs now, as one query of the engine does: at once, on the harness's
+  /// threads for a concurrent relation.
+  Delta query(const std::vector<std::pair<EntityId, EntityId>>& pairs);
   /// Every pair evaluated from scratch, ignoring incremental state.
   FactSet recomputed() const;
   /// The pairs the relation's locality keeps (all, without one) evaluated from scratch, on
