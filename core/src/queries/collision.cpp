@@ -48,14 +48,20 @@ CollisionShapes::~CollisionShapes() = default;
 void CollisionShapes::prepare(const Scene& scene) {
   for (auto it = entities_.begin(); it != entities_.end();)
     it = scene.contains(it->first) ? std::next(it) : entities_.erase(it);
-  for (const auto& id : scene.entities()) {
-    const Entity& e = scene.entity(id);
-    Cached& c = entities_[id];
-    if (!c.geometry || c.shape_revision != e.shape_revision) c = {e.shape_revision, makeGeometry(e.shape)};
-    if (e.body)
-      for (const auto& part : e.body->collision_parts)
-        if (!parts_.count(part.shape.get())) parts_[part.shape.get()] = {part.shape, makeGeometry(*part.shape)};
-  }
+  for (const auto& id : scene.entities()) update(scene.entity(id));
+}
+
+void CollisionShapes::update(const Entity& e) {
+  Cached& c = entities_[e.id];
+  if (!c.geometry || c.shape_revision != e.shape_revision) c = {e.shape_revision, makeGeometry(e.shape)};
+  if (e.body)
+    for (const auto& part : e.body->collision_parts)
+      if (!parts_.count(part.shape.get())) parts_[part.shape.get()] = {part.shape, makeGeometry(*part.shape)};
+}
+
+void CollisionShapes::sweep() {
+  for (auto it = parts_.begin(); it != parts_.end();)
+    it = it->second.first.use_count() == 1 ? parts_.erase(it) : std::next(it);
 }
 
 void CollisionShapes::prepare(const std::vector<KinematicChain>& chains) {

@@ -28,6 +28,12 @@ class CollisionShapes {
   // body parts) and with the links of @p chains. Not thread-safe: call it between steps.
   void prepare(const Scene& scene);
   void prepare(const std::vector<KinematicChain>& chains);
+  // The same for one entity that changed (added, moved, reshaped), or went.
+  void update(const Entity& e);
+  void forget(const EntityId& id) { entities_.erase(id); }
+  // Drops the geometry of body parts no body or chain holds any more (a human's body is
+  // rebuilt, with new parts, whenever the human moves): what is kept stays bounded.
+  void sweep();
 
   // The geometry of @p e's shape. Safe from any number of threads: one prepare() saw is
   // read; one it did not see (a query outside a step) is built for this call alone.

@@ -7,11 +7,23 @@ namespace vantage::core {
 Geometry::~Geometry() = default;
 
 void Geometry::sync() {
+  const std::uint64_t epoch = rays_.epoch();
   rays_.sync(scene_);
-  shapes_.prepare(scene_);
-  for (const auto& id : scene_.entities()) {
-    const Entity& e = scene_.entity(id);
-    if (e.body) shapes_.prepare(chainsOf(e));
+  // The collision shapes and chains of every entity the first time, then of those the ray
+  // scene saw change (each sync is one epoch of its change log).
+  auto prepare = [&](const Entity& e) {
+    shapes_.update(e);
+    if (e.body) shapes_.prepare(reach_.chainsOf(e));
+  };
+  if (!prepared_) {
+    for (const auto& id : scene_.entities()) prepare(scene_.entity(id));
+    prepared_ = true;
+  } else if (rays_.epoch() != epoch) {
+    for (const auto& id : rays_.lastChanged()) {
+      if (scene_.contains(id)) prepare(scene_.entity(id));
+      else shapes_.forget(id);
+    }
+    shapes_.sweep();
   }
   bool gone = false;
   for (const auto& id : rays_.lastChanged()) gone = gone || !scene_.contains(id);

@@ -154,6 +154,7 @@ class Geometry final : public sdk::GeometryQueries {
   CollisionShapes shapes_;
   mutable KeptViews views_;  // synchronized inside: leased one view per query
   ReachSearch reach_{scene_, shapes_};
+  bool prepared_ = false;  // whether sync() has built the shapes of every entity once
   int samples_per_axis_ = 40;
   int grid_width_ = 0, grid_height_ = 0;
 };

@@ -53,16 +53,37 @@ class FieldTest {
 };
 
 // Distance from point p to segment [a, b].
-double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b);
+inline double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
 // Whether no point of @p box can be inside the field seen from @p view (conservative: false
 // when unsure).
 bool outsideField(const sdk::Aabb& box, const Pose& view, const sdk::ViewField& field);
 // The stretch [t0, t1] of the segment o + t d, 0 <= t <= @p length, inside @p box (slab
 // test), or nullopt when the segment misses it.
-std::optional<std::pair<double, double>> clipToBox(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box);
+inline std::optional<std::pair<double, double>> clipToBox(const Vec3& o, const Vec3& d, double length, const sdk::Aabb& box) {
+  double t0 = 0, t1 = length;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-15) {
+      if (o[a] < box.min[a] || o[a] > box.max[a]) return std::nullopt;
+      continue;
+    }
+    double near = (box.min[a] - o[a]) / d[a], far = (box.max[a] - o[a]) / d[a];
+    if (near > far) std::swap(near, far);
+    t0 = std::max(t0, near), t1 = std::min(t1, far);
+    if (t0 > t1) return std::nullopt;
+  }
+  return std::pair{t0, t1};
+}
 // Whether @p box may lie on a line of sight from @p from to any point of @p target
 // (conservative).
-bool mayCross(const Vec3& from, const sdk::Aabb& target, const sdk::Aabb& box);
+inline bool mayCross(const Vec3& from, const sdk::Aabb& target, const sdk::Aabb& box) {
+  return segmentDistance(box.center(), from, target.center()) <=
+         0.5 * target.size().norm() + 0.5 * box.size().norm() + 1e-6;
+}
 
 // The image plane of a sampling window: cell (i, j) of n x n.
 struct Window {
