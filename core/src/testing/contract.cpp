@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <set>
 #include <sstream>
 
@@ -277,6 +278,16 @@ std::string descriptorDifference(const RelationDescriptor& a, const RelationDesc
   return {};
 }
 
+// VANTAGE_CONTRACT_SCENES / VANTAGE_CONTRACT_STEPS, when set to a positive number, override
+// the options: sanitizer builds run a shorter trace.
+int fromEnvironment(const char* name, int fallback) {
+  const char* text = std::getenv(name);
+  if (!text || !*text) return fallback;
+  char* end = nullptr;
+  const long v = std::strtol(text, &end, 10);
+  return (*end == '\0' && v > 0 && v <= 10000) ? static_cast<int>(v) : fallback;
+}
+
 }  // namespace
 
 std::vector<BrokenPromise> checkRelationContract(const std::string& library, const RelationDescriptor& expected,
@@ -300,7 +311,9 @@ std::vector<BrokenPromise> checkRelationContract(const std::string& library, con
 
   const RelationDescriptor& d = entry.descriptor;
   const bool on_demand = d.trigger == Trigger::OnDemand;
-  for (int n = 0; n < options.scenes; ++n) {
+  const int scenes = fromEnvironment("VANTAGE_CONTRACT_SCENES", options.scenes);
+  const int steps = fromEnvironment("VANTAGE_CONTRACT_STEPS", options.steps);
+  for (int n = 0; n < scenes; ++n) {
     const std::string scene_name = "scene " + std::to_string(n) + " (seed " + std::to_string(options.seed) + ")";
     Perception perception(options.seed * 1000 + static_cast<unsigned>(n));
     const SceneSpec scene = perception.scene();
@@ -313,7 +326,7 @@ std::vector<BrokenPromise> checkRelationContract(const std::string& library, con
       break;
     }
     std::vector<HarnessBase*> both{one.get(), many.get()};
-    for (int step = 0; step <= options.steps; ++step) {
+    for (int step = 0; step <= steps; ++step) {
       const std::string at = scene_name + ", step " + std::to_string(step);
       if (step > 0) {
         perception.edit(both);

@@ -19,7 +19,9 @@
 /// - **determinism**: two recomputations agree;
 /// - **threads**: the same trace on N threads gives the same facts and measurements as on one
 ///   (for a relation that declares itself `concurrent`, which the scheduler then runs so).
-/// On-demand relations are queried on random pairs at each step instead.
+/// On-demand relations are queried on random pairs at each step instead. The environment
+/// variables VANTAGE_CONTRACT_SCENES and VANTAGE_CONTRACT_STEPS (positive integers), when
+/// set, override the number of scenes and updates (CI's sanitizer builds run shorter traces).
 ///
 /// `vantage_add_relation_plugin` defines `VANTAGE_PLUGIN_LIBRARY` (the built module's path)
 /// for the plugin's tests; elsewhere, define it or call checkRelationContract() directly.
