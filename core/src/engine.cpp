@@ -37,14 +37,10 @@ double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& se
     return value;
   }
   if (spec.type == sdk::ParameterType::Choice) {
-    std::vector<std::string> names;
-    for (const auto& c : spec.choices) {
+    for (const auto& c : spec.choices)
       if (c.name == text) return c.value;
-      names.push_back(c.name);
-    }
-    std::string options;
-    for (const auto& n : names) options += (options.empty() ? "" : " | ") + n;
-    throw InputError(setting.where.file, setting.where.line, field + ": expected one of " + options + ", got '" + text + "'");
+    throw InputError(setting.where.file, setting.where.line,
+                     field + ": expected one of " + sdk::choiceNames(spec) + ", got '" + text + "'");
   }
   std::size_t used = 0;
   try {
@@ -807,10 +803,10 @@ void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
 }
 
 RayThroughput Diagnostics::measureRayThroughput(std::size_t rays, unsigned seed) const {
-  auto& impl_ = engine_.impl_;
-  impl_->geometry.sync();
+  auto& impl = *engine_.impl_;  // sync() brings the ray scene up to date first
+  impl.geometry.sync();
   std::vector<Vec3> eyes, targets_min, targets_max;
-  for (const auto& [id, e] : impl_->scene.all()) {
+  for (const auto& [id, e] : impl.scene.all()) {
     if (e.body) eyes.push_back(e.body->eyes.pose.translation());
     else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
       targets_min.push_back(e.world_box.min);
@@ -818,15 +814,15 @@ RayThroughput Diagnostics::measureRayThroughput(std::size_t rays, unsigned seed)
     }
   }
   if (eyes.empty() || targets_min.empty()) return {};
-  const auto [single, packet] = impl_->geometry.rays().throughput(eyes, targets_min, targets_max, rays, seed,
-                                                                 impl_->scheduler.threads());
+  const auto [single, packet] = impl.geometry.rays().throughput(eyes, targets_min, targets_max, rays, seed,
+                                                                 impl.scheduler.threads());
   return {single, packet, static_cast<std::uint64_t>(rays)};
 }
 
 std::map<std::string, std::uint64_t> Diagnostics::lastStepEvaluations() const {
-  auto& impl_ = engine_.impl_;
+  const auto& impl = *engine_.impl_;
   std::map<std::string, std::uint64_t> out;
-  for (const auto& name : impl_->scheduler.relationNames()) out[name] = impl_->scheduler.stats(name).last_step_evaluations;
+  for (const auto& name : impl.scheduler.relationNames()) out[name] = impl.scheduler.stats(name).last_step_evaluations;
   return out;
 }
 

@@ -309,7 +309,7 @@ int plugins(const std::string& deployment_path, const std::vector<std::string>& 
     for (const auto& p : d.parameters) {
       std::cout << "    " << p.name << " = " << value(p, r.parameters.at(p.name)) << (p.unit.empty() ? "" : " " + p.unit)
                 << "  (default " << value(p, p.default_value);
-      for (std::size_t i = 0; i < p.choices.size(); ++i) std::cout << (i ? " | " : "; one of ") << p.choices[i].name;
+      if (!p.choices.empty()) std::cout << "; one of " << vantage::sdk::choiceNames(p);
       std::cout << (p.shared ? "; shared" : "") << ") " << p.doc << "\n";
     }
   }

@@ -5,14 +5,10 @@
 
 #include <algorithm>
 
+#include "world/overloaded.hpp"
+
 namespace vantage::core {
 namespace {
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-Overloaded(Ts...) -> Overloaded<Ts...>;
 
 CollisionGeometryPtr makeGeometry(const Shape& shape) {
   using Ptr = CollisionGeometryPtr;

@@ -1,6 +1,7 @@
 // The unit-test host for one relation: the core's real scene, geometry and scheduler.
 #include "vantage/sdk/testing/harness.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -55,13 +56,10 @@ HarnessBase::HarnessBase(RelationDescriptor descriptor, std::unique_ptr<Relation
     for (const auto& spec : descriptor.parameters) {
       if (spec.name != k) continue;
       if (spec.type == ParameterType::Choice) {
-        std::string names;
-        bool known = false;
-        for (const auto& c : spec.choices) {
-          names += (names.empty() ? "" : " | ") + c.name;
-          known = known || c.value == v;
-        }
-        if (!known) throw std::invalid_argument(k + ": expected one of " + names + ", got " + std::to_string(v));
+        const bool known = std::any_of(spec.choices.begin(), spec.choices.end(),
+                                       [&](const ParameterChoice& c) { return c.value == v; });
+        if (!known)
+          throw std::invalid_argument(k + ": expected one of " + choiceNames(spec) + ", got " + std::to_string(v));
       } else if (v < spec.min || v > spec.max || (spec.type == ParameterType::Integer && v != std::floor(v))) {
         throw std::invalid_argument(k + ": " + std::to_string(v) + " is not a valid " + toString(spec.type) +
                                     " in [" + std::to_string(spec.min) + ", " + std::to_string(spec.max) + "]");

@@ -4,15 +4,9 @@
 #include <stdexcept>
 #include <utility>
 
+#include "world/overloaded.hpp"
+
 namespace vantage::core {
-namespace {
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-Overloaded(Ts...) -> Overloaded<Ts...>;
-}  // namespace
 
 sdk::Aabb localBox(const Shape& shape) {
   return std::visit(

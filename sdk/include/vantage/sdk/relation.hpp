@@ -170,6 +170,13 @@ inline Parameters defaultParameters(const RelationDescriptor& descriptor) {
   return Parameters{std::move(values)};
 }
 
+/// A Choice parameter's values as configs write them: "4 | 8".
+inline std::string choiceNames(const ParameterSpec& spec) {
+  std::string out;
+  for (const auto& c : spec.choices) out += (out.empty() ? "" : " | ") + c.name;
+  return out;
+}
+
 /// Printable names of the enums, as they are written in configs.
 inline const char* toString(CostClass c) {
   switch (c) {
