@@ -47,9 +47,13 @@ vantage_core_module(queries
           src/queries/visibility/pixel_grid.cpp src/queries/visibility/visibility.cpp
   DEPENDS vantage_core_world
   LIBRARIES fcl embree Threads::Threads)
+vantage_core_module(beliefs
+  SOURCES src/beliefs/beliefs.cpp
+  DEPENDS vantage_core_queries)
 vantage_core_module(scheduling
-  SOURCES src/scheduling/scheduler.cpp src/scheduling/worker_pool.cpp src/scheduling/occlusion_culling.cpp
-  DEPENDS vantage_core_queries vantage_core_changes
+  SOURCES src/scheduling/scheduler.cpp src/scheduling/scheduler_beliefs.cpp src/scheduling/worker_pool.cpp
+          src/scheduling/occlusion_culling.cpp
+  DEPENDS vantage_core_beliefs vantage_core_queries vantage_core_changes
   LIBRARIES Threads::Threads)
 vantage_core_module(loading
   SOURCES src/loading/plugin_loader.cpp
@@ -66,7 +70,7 @@ vantage_core_module(config
   LIBRARIES yaml-cpp)
 target_include_directories(vantage_core_config PRIVATE ${urdfdom_INCLUDE_DIRS})
 
-set(_modules world queries scheduling loading knowledge config)
+set(_modules world queries beliefs scheduling loading knowledge config)
 set(_module_objects)
 foreach(_m ${_modules})
   list(APPEND _module_objects $<TARGET_OBJECTS:vantage_core_${_m}>)

@@ -84,7 +84,14 @@ tmp=$(mktemp -d)
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at stack '?x isOn BOOK' --model JIDO)
 [[ $? -eq 0 && $out == "[JIDO] ?x=CUP"* ]] || fail "query ?x isOn BOOK at stack: '$out'"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at 3 '?x isIn ?c, ?c isOn TABLE' --format jsonl)
-[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"?c":"CRATE","?x":"TOY"}') -eq 2 ]] || fail "query join in jsonl: '$out'"
+# Only Jido perceived the toy: it appeared inside the closed crate, out of Achile's sight.
+[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"?c":"CRATE","?x":"TOY"}') -eq 1 && $out == *'"model":"JIDO"'* ]] ||
+  fail "query join in jsonl: '$out'"
+out=$("$vantage" divergences "$root/examples/tabletop.yaml" --at contain --agent ACHILE)
+[[ $? -eq 0 && $out == *"ACHILE has not perceived TOY; it isIn CRATE"* ]] || fail "divergences at contain: '$out'"
+out=$("$vantage" divergences "$root/examples/tabletop.yaml" --at contain --agent JIDO)
+[[ $? -eq 0 && -z $out ]] || fail "a robot's belief is the scene, yet: '$out'"
+"$vantage" divergences "$root/examples/tabletop.yaml" --at contain --agent NOBODY >/dev/null 2>&1 && fail "divergences of an unknown agent"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at separate '?x isOn BOOK' --model JIDO --time 1.5)
 [[ $out == "[JIDO] ?x=CUP"* ]] || fail "query --time 1.5 did not answer from history: '$out'"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at separate '?x isOn BOOK' --model JIDO)

@@ -98,11 +98,16 @@ TEST_CASE("enabled relations that no plugin provides are an error naming them an
                                          "loaded plugin provides it"));
     CHECK_THAT(e.what(), Catch::Contains(std::string("searched:\n  ") + VANTAGE_TEST_LOCATION_PLUGIN_DIR));
   }
-  // Disabled, they are accepted without a word.
+  // Disabled, they are accepted; without sees, agents perceive nothing, so every model is
+  // computed on the scene, which the one notice says.
   Deployment disabled = d;
   disabled.relations["reachable"].enabled = false;
   disabled.relations["sees"].enabled = false;
-  CHECK(Engine(disabled, only_locations).notices().empty());
+  const Engine without_sees(disabled, only_locations);
+  REQUIRE(without_sees.notices().size() == 1);
+  CHECK_THAT(without_sees.notices()[0], Catch::Contains("beliefs: relation 'sees' does not run, so every agent's model is "
+                                                        "computed on the one scene (beliefs: shared)"));
+  CHECK_FALSE(without_sees.perAgentBeliefs());
   // With every plugin installed, the same scenario runs them with its settings.
   ScenarioReplay replay(s, testing::realPlugins());
   CHECK(replay.engine().notices().empty());

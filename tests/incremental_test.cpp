@@ -3,6 +3,7 @@
 #include <vantage/diagnostics.hpp>
 
 #include <algorithm>
+#include <functional>
 #include <random>
 #include <sstream>
 #include <variant>
@@ -27,86 +28,121 @@ struct World {
   std::map<std::string, AgentSpec> agents;
 };
 
-// A fresh engine that is told only the current state, stepped once.
+Deployment sharedBeliefs() {
+  Deployment d;
+  d.beliefs = BeliefSetting{};
+  d.beliefs->mode = BeliefSetting::Mode::Shared;
+  return d;
+}
+
+// A fresh engine that is told only the current state, stepped once (every model computed on
+// the scene: with per-agent beliefs a fresh engine's agents would know only what they see now).
 std::set<std::string> fromScratch(const World& w) {
-  Engine e({}, realPlugins());
+  Engine e(sharedBeliefs(), realPlugins());
   for (const auto& [id, a] : w.agents) e.addAgent(a);
   for (const auto& [id, o] : w.objects) e.addObject(o);
   e.step(0);
   return allFacts(e);
 }
+
+// Seeded random perception: objects moved, removed, added; Achile looks and points around;
+// both agents walk. After every step, @p check(engine, world, step).
+void randomPerception(unsigned seed, const Deployment& deployment,
+                      const std::function<void(Engine&, const World&, int)>& check) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> xy(-0.6, 0.6), z(0.75, 1.0), yaw(-180, 180), size(0.04, 0.3);
+  std::uniform_int_distribution<int> action(0, 11);
+  World w;
+  Engine engine(deployment, realPlugins());
+  auto addObject = [&](const std::string& id) {
+    ObjectSpec o = box(id, {size(rng), size(rng), size(rng)}, {xy(rng), xy(rng), z(rng)});
+    if (id == "TABLE") o = box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false);
+    if (id.back() == '1') o.shape = sdk::CylinderShape{0.04, 0.12};
+    w.objects[id] = o;
+    engine.addObject(o);
+  };
+  for (auto a : {human("ACHILE", {0.9, 0, 0}, 180), robot("JIDO", {-0.9, 0, 0})}) {
+    w.agents[a.id] = a;
+    engine.addAgent(a);
+  }
+  addObject("TABLE");
+  for (int i = 0; i < 8; ++i) addObject("O" + std::to_string(i));
+  int next_id = 8;
+  for (int step = 0; step < 40; ++step) {
+    std::vector<std::string> movable;
+    for (const auto& [id, o] : w.objects)
+      if (o.movable) movable.push_back(id);
+    const int a = action(rng);
+    if (a < 5 && !movable.empty()) {  // move one object, snapping to surfaces sometimes
+      const std::string id = movable[rng() % movable.size()];
+      Pose p = sdk::testing::poseAt({xy(rng), xy(rng), z(rng)}, {0, 0, yaw(rng)});
+      w.objects[id].pose = p;
+      engine.move(id, p);
+    } else if (a < 6) {  // move several
+      for (std::size_t k = 0; k < movable.size(); k += 2) {
+        Pose p = sdk::testing::poseAt({xy(rng), xy(rng), z(rng)});
+        w.objects[movable[k]].pose = p;
+        engine.move(movable[k], p);
+      }
+    } else if (a < 7 && movable.size() > 2) {  // remove one
+      const std::string id = movable[rng() % movable.size()];
+      w.objects.erase(id);
+      engine.remove(id);
+    } else if (a < 8) {  // a new one
+      addObject("N" + std::to_string(next_id++));
+    } else if (a == 10) {  // Achile looks somewhere, or straight ahead again
+      std::optional<Vec3> target;
+      if (rng() % 3) target = Vec3{xy(rng), xy(rng), z(rng)};
+      w.agents["ACHILE"].state.gaze_target = target;
+      engine.setGaze("ACHILE", target);
+    } else if (a == 11) {  // Achile points at something, or stops
+      std::optional<sdk::Pointing> pointing;
+      if (rng() % 3) pointing = sdk::Pointing{rng() % 2 ? "left" : "right", {xy(rng), xy(rng), z(rng)}};
+      w.agents["ACHILE"].state.pointing = pointing;
+      engine.setPointing("ACHILE", pointing);
+    } else {  // an agent walks
+      const std::string id = (a == 8) ? "ACHILE" : "JIDO";
+      Pose p = sdk::testing::poseAt({xy(rng) * 2, xy(rng) * 2, 0}, {0, 0, yaw(rng)});
+      w.agents[id].pose = p;
+      engine.move(id, p);
+    }
+    engine.step(step + 1.0);
+    check(engine, w, step);
+  }
+}
+
+std::vector<unsigned> seeds() {
+#ifdef VANTAGE_SANITIZED_BUILD
+  // Sanitizers slow evaluation tenfold; one sequence is enough to expose memory errors.
+  return {1u};
+#else
+  return {1u, 2u, 3u};
+#endif
+}
 }  // namespace
 
 TEST_CASE("incremental evaluation equals recomputation after every step of random perception", "[incremental]") {
-#ifdef VANTAGE_SANITIZED_BUILD
-  // Sanitizers slow evaluation tenfold; one sequence is enough to expose memory errors.
-  const std::vector<unsigned> seeds{1u};
-#else
-  const std::vector<unsigned> seeds{1u, 2u, 3u};
-#endif
-  for (const unsigned seed : seeds) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> xy(-0.6, 0.6), z(0.75, 1.0), yaw(-180, 180), size(0.04, 0.3);
-    std::uniform_int_distribution<int> action(0, 11);
-    World w;
-    Engine engine({}, realPlugins());
-    auto addObject = [&](const std::string& id) {
-      ObjectSpec o = box(id, {size(rng), size(rng), size(rng)}, {xy(rng), xy(rng), z(rng)});
-      if (id == "TABLE") o = box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false);
-      if (id.back() == '1') o.shape = sdk::CylinderShape{0.04, 0.12};
-      w.objects[id] = o;
-      engine.addObject(o);
-    };
-    for (auto a : {human("ACHILE", {0.9, 0, 0}, 180), robot("JIDO", {-0.9, 0, 0})}) {
-      w.agents[a.id] = a;
-      engine.addAgent(a);
-    }
-    addObject("TABLE");
-    for (int i = 0; i < 8; ++i) addObject("O" + std::to_string(i));
-    int next_id = 8;
-    for (int step = 0; step < 40; ++step) {
-      std::vector<std::string> movable;
-      for (const auto& [id, o] : w.objects)
-        if (o.movable) movable.push_back(id);
-      const int a = action(rng);
-      if (a < 5 && !movable.empty()) {  // move one object, snapping to surfaces sometimes
-        const std::string id = movable[rng() % movable.size()];
-        Pose p = sdk::testing::poseAt({xy(rng), xy(rng), z(rng)}, {0, 0, yaw(rng)});
-        w.objects[id].pose = p;
-        engine.move(id, p);
-      } else if (a < 6) {  // move several
-        for (std::size_t k = 0; k < movable.size(); k += 2) {
-          Pose p = sdk::testing::poseAt({xy(rng), xy(rng), z(rng)});
-          w.objects[movable[k]].pose = p;
-          engine.move(movable[k], p);
-        }
-      } else if (a < 7 && movable.size() > 2) {  // remove one
-        const std::string id = movable[rng() % movable.size()];
-        w.objects.erase(id);
-        engine.remove(id);
-      } else if (a < 8) {  // a new one
-        addObject("N" + std::to_string(next_id++));
-      } else if (a == 10) {  // Achile looks somewhere, or straight ahead again
-        std::optional<Vec3> target;
-        if (rng() % 3) target = Vec3{xy(rng), xy(rng), z(rng)};
-        w.agents["ACHILE"].state.gaze_target = target;
-        engine.setGaze("ACHILE", target);
-      } else if (a == 11) {  // Achile points at something, or stops
-        std::optional<sdk::Pointing> pointing;
-        if (rng() % 3) pointing = sdk::Pointing{rng() % 2 ? "left" : "right", {xy(rng), xy(rng), z(rng)}};
-        w.agents["ACHILE"].state.pointing = pointing;
-        engine.setPointing("ACHILE", pointing);
-      } else {  // an agent walks
-        const std::string id = (a == 8) ? "ACHILE" : "JIDO";
-        Pose p = sdk::testing::poseAt({xy(rng) * 2, xy(rng) * 2, 0}, {0, 0, yaw(rng)});
-        w.agents[id].pose = p;
-        engine.move(id, p);
-      }
-      engine.step(step + 1.0);
+  for (const unsigned seed : seeds())
+    randomPerception(seed, sharedBeliefs(), [&](Engine& engine, const World& w, int step) {
       INFO("seed " << seed << ", step " << step);
       REQUIRE(engine.incrementalDiscrepancies().empty());
       REQUIRE(allFacts(engine) == fromScratch(w));
-    }
+    });
+}
+
+TEST_CASE("with per-agent beliefs incremental evaluation equals recomputation on every belief", "[incremental][beliefs]") {
+  // Achile looks around while objects move: his belief keeps what he saw last, and the
+  // relations on it must state what a recomputation on that belief states.
+  for (const unsigned seed : seeds()) {
+    int diverging_steps = 0;
+    randomPerception(seed, Deployment{}, [&](Engine& engine, const World&, int step) {
+      INFO("seed " << seed << ", step " << step);
+      REQUIRE(engine.perAgentBeliefs());
+      REQUIRE(engine.incrementalDiscrepancies().empty());
+      REQUIRE(engine.divergences("JIDO").empty());  // a robot believes what it perceives
+      if (!engine.divergences("ACHILE").empty()) ++diverging_steps;
+    });
+    CHECK(diverging_steps > 5);  // the beliefs did part from the scene
   }
 }
 

@@ -36,12 +36,14 @@ TEST_CASE("tabletop: stack, contain, separate, move, take", "[e2e]") {
   CHECK(s.changes.size() == 6);
 
   s = replay.run(2);  // contain: a toy in the crate
-  for (const auto& model : {"ACHILE", "JIDO"}) {
-    CHECK(changed(s.changes, Op::Add, model, "TOY", "isIn", "CRATE"));
-    CHECK(changed(s.changes, Op::Add, model, "CRATE", "contains", "TOY"));
-    CHECK_FALSE(changed(s.changes, Op::Add, model, "TOY", "isOn", "TABLE"));  // on the crate's floor
-    CHECK_FALSE(changed(s.changes, Op::Add, model, "TOY", "isNextTo", "CRATE"));
-  }
+  // Jido perceives it (the scene is its perception); Achile cannot see into the closed crate,
+  // so his model knows nothing of it.
+  CHECK(changed(s.changes, Op::Add, "JIDO", "TOY", "isIn", "CRATE"));
+  CHECK(changed(s.changes, Op::Add, "JIDO", "CRATE", "contains", "TOY"));
+  CHECK_FALSE(changed(s.changes, Op::Add, "JIDO", "TOY", "isOn", "TABLE"));  // on the crate's floor
+  CHECK_FALSE(changed(s.changes, Op::Add, "JIDO", "TOY", "isNextTo", "CRATE"));
+  for (const auto& f : e.facts("ACHILE")) CHECK((f.subject != "TOY" || f.predicate == "isVisible"));
+  CHECK(hasFact(e.facts("ACHILE"), "TOY", "isVisible", "false"));
 
   s = replay.run(3);  // separate: the cup beside the book
   for (const auto& model : {"ACHILE", "JIDO"}) {
@@ -63,11 +65,10 @@ TEST_CASE("tabletop: stack, contain, separate, move, take", "[e2e]") {
   CHECK_FALSE(changed(s.changes, Op::Add, "JIDO", "BOOK", "isOn", "TABLE"));
 
   s = replay.run(5);  // take: the toy is gone, and all it supported
-  for (const auto& model : {"ACHILE", "JIDO"}) {
-    CHECK(changed(s.changes, Op::Remove, model, "TOY", "isIn", "CRATE"));
-    CHECK(changed(s.changes, Op::Remove, model, "CRATE", "contains", "TOY"));
+  CHECK(changed(s.changes, Op::Remove, "JIDO", "TOY", "isIn", "CRATE"));
+  CHECK(changed(s.changes, Op::Remove, "JIDO", "CRATE", "contains", "TOY"));
+  for (const auto& model : {"ACHILE", "JIDO"})
     for (const auto& f : e.facts(model)) CHECK((f.subject != "TOY" && f.object != "TOY"));
-  }
   CHECK(e.incrementalDiscrepancies().empty());
   CHECK(e.failures().empty());
 }

@@ -73,6 +73,7 @@ struct Engine::Impl {
   core::Scene scene;
   core::Geometry geometry{scene};
   core::Scheduler scheduler{scene, geometry};
+  std::unique_ptr<core::Beliefs> beliefs;  // per-agent beliefs; null when every model reads the scene
   std::unique_ptr<core::KnowledgeBase> kb;
   std::vector<std::string> notices;
   std::map<std::string, RelationInfo> info;
@@ -96,6 +97,7 @@ struct Engine::Impl {
   double last_time = 0.0;
 
   void configure(const Deployment& d, EngineOptions& options);
+  void configureBeliefs(const Deployment& d);
   void openJournal(const EngineOptions& options);
   // Applies what the relations stated as one knowledge-base update: journaled, then
   // published. While replaying a recovered journal, leaves the restored models alone.
@@ -121,6 +123,10 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
   // What this journal records: the caller's inputs and the relations as configured. A
   // journal of other inputs would resume with wrong `since` times, so it is refused.
   std::string summary = options.journal_identity.empty() ? "inputs: not given" : "inputs: " + options.journal_identity;
+  summary += beliefs ? "; beliefs: per_agent from " + beliefs->settings().perception + " over " +
+                          std::to_string(beliefs->settings().seen_ratio) + ", gone after " +
+                          std::to_string(beliefs->settings().gone_after)
+                    : std::string("; beliefs: shared");
   summary += "; relations:";
   for (const auto& [name, r] : info) {
     summary += " " + name + " " + r.descriptor.version + " " + sdk::toString(r.trigger);
@@ -417,6 +423,35 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     info[name] = RelationInfo{entry.descriptor, slot.trigger, slot.period, values, entry.library};
     scheduler.add(std::move(slot));
   }
+  configureBeliefs(d);
+}
+
+void Engine::Impl::configureBeliefs(const Deployment& d) {
+  BeliefSettings settings = d.beliefSettings();
+  if (settings.mode != BeliefSetting::Mode::PerAgent) return;
+  // Beliefs learn from a perception relation: objects seen by agents, on the scene.
+  const std::string& p = settings.perception;
+  std::string problem;
+  if (!scheduler.has(p)) {
+    problem = "relation '" + p + "' does not run";
+  } else {
+    const auto& desc = scheduler.descriptor(p);
+    if (desc.subject != sdk::ArgumentKind::Object || desc.object != sdk::ArgumentKind::Agent)
+      problem = "relation '" + p + "' does not relate objects to agents";
+    else if (scheduler.trigger(p) == sdk::Trigger::OnDemand)
+      problem = "relation '" + p + "' runs on demand, so it measures nothing by itself";
+  }
+  if (!problem.empty()) {
+    if (settings.written)
+      throw InputError(settings.where.file, settings.where.line,
+                       "beliefs: per-agent beliefs learn what agents perceive from relation '" + p + "', and " + problem +
+                           " (enable it, name another with beliefs.perception, or set beliefs: shared)");
+    notices.push_back((d.file.empty() ? std::string("deployment") : d.file) + ": beliefs: " + problem +
+                      ", so every agent's model is computed on the one scene (beliefs: shared)");
+    return;
+  }
+  beliefs = std::make_unique<core::Beliefs>(scene, geometry, std::move(settings));
+  scheduler.setBeliefs(beliefs.get());
 }
 
 namespace {
@@ -589,7 +624,10 @@ void Engine::apply(const PerceptionUpdate& update) {
     }
   }
   // Everything is checked: nothing below throws for this update's input.
-  for (const auto& item : update.remove) scene.remove(item.value);
+  for (const auto& item : update.remove) {
+    if (impl_->beliefs) impl_->beliefs->keepShapeOf(item.value);  // an agent may still believe the old one
+    scene.remove(item.value);
+  }
   for (auto& e : added) scene.add(std::move(e));
   for (const auto& item : update.moves) scene.setPose(item.value.first, item.value.second);
   for (const auto& item : update.agents) {
@@ -599,6 +637,65 @@ void Engine::apply(const PerceptionUpdate& update) {
     if (!a.joints.empty()) scene.setJoints(a.id, a.joints);
     if (a.posture) scene.setPosture(a.id, *a.posture);
   }
+}
+
+void Engine::inform(const EntityId& agent, const EntityId& object) {
+  const core::Scene& scene = impl_->scene;
+  if (!scene.contains(agent) || !sdk::isAgent(scene.kind(agent)))
+    throw UsageError("inform.agent", "no agent '" + agent + "' in the scene");
+  if (!scene.contains(object) || sdk::isAgent(scene.kind(object)))
+    throw UsageError("inform." + agent, "no object '" + object + "' in the scene (agents know where agents are)");
+  if (impl_->beliefs) impl_->beliefs->inform(agent, object);
+}
+
+bool Engine::perAgentBeliefs() const { return impl_->beliefs != nullptr; }
+
+std::vector<Divergence> Engine::divergences(const std::string& agent) const {
+  const core::Scene& scene = impl_->scene;
+  if (!scene.contains(agent) || !sdk::isAgent(scene.kind(agent)))
+    throw UsageError("agent", "no agent '" + agent + "' in the scene");
+  std::vector<Divergence> out;
+  if (!impl_->beliefs || impl_->beliefs->perceivesScene(agent)) return out;
+  using Key = std::pair<std::string, std::string>;  // subject, predicate
+  std::map<Key, std::pair<std::set<std::string>, std::set<std::string>>> sides;  // believed, actual
+  std::set<std::tuple<std::string, std::string, std::string>> held, actual;
+  for (const auto& f : impl_->scheduler.heldBy(agent)) held.emplace(f.subject, f.predicate, f.object);
+  for (const auto& f : impl_->scheduler.sceneFactsFor(agent)) actual.emplace(f.subject, f.predicate, f.object);
+  for (const auto& [s, p, o] : held)
+    if (!actual.count({s, p, o})) sides[{s, p}].first.insert(o);
+  for (const auto& [s, p, o] : actual)
+    if (!held.count({s, p, o})) sides[{s, p}].second.insert(o);
+  for (const auto& [key, objects] : sides) {
+    Divergence d;
+    d.agent = agent;
+    d.subject = key.first;
+    d.predicate = key.second;
+    d.believed.assign(objects.first.begin(), objects.first.end());
+    d.actual.assign(objects.second.begin(), objects.second.end());
+    if (const core::Belief* b = impl_->beliefs->of(agent, d.subject)) {
+      d.subject_located = b->located;
+      d.subject_last_perceived = b->last_seen;
+    }
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+std::string Divergence::text() const {
+  auto list = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (std::size_t i = 0; i < v.size(); ++i) out += (i == 0 ? "" : i + 1 == v.size() ? " and " : ", ") + v[i];
+    return out;
+  };
+  std::ostringstream out;
+  if (!believed.empty()) out << agent << " believes " << subject << " " << predicate << " " << list(believed);
+  else if (!subject_last_perceived) out << agent << " has not perceived " << subject;
+  else if (!subject_located) out << agent << " does not know where " << subject << " is";
+  else out << agent << " does not know " << subject << " " << predicate << " " << list(actual);
+  out << "; " << (actual.empty() ? "it does not hold" : "it " + predicate + " " + list(actual));
+  if (subject_last_perceived)
+    out << " (" << agent << " last perceived " << subject << " at t=" << *subject_last_perceived << ")";
+  return out.str();
 }
 
 std::vector<EntityState> Engine::sceneState() const {

@@ -187,6 +187,57 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
 }
 
 // Runs the steps up to @p at (a label, else a 1-based step number), then answers @p text.
+// Runs @p replay's steps up to the one labelled (or numbered from 1) @p at; returns its index.
+std::size_t runUpTo(vantage::ScenarioReplay& replay, const std::string& path, const std::string& at) {
+  const auto& steps = replay.steps();
+  std::optional<std::size_t> last;
+  for (std::size_t i = 0; i < steps.size(); ++i)
+    if (steps[i].label == at) last = i;
+  if (!last && !at.empty() && std::all_of(at.begin(), at.end(), ::isdigit)) {
+    const std::size_t n = std::stoul(at);
+    if (n >= 1 && n <= steps.size()) last = n - 1;
+  }
+  if (!last) {
+    std::string labels;
+    for (const auto& s : steps) labels += (labels.empty() ? "" : ", ") + s.label;
+    throw vantage::InputError(path, 0, "--at " + at + ": no step has that label or number (steps: " + labels + ")");
+  }
+  for (std::size_t i = 0; i <= *last; ++i) replay.run(i);
+  return *last;
+}
+
+int divergences(const std::string& path, const std::vector<std::string>& plugin_paths, const std::string& at,
+                const std::string& agent, const std::string& format) {
+  const vantage::Scenario scenario = vantage::loadScenario(path);
+  vantage::EngineOptions options;
+  options.plugin_paths = plugin_paths;
+  vantage::ScenarioReplay replay(scenario, options);
+  vantage::Engine& engine = replay.engine();
+  printProblems(engine);
+  runUpTo(replay, path, at);
+  if (!engine.perAgentBeliefs()) {
+    std::cerr << "every model is computed on the one scene (beliefs: shared): no agent believes otherwise\n";
+    return 0;
+  }
+  std::vector<std::string> agents;
+  for (const auto& m : engine.models())
+    if (agent.empty() || m == agent) agents.push_back(m);
+  if (!agent.empty() && agents.empty())
+    throw vantage::InputError(path, 0, "--agent " + agent + ": no agent of that name in the scene after step " + at);
+  for (const auto& a : agents)
+    for (const auto& d : engine.divergences(a)) {
+      if (format == "jsonl") {
+        nlohmann::ordered_json j{{"agent", d.agent}, {"subject", d.subject}, {"predicate", d.predicate},
+                                 {"believed", d.believed}, {"actual", d.actual}, {"subject_located", d.subject_located}};
+        if (d.subject_last_perceived) j["subject_last_perceived"] = *d.subject_last_perceived;
+        std::cout << j.dump() << "\n";
+      } else {
+        std::cout << d.text() << "\n";
+      }
+    }
+  return 0;
+}
+
 int query(const std::string& path, const std::vector<std::string>& plugin_paths, const std::string& at,
           const std::string& text, const std::string& model, const std::optional<double>& time, bool history,
           const std::string& format) {
@@ -203,22 +254,10 @@ int query(const std::string& path, const std::vector<std::string>& plugin_paths,
   vantage::Engine& engine = replay.engine();
   printProblems(engine);
   const auto& steps = replay.steps();
-  std::optional<std::size_t> last;
-  for (std::size_t i = 0; i < steps.size(); ++i)
-    if (steps[i].label == at) last = i;
-  if (!last && !at.empty() && std::all_of(at.begin(), at.end(), ::isdigit)) {
-    const std::size_t n = std::stoul(at);
-    if (n >= 1 && n <= steps.size()) last = n - 1;
-  }
-  if (!last) {
-    std::string labels;
-    for (const auto& s : steps) labels += (labels.empty() ? "" : ", ") + s.label;
-    throw vantage::InputError(path, 0, "--at " + at + ": no step has that label or number (steps: " + labels + ")");
-  }
-  for (std::size_t i = 0; i <= *last; ++i) replay.run(i);
-  if (time && *time > steps[*last].at)
+  const std::size_t last = runUpTo(replay, path, at);
+  if (time && *time > steps[last].at)
     throw vantage::InputError(path, 0, "--time " + std::to_string(*time) + " is after step " + at + " (t=" +
-                                           std::to_string(steps[*last].at) + "): nothing is known about it yet");
+                                           std::to_string(steps[last].at) + "): nothing is known about it yet");
   vantage::AskOptions ask;
   ask.model = model;
   ask.at = time;
@@ -365,6 +404,14 @@ int main(int argc, char** argv) {
   query_cmd->add_flag("--history", history, "list when each matched fact held");
   query_cmd->add_option("--format", format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
 
+  std::string agent;
+  auto* divergences_cmd = app.add_subcommand(
+      "divergences", "run a scenario up to a step and list where each agent's beliefs and the scene disagree");
+  divergences_cmd->add_option("SCENARIO", scenario, "scenario file")->required();
+  divergences_cmd->add_option("--at", at, "the step (its label, or its number from 1) after which to compare")->required();
+  divergences_cmd->add_option("--agent", agent, "only this agent");
+  divergences_cmd->add_option("--format", format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
+
   std::string journal_path;
   auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates");
   journal_cmd->add_option("JOURNAL", journal_path, "journal file")->required();
@@ -402,6 +449,7 @@ int main(int argc, char** argv) {
   try {
     if (*run_cmd) return run(scenario, plugin_paths, run_options);
     if (*query_cmd) return query(scenario, plugin_paths, at, pattern, model, time, history, format);
+    if (*divergences_cmd) return divergences(scenario, plugin_paths, at, agent, format);
     if (*journal_cmd) return journalInfo(journal_path);
     if (*check_cmd) return check(scenario, plugin_paths);
     if (*plugins_cmd) return plugins(deployment, plugin_paths);

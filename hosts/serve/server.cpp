@@ -1006,6 +1006,40 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         engine_seconds.push_back(std::chrono::duration<double>(last_update_clock - started).count());
       }
       reply({{"op", "updated"}, {"seq", engine->updateCount()}, {"time", time}, {"changes", changes.size()}});
+    } else if (op == "inform") {
+      // The agent is told where the objects are: its belief follows at the next update.
+      const std::string agent = member(msg, "agent", "", Json::value_t::string).get<std::string>();
+      const Json& objects = member(msg, "objects", "", Json::value_t::array);
+      std::vector<std::string> ids;
+      for (std::size_t i = 0; i < objects.size(); ++i) {
+        if (!objects[i].is_string()) throw UpdateError("objects[" + std::to_string(i) + "]", "expected an object id");
+        ids.push_back(objects[i].get<std::string>());
+      }
+      const auto scene = engine->sceneState();
+      auto kindOf = [&](const std::string& id) -> std::optional<EntityKind> {
+        for (const auto& e : scene)
+          if (e.id == id) return e.kind;
+        return std::nullopt;
+      };
+      const auto agent_kind = kindOf(agent);
+      if (!agent_kind || !sdk::isAgent(*agent_kind)) throw UpdateError("agent", "no agent '" + agent + "' in the scene");
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        const auto kind = kindOf(ids[i]);
+        if (!kind || sdk::isAgent(*kind))
+          throw UpdateError("objects[" + std::to_string(i) + "]", "no object '" + ids[i] + "' in the scene");
+      }
+      for (const auto& id : ids) engine->inform(agent, id);  // all checked: none throws
+      reply({{"op", "informed"}, {"agent", agent}, {"objects", ids}, {"per_agent", engine->perAgentBeliefs()}});
+    } else if (op == "divergences") {
+      const std::string agent = member(msg, "agent", "", Json::value_t::string).get<std::string>();
+      Json list = Json::array();
+      for (const auto& d : engine->divergences(agent)) {
+        Json j{{"subject", d.subject}, {"predicate", d.predicate}, {"believed", d.believed}, {"actual", d.actual},
+               {"subject_located", d.subject_located}, {"text", d.text()}};
+        if (d.subject_last_perceived) j["subject_last_perceived"] = *d.subject_last_perceived;
+        list.push_back(std::move(j));
+      }
+      reply({{"op", "divergences"}, {"agent", agent}, {"per_agent", engine->perAgentBeliefs()}, {"divergences", std::move(list)}});
     } else if (op == "query") {
       const Query q = parseQueryField("query");
       AskOptions o;
@@ -1104,7 +1138,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       reply({{"op", "pong"}, {"seq", last_delta}, {"time", engine->lastTime()}});
     } else {
       sendError(c, rid, "unknown_op",
-                "unknown op '" + op + "' (ops: update, query, subscribe, unsubscribe, history, snapshot, scene, resume, ping)",
+                "unknown op '" + op + "' (ops: update, inform, query, divergences, subscribe, unsubscribe, history, snapshot, scene, resume, ping)",
                 "op");
     }
   } catch (const UpdateError& e) {

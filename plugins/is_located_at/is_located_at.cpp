@@ -17,6 +17,8 @@ sdk::RelationDescriptor IsLocatedAt::describe() {
   d.dependencies = {{sdk::Role::Subject, sdk::Aspect::Pose},
                     {sdk::Role::Subject, sdk::Aspect::Shape},
                     {sdk::Role::Object, sdk::Aspect::Pose}};
+  // Where the object is relative to A, as A believes it: its last perceived place.
+  d.reads = sdk::Reads::Belief;
   d.predicates = {"isLocatedAt", "isNear", "isFar"};
   return d;
 }

@@ -51,6 +51,36 @@ struct MirrorSetting {
   SourceRef where;
 };
 
+/// Whose scene the models are computed on (`beliefs:`), as written; absent keys keep the
+/// defaults of BeliefSettings.
+struct BeliefSetting {
+  enum class Mode {
+    PerAgent,  ///< each agent's model holds what that agent could know (its belief)
+    Shared,    ///< every model is computed on the one scene
+  };
+  std::optional<Mode> mode;
+  std::optional<std::string> perception;   ///< the relation whose `ratio` measurement perceives
+  std::optional<double> seen_ratio;        ///< perceived when the ratio exceeds it
+  std::optional<int> gone_after;           ///< updates of an empty believed place before the belief goes
+  /// Where an empty believed place is noticed: in the field of attention (where the agent
+  /// looks; true) or anywhere in its field of view (false).
+  std::optional<bool> absence_in_attention;
+  std::optional<std::vector<std::string>> perceivers;  ///< agents besides robots whose belief is the scene
+  SourceRef where;
+};
+
+/// The belief settings in force.
+struct BeliefSettings {
+  BeliefSetting::Mode mode = BeliefSetting::Mode::PerAgent;
+  std::string perception = "sees";
+  double seen_ratio = 0.5;
+  int gone_after = 3;
+  bool absence_in_attention = true;
+  std::set<std::string> perceivers;
+  SourceRef where;       ///< where `beliefs:` was written (file "" for the defaults)
+  bool written = false;  ///< whether `beliefs:` was written at all
+};
+
 /// A whole deployment. Later settings (a scenario's `settings:`) override earlier ones key
 /// by key with merge().
 struct Deployment {
@@ -71,6 +101,10 @@ struct Deployment {
   /// asked for. Default: kDefaultKeptViewsMiB.
   std::optional<double> kept_views_mib;
   static constexpr double kDefaultKeptViewsMiB = 512;
+  /// Per-agent beliefs or one shared scene (`beliefs:`); merged key by key.
+  std::optional<BeliefSetting> beliefs;
+  /// The settings in force: the defaults with `beliefs` over them.
+  BeliefSettings beliefSettings() const;
 
   /// Overlays @p over on this one.
   void merge(const Deployment& over);

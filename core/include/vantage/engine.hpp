@@ -103,6 +103,23 @@ struct RelationInfo {
   std::string library;
 };
 
+/// Where an agent's belief and the scene disagree: what the agent's model holds of one
+/// subject and predicate and what it would hold if the agent believed the scene as perceived
+/// (the robot's view). "SALLY believes MARBLE isIn BASKET; it isIn BOX".
+struct Divergence {
+  std::string agent;
+  std::string subject;
+  std::string predicate;
+  std::vector<std::string> believed;  ///< objects of the facts in the agent's model only
+  std::vector<std::string> actual;    ///< objects of the facts the scene gives only
+  /// Whether the agent knows where the subject is (false: it saw the place empty).
+  bool subject_located = true;
+  /// When the agent last perceived the subject (absent: never, or the subject is an agent).
+  std::optional<double> subject_last_perceived;
+  /// One line for people.
+  std::string text() const;
+};
+
 /// The situation-assessment engine. Not thread-safe: call it from one thread.
 class Engine {
  public:
@@ -133,7 +150,18 @@ class Engine {
   /// UpdateError naming the item's field and what is wrong, or InputError naming a mesh or
   /// URDF file that cannot be read; the scene is then as it was.
   void apply(const PerceptionUpdate& update);
+  /// Tells @p agent where @p object is now: its belief of the object becomes the scene's at
+  /// the next step. Throws UsageError when @p agent is not an agent or @p object not an object
+  /// in the scene. With `beliefs: shared` every agent knows already: nothing changes.
+  void inform(const EntityId& agent, const EntityId& object);
   ///@}
+
+  /// Whether each agent's model holds what that agent believes (`beliefs: per_agent`).
+  bool perAgentBeliefs() const;
+  /// The facts of relations reading beliefs on which @p agent's model and the scene disagree,
+  /// by subject and predicate, sorted. Empty with shared beliefs, or for an agent whose belief
+  /// is the scene (a robot). Throws UsageError for an unknown agent.
+  std::vector<Divergence> divergences(const std::string& agent) const;
 
   /// Every entity as the engine holds it now, sorted by id: what a host draws or streams.
   std::vector<EntityState> sceneState() const;

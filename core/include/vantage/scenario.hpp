@@ -32,6 +32,8 @@ struct ScenarioStep {
   std::vector<std::pair<EntityId, Pose>> moves;
   std::vector<AgentUpdate> agents;
   std::vector<QuerySpec> queries;
+  /// Agents told where objects are (`inform: {SALLY: [MARBLE]}`), before the step's update.
+  std::vector<std::pair<EntityId, std::vector<EntityId>>> informs;
 };
 
 /// A parsed and checked scenario: every id resolves, every mesh is loaded.

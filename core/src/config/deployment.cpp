@@ -36,6 +36,35 @@ void Deployment::merge(const Deployment& over) {
   if (over.ontology) ontology = over.ontology;
   if (over.mirror) mirror = over.mirror;
   if (over.kept_views_mib) kept_views_mib = over.kept_views_mib;
+  if (over.beliefs) {
+    if (!beliefs) {
+      beliefs = over.beliefs;
+    } else {
+      const BeliefSetting& o = *over.beliefs;
+      BeliefSetting& b = *beliefs;
+      if (o.mode) b.mode = o.mode;
+      if (o.perception) b.perception = o.perception;
+      if (o.seen_ratio) b.seen_ratio = o.seen_ratio;
+      if (o.gone_after) b.gone_after = o.gone_after;
+      if (o.absence_in_attention) b.absence_in_attention = o.absence_in_attention;
+      if (o.perceivers) b.perceivers = o.perceivers;
+      b.where = o.where;
+    }
+  }
+}
+
+BeliefSettings Deployment::beliefSettings() const {
+  BeliefSettings s;
+  if (!beliefs) return s;
+  s.written = true;
+  s.where = beliefs->where;
+  if (beliefs->mode) s.mode = *beliefs->mode;
+  if (beliefs->perception) s.perception = *beliefs->perception;
+  if (beliefs->seen_ratio) s.seen_ratio = *beliefs->seen_ratio;
+  if (beliefs->gone_after) s.gone_after = *beliefs->gone_after;
+  if (beliefs->absence_in_attention) s.absence_in_attention = *beliefs->absence_in_attention;
+  if (beliefs->perceivers) s.perceivers.insert(beliefs->perceivers->begin(), beliefs->perceivers->end());
+  return s;
 }
 
 Deployment loadDeployment(const std::string& path) {
@@ -43,7 +72,7 @@ Deployment loadDeployment(const std::string& path) {
   const YAML::Node root = reader.load();
   if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
   reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                  "asserted_predicates", "visibility"});
+                                  "asserted_predicates", "visibility", "beliefs"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
   Deployment d;
@@ -173,6 +202,48 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       if (!(mib >= 0) || mib > 1e6) r.fail(k, "visibility.kept_views_mib", "expected 0 (no bound) to 1000000 MiB");
       d.kept_views_mib = mib;
     }
+  }
+  if (const YAML::Node b = node["beliefs"]) {
+    BeliefSetting beliefs;
+    beliefs.where = r.where(b);
+    auto mode = [&](const YAML::Node& n, const std::string& field) {
+      const std::string m = r.str(n, field);
+      if (m == "per_agent") return BeliefSetting::Mode::PerAgent;
+      if (m == "shared") return BeliefSetting::Mode::Shared;
+      r.fail(n, field, "expected 'per_agent' or 'shared', got '" + m + "'");
+    };
+    if (b.IsScalar()) {
+      beliefs.mode = mode(b, "beliefs");
+    } else {
+      r.expectMap(b, "beliefs");
+      r.checkKeys(b, "beliefs", {"mode", "perception", "seen_ratio", "gone_after", "absence_seen_in", "perceivers"});
+      if (b["mode"]) beliefs.mode = mode(b["mode"], "beliefs.mode");
+      if (b["perception"]) beliefs.perception = r.identifier(b["perception"], "beliefs.perception");
+      if (const YAML::Node v = b["seen_ratio"]) {
+        const double ratio = r.number(v, "beliefs.seen_ratio");
+        if (!(ratio >= 0.0 && ratio < 1.0)) r.fail(v, "beliefs.seen_ratio", "expected a share from 0 to below 1");
+        beliefs.seen_ratio = ratio;
+      }
+      if (const YAML::Node v = b["gone_after"]) {
+        const double n = r.number(v, "beliefs.gone_after");
+        if (!(n >= 1 && n <= 1e6) || n != static_cast<double>(static_cast<long>(n)))
+          r.fail(v, "beliefs.gone_after", "expected a whole number of updates from 1 to 1000000");
+        beliefs.gone_after = static_cast<int>(n);
+      }
+      if (const YAML::Node v = b["absence_seen_in"]) {
+        const std::string where = r.str(v, "beliefs.absence_seen_in");
+        if (where != "attention" && where != "field_of_view")
+          r.fail(v, "beliefs.absence_seen_in", "expected 'attention' or 'field_of_view', got '" + where + "'");
+        beliefs.absence_in_attention = where == "attention";
+      }
+      if (const YAML::Node v = b["perceivers"]) {
+        r.expectSequence(v, "beliefs.perceivers");
+        std::vector<std::string> ids;
+        for (const auto& item : v) ids.push_back(r.identifier(item, "beliefs.perceivers"));
+        beliefs.perceivers = std::move(ids);
+      }
+    }
+    d.beliefs = std::move(beliefs);
   }
   if (const YAML::Node m = node["mirror"]) {
     r.checkKeys(m, "mirror", {"sparql", "clear"});

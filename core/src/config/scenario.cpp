@@ -39,7 +39,7 @@ class ScenarioParser {
     }
     if (const YAML::Node settings = root["settings"]) {
       r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                              "asserted_predicates", "visibility"});
+                                              "asserted_predicates", "visibility", "beliefs"});
       Deployment over;
       over.file = r_.file();
       core::parseDeploymentKeys(r_, settings, dir_, over);
@@ -299,7 +299,7 @@ class ScenarioParser {
   }
 
   ScenarioStep step(const YAML::Node& n, const std::string& field, std::size_t index) {
-    r_.checkKeys(n, field, {"at", "label", "move", "agents", "remove", "add", "query"});
+    r_.checkKeys(n, field, {"at", "label", "move", "agents", "remove", "add", "query", "inform"});
     ScenarioStep s;
     s.where = r_.where(n);
     if (!n["at"]) r_.fail(n, field, "missing 'at' (the step's time in seconds)");
@@ -373,6 +373,23 @@ class ScenarioParser {
           else r_.fail(posture, f + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
         }
         s.agents.push_back(std::move(u));
+      }
+    }
+    if (const YAML::Node inform = n["inform"]) {
+      r_.expectMap(inform, field + ".inform");
+      for (const auto& kv : inform) {
+        const EntityId agent = r_.identifier(kv.first, field + ".inform");
+        if (!agents_.count(agent)) r_.fail(kv.first, field + ".inform", "'" + agent + "' is not an agent in the scene");
+        const std::string f = field + ".inform." + agent;
+        r_.expectSequence(kv.second, f);
+        std::vector<EntityId> objects;
+        for (const auto& item : kv.second) {
+          const EntityId id = r_.identifier(item, f);
+          expectKnown(item, f, id);
+          if (agents_.count(id)) r_.fail(item, f, "'" + id + "' is an agent: agents know where agents are; inform names objects");
+          objects.push_back(id);
+        }
+        s.informs.emplace_back(agent, std::move(objects));
       }
     }
     if (const YAML::Node query = n["query"]) {

@@ -64,6 +64,8 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
       e.apply(posture);
     }
   }
+  for (const auto& [agent, objects] : s.informs)
+    for (const auto& object : objects) e.inform(agent, object);
   const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
   if (index == 0) {
     for (std::size_t i = 0; i < scenario_.imports.size(); ++i) {

@@ -79,9 +79,14 @@ CollisionGeometryPtr CollisionShapes::of(const std::shared_ptr<const Shape>& par
 }
 
 double CollisionShapes::distance(const Entity& a, const Entity& b) const {
+  return distance(Placement{&a, a.pose}, Placement{&b, b.pose});
+}
+
+double CollisionShapes::distance(const Placement& a, const Placement& b) const {
   // The geometry form: a CollisionObject would write the shared geometry's bounding box,
   // which other threads read.
-  const CollisionGeometryPtr ga = of(a), gb = of(b);
+  const CollisionGeometryPtr ga = a.shape ? makeGeometry(*a.shape) : of(*a.entity);
+  const CollisionGeometryPtr gb = b.shape ? makeGeometry(*b.shape) : of(*b.entity);
   fcl::DistanceRequestd request;
   request.enable_nearest_points = false;
   request.gjk_solver_type = fcl::GST_LIBCCD;

@@ -17,6 +17,14 @@ namespace vantage::core {
 
 using CollisionGeometryPtr = std::shared_ptr<fcl::CollisionGeometry<double>>;
 
+// An entity's geometry placed at @c pose, with its own shape or, when @c shape is set, another
+// one (what an agent believes of it).
+struct Placement {
+  const Entity* entity;
+  Pose pose;
+  const Shape* shape = nullptr;
+};
+
 class CollisionShapes {
  public:
   CollisionShapes();
@@ -43,6 +51,7 @@ class CollisionShapes {
 
   // Distance between two entities' shapes (0 when they touch or overlap).
   double distance(const Entity& a, const Entity& b) const;
+  double distance(const Placement& a, const Placement& b) const;
 
  private:
   struct Cached {

@@ -62,6 +62,8 @@ class Geometry final : public sdk::GeometryQueries {
   ~Geometry() override;
 
   double distance(const EntityId& a, const EntityId& b) const override;
+  // The distance between two geometries placed elsewhere than the scene has them.
+  double distanceBetween(const Placement& a, const Placement& b) const { return shapes_.distance(a, b); }
   std::optional<sdk::Viewpoint> viewpoint(const EntityId& agent, sdk::ViewKind kind) const override;
   sdk::Visibility visibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                              double threshold) const override {

@@ -33,8 +33,20 @@ void Scheduler::add(RelationSlot slot) {
   State state;
   state.slot = std::move(slot);
   state.locality = state.slot.relation->locality();
+  const auto& d = state.slot.descriptor;
+  state.per_agent = beliefs_ && sdk::readsBelief(d.reads, d.subject, d.object);
   states_.emplace(name, std::move(state));
 }
+
+void Scheduler::setBeliefs(Beliefs* beliefs) {
+  beliefs_ = beliefs;
+  for (auto& [name, s] : states_) {
+    const auto& d = s.slot.descriptor;
+    s.per_agent = beliefs_ && sdk::readsBelief(d.reads, d.subject, d.object);
+  }
+}
+
+bool Scheduler::readsBeliefs(const std::string& relation) const { return states_.at(relation).per_agent; }
 
 bool Scheduler::has(const std::string& relation) const { return states_.count(relation) != 0; }
 
@@ -90,36 +102,51 @@ bool Scheduler::near(const sdk::Locality& l, const EntityId& a, const EntityId& 
 }
 
 std::vector<Scheduler::Pair> Scheduler::localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const {
+  std::vector<Placed> items;
+  items.reserve(scene_.all().size());
+  for (const auto& [id, e] : scene_.all()) items.push_back({&id, e.world_box, sdk::isAgent(e.kind)});
+  return sweepPairs(d, l, std::move(items));
+}
+
+std::vector<Scheduler::Pair> Scheduler::sweepPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l,
+                                                   std::vector<Placed> placed) const {
   // Each box grown by its own reach: two boxes that can be near each other have grown boxes
   // that overlap, so sorting them by their lower x bounds the partners of each.
   struct Item {
     const EntityId* id;
-    sdk::Aabb grown;
+    sdk::Aabb box, grown;
     bool subject, object;
   };
   std::vector<Item> items;
-  auto fits = [&](sdk::ArgumentKind kind, const Entity& e) {
-    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(e.kind);
+  auto fits = [&](sdk::ArgumentKind kind, bool agent) {
+    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == agent;
   };
-  for (const auto& [id, e] : scene_.all()) {
-    const bool subject = fits(d.subject, e), object = fits(d.object, e);
+  for (const auto& p : placed) {
+    const bool subject = fits(d.subject, p.agent), object = fits(d.object, p.agent);
     if (!subject && !object) continue;
-    items.push_back({&id, e.world_box.expanded(l.margin + l.size_factor * e.world_box.largestDimension()), subject, object});
+    items.push_back({p.id, p.box, p.box.expanded(l.margin + l.size_factor * p.box.largestDimension()), subject, object});
   }
   std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.grown.min.x() < b.grown.min.x(); });
+  auto near = [&](const Item& a, const Item& b) {
+    const double grow = l.margin + l.size_factor * std::max(a.box.largestDimension(), b.box.largestDimension());
+    return a.box.expanded(grow).intersects(b.box);
+  };
   std::vector<Pair> out;
   for (std::size_t i = 0; i < items.size(); ++i)
     for (std::size_t j = i + 1; j < items.size() && items[j].grown.min.x() <= items[i].grown.max.x(); ++j) {
-      if (!items[i].grown.intersects(items[j].grown)) continue;
+      if (!items[i].grown.intersects(items[j].grown) || !near(items[i], items[j])) continue;
       const EntityId& a = *items[i].id;
       const EntityId& b = *items[j].id;
-      if (!near(l, a, b)) continue;
+      if (a == b) continue;
       if (d.symmetric) {
-        if (validPair(d, std::min(a, b), std::max(a, b))) out.emplace_back(std::min(a, b), std::max(a, b));
+        const bool a_first = a < b;
+        const Item& first = a_first ? items[i] : items[j];
+        const Item& second = a_first ? items[j] : items[i];
+        if (first.subject && second.object) out.emplace_back(std::min(a, b), std::max(a, b));
         continue;
       }
-      if (items[i].subject && items[j].object && validPair(d, a, b)) out.emplace_back(a, b);
-      if (items[j].subject && items[i].object && validPair(d, b, a)) out.emplace_back(b, a);
+      if (items[i].subject && items[j].object) out.emplace_back(a, b);
+      if (items[j].subject && items[i].object) out.emplace_back(b, a);
     }
   return out;
 }
@@ -220,21 +247,23 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
 }
 
 std::vector<sdk::Fact> Scheduler::evaluate(const State& s, const EntityId& subject, const EntityId& object,
-                                           const sdk::GeometryQueries& queries) const {
+                                           const sdk::SceneView& view, const sdk::GeometryQueries& queries) const {
   const auto& d = s.slot.descriptor;
   CollectingSink sink;
   AuditRecorder recorder;
   // Audited evaluations run one at a time (attemptAll): only they touch the scene's recorder.
-  if (audit_) scene_.setRecorder(&recorder);
+  // Evaluations on a belief are not audited: the same relation's scene evaluations are.
+  const bool audit = audit_ && &view == &scene_;
+  if (audit) scene_.setRecorder(&recorder);
   try {
-    s.slot.relation->evaluate(sdk::EvaluationContext{scene_, queries}, subject, object, sink);
+    s.slot.relation->evaluate(sdk::EvaluationContext{view, queries}, subject, object, sink);
   } catch (...) {
-    if (audit_) scene_.setRecorder(nullptr);
+    if (audit) scene_.setRecorder(nullptr);
     throw;
   }
-  if (audit_) scene_.setRecorder(nullptr);
+  if (audit) scene_.setRecorder(nullptr);
 
-  if (audit_) {
+  if (audit) {
     for (const auto& [id, aspect] : recorder.reads) {
       const auto mask = static_cast<sdk::AspectMask>(aspect);
       const bool ok = declares(d, sdk::Role::AnyEntity, mask) ||
@@ -268,9 +297,10 @@ std::vector<sdk::Fact> Scheduler::evaluate(const State& s, const EntityId& subje
   return std::move(sink.facts);
 }
 
-Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair, const sdk::GeometryQueries& queries) const {
+Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair, const sdk::SceneView& view,
+                                      const sdk::GeometryQueries& queries) const {
   try {
-    return {evaluate(s, pair.first, pair.second, queries), std::nullopt};
+    return {evaluate(s, pair.first, pair.second, view, queries), std::nullopt};
   } catch (const std::exception& e) {
     return {{}, std::string(e.what())};
   } catch (...) {
@@ -300,6 +330,7 @@ void Scheduler::evaluateAll(State& s, const std::set<Pair>& pairs, double time, 
 }
 
 void Scheduler::record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out) {
+  if (beliefs_) s.touched.insert(pair);
   ++s.stats.evaluations;
   ++s.stats.last_step_evaluations;
   if (outcome.failure) {
@@ -336,11 +367,14 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
   geometry_.sync();
   for (auto& [name, s] : states_) {
     s.stats.last_step_evaluations = 0;
+    // What a relation reading beliefs states on the scene is shared out to the models below.
+    std::vector<BaseChange> scene_only;
+    std::vector<BaseChange>& into = s.per_agent ? scene_only : out;
     // Facts about entities that are gone go, whatever the trigger.
     for (auto it = s.stated.begin(); it != s.stated.end();) {
       if (changes.removed.count(it->first.first) || changes.removed.count(it->first.second) ||
           !scene_.contains(it->first.first) || !scene_.contains(it->first.second)) {
-        for (const auto& f : it->second) out.push_back({BaseChange::Op::Remove, f, name});
+        for (const auto& f : it->second) into.push_back({BaseChange::Op::Remove, f, name});
         it = s.stated.erase(it);
       } else {
         ++it;
@@ -351,14 +385,14 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
       auto keep = std::stable_partition(facts.begin(), facts.end(), [&](const sdk::Fact& f) {
         return f.model.empty() || scene_.contains(f.model);
       });
-      for (auto it = keep; it != facts.end(); ++it) out.push_back({BaseChange::Op::Remove, *it, name});
+      for (auto it = keep; it != facts.end(); ++it) into.push_back({BaseChange::Op::Remove, *it, name});
       facts.erase(keep, facts.end());
     }
 
     switch (s.slot.trigger) {
       case sdk::Trigger::OnDemand: break;
       case sdk::Trigger::OnChange:
-        evaluateAll(s, pairsToEvaluate(s, changes), time, out);
+        evaluateAll(s, pairsToEvaluate(s, changes), time, into);
         break;
       case sdk::Trigger::Periodic:
         if (time - s.last_run >= s.slot.period) {
@@ -366,10 +400,16 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
           std::set<Pair> pairs;
           for (auto& p : candidatePairs(s)) pairs.insert(std::move(p));
           for (const auto& [pair, facts] : s.stated) pairs.insert(pair);
-          evaluateAll(s, pairs, time, out);
+          evaluateAll(s, pairs, time, into);
         }
         break;
     }
+  }
+  if (beliefs_) {
+    const BeliefChanges changed = beliefs_->update(changes, perceptions(), time);
+    for (auto& [name, s] : states_)
+      if (s.per_agent) distribute(s, changed, changes, time, out);
+    for (auto& [name, s] : states_) s.touched.clear();
   }
   return out;
 }
@@ -401,9 +441,18 @@ std::vector<BaseChange> Scheduler::queryMany(const std::string& relation,
     if (seen.insert(pair).second) pairs.push_back(std::move(pair));
   }
   geometry_.sync();
-  std::vector<BaseChange> out;
+  std::vector<BaseChange> out, scene_only;
   auto outcomes = attemptAll(s, pairs, true, geometry_);
-  for (std::size_t i = 0; i < pairs.size(); ++i) record(s, pairs[i], std::move(outcomes[i]), time, out);
+  for (std::size_t i = 0; i < pairs.size(); ++i)
+    record(s, pairs[i], std::move(outcomes[i]), time, s.per_agent ? scene_only : out);
+  if (s.per_agent) {
+    // Each present agent's model gets its answer for the pairs asked.
+    for (const auto& agent : scene_.ids(true)) {
+      const BeliefView view(scene_, *beliefs_, agent);
+      for (const auto& pair : pairs) assign(s, agent, view, pair, time, out);
+    }
+    s.touched.clear();
+  }
   return out;
 }
 
@@ -416,6 +465,10 @@ std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
     if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
     // The naive baseline runs on one thread; failures are reported by the incremental path,
     // here they simply state nothing.
+    if (s.per_agent) {
+      recomputeBeliefs(s, naive, out);
+      continue;
+    }
     const auto pairs = naive ? allPairs(s.slot.descriptor) : candidatePairs(s);
     for (auto& outcome : attemptAll(s, pairs, !naive, queries))
       for (auto& f : outcome.facts) out.push_back(std::move(f));
@@ -427,6 +480,11 @@ std::vector<sdk::Fact> Scheduler::currentFacts(bool include_on_demand) const {
   std::vector<sdk::Fact> out;
   for (const auto& [name, s] : states_) {
     if (!include_on_demand && s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    if (s.per_agent) {
+      for (const auto& [agent, pairs] : s.held)
+        for (const auto& [pair, facts] : pairs) out.insert(out.end(), facts.begin(), facts.end());
+      continue;
+    }
     for (const auto& [pair, facts] : s.stated) out.insert(out.end(), facts.begin(), facts.end());
   }
   return out;
@@ -436,6 +494,12 @@ std::vector<BaseChange> Scheduler::currentBase(bool include_on_demand) const {
   std::vector<BaseChange> out;
   for (const auto& [name, s] : states_) {
     if (!include_on_demand && s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    if (s.per_agent) {
+      for (const auto& [agent, pairs] : s.held)
+        for (const auto& [pair, facts] : pairs)
+          for (const auto& f : facts) out.push_back({BaseChange::Op::Add, f, name});
+      continue;
+    }
     for (const auto& [pair, facts] : s.stated)
       for (const auto& f : facts) out.push_back({BaseChange::Op::Add, f, name});
   }

@@ -11,6 +11,7 @@
 #include <tuple>
 #include <vector>
 
+#include "beliefs/beliefs.hpp"
 #include "queries/geometry.hpp"
 #include "world/scene.hpp"
 #include "scheduling/changes.hpp"
@@ -66,6 +67,18 @@ class Scheduler {
   // The same, as additions attributed to their relation.
   std::vector<BaseChange> currentBase(bool include_on_demand) const;
 
+  // Per-agent beliefs (deployment `beliefs: per_agent`): each step then updates @p beliefs
+  // from the perception relation's measurements, and the relations that read beliefs state,
+  // in each agent's model, what they state on that agent's belief. nullptr: every model is
+  // computed on the scene.
+  void setBeliefs(Beliefs* beliefs);
+  // Whether @p relation is evaluated on each agent's belief.
+  bool readsBeliefs(const std::string& relation) const;
+  // Of the relations that read beliefs: the facts @p agent's model holds, and those it would
+  // hold if it believed the scene (the scene evaluations' facts for its model).
+  std::vector<sdk::Fact> heldBy(const EntityId& agent) const;
+  std::vector<sdk::Fact> sceneFactsFor(const EntityId& agent) const;
+
   // When on, every evaluation records what it read, and reads of undeclared dependencies
   // are kept as contract violations.
   void setAudit(bool on) { audit_ = on; }
@@ -87,6 +100,12 @@ class Scheduler {
     double last_run = -std::numeric_limits<double>::infinity();
     RelationStats stats;
     std::optional<sdk::Locality> locality;  // as the relation promised after configure()
+    // With per-agent beliefs, a relation that reads them: `stated` is what it states on the
+    // scene (shared by every agent that believes the pair's objects where they are), `held`
+    // what each agent's model holds.
+    bool per_agent = false;
+    std::set<Pair> touched;  // pairs evaluated on the scene this step
+    std::map<EntityId, std::map<Pair, std::vector<sdk::Fact>>> held;
   };
 
   std::vector<EntityId> candidates(sdk::ArgumentKind kind) const;
@@ -95,18 +114,28 @@ class Scheduler {
   std::vector<Pair> candidatePairs(const State& s) const;
   // The valid pairs whose boxes meet as @p l says, found by sweeping boxes along x.
   std::vector<Pair> localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const;
+  // The same for boxes given per entity (the scene's, or an agent's belief).
+  struct Placed {
+    const EntityId* id;
+    sdk::Aabb box;
+    bool agent;
+  };
+  std::vector<Pair> sweepPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l, std::vector<Placed> items) const;
   bool near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const;
   std::set<Pair> pairsToEvaluate(const State& s, const ChangeSet& changes) const;
   bool validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const;
   // Evaluates one pair; throws (with the plugin's message) on failure or contract breach.
   std::vector<sdk::Fact> evaluate(const State& s, const EntityId& subject, const EntityId& object,
-                                  const sdk::GeometryQueries& queries) const;
+                                  const sdk::SceneView& view, const sdk::GeometryQueries& queries) const;
   // What evaluating one pair gave: its facts, or why it failed.
   struct Outcome {
     std::vector<sdk::Fact> facts;
     std::optional<std::string> failure;
   };
-  Outcome attempt(const State& s, const Pair& pair, const sdk::GeometryQueries& queries) const;
+  Outcome attempt(const State& s, const Pair& pair, const sdk::GeometryQueries& queries) const {
+    return attempt(s, pair, scene_, queries);
+  }
+  Outcome attempt(const State& s, const Pair& pair, const sdk::SceneView& view, const sdk::GeometryQueries& queries) const;
   // Every pair's outcome, in order; spread over the pool when the relation is concurrent.
   std::vector<Outcome> attemptAll(const State& s, const std::vector<Pair>& pairs, bool parallel,
                                   const sdk::GeometryQueries& queries) const;
@@ -115,6 +144,31 @@ class Scheduler {
   void evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out);
   void evaluateInto(State& s, const Pair& pair, double time, std::vector<BaseChange>& out);
 
+  // Per-agent beliefs (beliefs.cpp's counterpart here: scheduler_beliefs.cpp).
+  std::vector<Perception> perceptions() const;
+  // Brings every model's facts of relation @p s up to date with this step's scene
+  // evaluations and belief changes.
+  void distribute(State& s, const BeliefChanges& changed, const ChangeSet& changes, double time,
+                  std::vector<BaseChange>& out);
+  // What agent @p agent's model holds of @p pair now: shared from the scene evaluation when
+  // the agent believes the pair's objects where they are, else evaluated on its belief.
+  void assign(State& s, const EntityId& agent, const BeliefView& view, const Pair& pair, double time,
+              std::vector<BaseChange>& out);
+  // The facts of one evaluation as @p agent's model holds them.
+  std::vector<sdk::Fact> asHeldBy(const State& s, const EntityId& agent, const Pair& pair,
+                                  std::vector<sdk::Fact> facts) const;
+  // The pairs valid in @p view (and near, for a relation with a locality), all or those
+  // involving an entity of @p around; for a relation with an agent argument, only @p
+  // view's agent's pairs.
+  std::vector<Pair> beliefPairs(const State& s, const BeliefView& view, const std::set<EntityId>* around) const;
+  bool validIn(const sdk::RelationDescriptor& d, const BeliefView& view, const EntityId& a, const EntityId& b) const;
+  bool nearIn(const sdk::Locality& l, const BeliefView& view, const EntityId& a, const EntityId& b) const;
+  // Every pair of a relation reading beliefs evaluated anew on each agent's belief.
+  void recomputeBeliefs(const State& s, bool naive, std::vector<sdk::Fact>& out) const;
+  // Turns new facts of (agent, pair) into changes against what the model held.
+  void replaceHeld(State& s, const EntityId& agent, const Pair& pair, std::vector<sdk::Fact> fresh,
+                   std::vector<BaseChange>& out);
+
   const Scene& scene_;
   Geometry& geometry_;
   std::map<std::string, State> states_;
@@ -122,6 +176,7 @@ class Scheduler {
   mutable std::vector<std::string> violations_;
   std::vector<RuntimeFailure> failures_;
   std::unique_ptr<WorkerPool> pool_;
+  Beliefs* beliefs_ = nullptr;
 };
 
 }  // namespace vantage::core

@@ -53,7 +53,7 @@ class Registry {
 };
 
 /// Bumped whenever a type crossing the plugin boundary changes layout or meaning.
-inline constexpr std::uint32_t kAbiVersion = 5;
+inline constexpr std::uint32_t kAbiVersion = 6;
 /// "VNTG": tells a Vantage stamp from an unrelated symbol of the same name.
 inline constexpr std::uint32_t kAbiMagic = 0x564E5447u;
 

@@ -26,6 +26,20 @@ enum class Trigger {
   OnDemand,  ///< only when a query asks for a pair
 };
 
+/// Which scene a relation's evaluations read when each agent keeps its own belief (deployment
+/// `beliefs: per_agent`). In agent A's model, a relation reading beliefs is evaluated on the
+/// scene as A believes it: the objects A perceived, where A last perceived them.
+enum class Reads {
+  /// Belief for relations between objects (neither argument an agent: isOn, isIn), Scene
+  /// for relations with an agent argument (sees, reachable).
+  Auto,
+  /// Each agent's belief. Its facts go to every model (`model` empty) or to the model of its
+  /// agent argument; the context's geometry answers distance() only.
+  Belief,
+  /// The scene as perceived now: what an agent can do now (see, point, reach).
+  Scene,
+};
+
 /// What an argument of a relation ranges over.
 enum class ArgumentKind { Object, Agent, Entity };
 
@@ -105,6 +119,8 @@ struct RelationDescriptor {
   /// scheduler then spreads a step's pairs over the engine's threads.
   bool concurrent = false;
   std::vector<Dependency> dependencies;
+  /// Which scene it reads with per-agent beliefs.
+  Reads reads = Reads::Auto;
   std::vector<std::string> predicates;  ///< every predicate its facts may use
   std::vector<ParameterSpec> parameters;
 };
@@ -210,6 +226,19 @@ inline const char* toString(ArgumentKind k) {
     case ArgumentKind::Entity: return "entity";
   }
   return "?";
+}
+inline const char* toString(Reads r) {
+  switch (r) {
+    case Reads::Auto: return "auto";
+    case Reads::Belief: return "belief";
+    case Reads::Scene: return "scene";
+  }
+  return "?";
+}
+/// Whether a relation with descriptor fields @p reads, @p subject and @p object reads beliefs.
+inline bool readsBelief(Reads reads, ArgumentKind subject, ArgumentKind object) {
+  if (reads != Reads::Auto) return reads == Reads::Belief;
+  return subject != ArgumentKind::Agent && object != ArgumentKind::Agent;
 }
 inline const char* toString(Role r) {
   switch (r) {
