@@ -65,6 +65,9 @@ struct BeliefSetting {
   /// Where an empty believed place is noticed: in the field of attention (where the agent
   /// looks; true) or anywhere in its field of view (false).
   std::optional<bool> absence_in_attention;
+  /// Whether furniture (`movable: false`) is known to every agent where it is, like the room
+  /// (true), or perceived like any object (false).
+  std::optional<bool> furniture_known;
   std::optional<std::vector<std::string>> perceivers;  ///< agents besides robots whose belief is the scene
   SourceRef where;
 };
@@ -76,6 +79,7 @@ struct BeliefSettings {
   double seen_ratio = 0.5;
   int gone_after = 3;
   bool absence_in_attention = true;
+  bool furniture_known = true;
   std::set<std::string> perceivers;
   SourceRef where;       ///< where `beliefs:` was written (file "" for the defaults)
   bool written = false;  ///< whether `beliefs:` was written at all

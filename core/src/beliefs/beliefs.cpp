@@ -21,16 +21,21 @@ const Belief* Beliefs::of(const EntityId& agent, const EntityId& object) const {
   return b == a->second.end() ? nullptr : &b->second;
 }
 
+bool Beliefs::knownToAll(const EntityId& id) const {
+  if (sdk::isAgent(scene_.kind(id))) return true;
+  return settings_.furniture_known && !scene_.movable(id);
+}
+
 bool Beliefs::agrees(const EntityId& agent, const EntityId& id) const {
   if (!scene_.contains(id)) return false;
-  if (sdk::isAgent(scene_.kind(id)) || perceivesScene(agent)) return true;
+  if (knownToAll(id) || perceivesScene(agent)) return true;
   const Belief* b = of(agent, id);
   return b && b->located && b->agrees;
 }
 
 bool Beliefs::locates(const EntityId& agent, const EntityId& id) const {
   if (!scene_.contains(id)) return false;
-  if (sdk::isAgent(scene_.kind(id)) || perceivesScene(agent)) return true;
+  if (knownToAll(id) || perceivesScene(agent)) return true;
   const Belief* b = of(agent, id);
   return b && b->located;
 }
@@ -38,10 +43,11 @@ bool Beliefs::locates(const EntityId& agent, const EntityId& id) const {
 bool Beliefs::agreesOnAll(const EntityId& agent) const {
   if (perceivesScene(agent)) return true;
   auto a = beliefs_.find(agent);
-  std::size_t agreeing = 0;
+  std::size_t agreeing = 0, tracked = 0;
   if (a != beliefs_.end())
     for (const auto& [id, b] : a->second) agreeing += b.located && b.agrees;
-  return agreeing == scene_.ids(false).size();
+  for (const auto& id : scene_.ids(false)) tracked += !knownToAll(id);
+  return agreeing == tracked;
 }
 
 std::vector<EntityId> Beliefs::holders() const {
@@ -109,21 +115,21 @@ BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Percep
 
   std::set<std::pair<EntityId, EntityId>> perceived;
   for (const auto& [agent, object] : informed_) {
-    if (!present_.count(agent) || !scene_.contains(object) || perceivesScene(agent)) continue;
+    if (!present_.count(agent) || !scene_.contains(object) || perceivesScene(agent) || knownToAll(object)) continue;
     perceive(agent, scene_.entity(object), time, out);
     perceived.emplace(agent, object);
   }
   informed_.clear();
   for (const auto& p : perceptions) {
     if (!(p.ratio > settings_.seen_ratio) || !present_.count(p.agent) || perceivesScene(p.agent)) continue;
-    if (!scene_.contains(p.object) || sdk::isAgent(scene_.kind(p.object))) continue;
+    if (!scene_.contains(p.object) || knownToAll(p.object)) continue;
     perceive(p.agent, scene_.entity(p.object), time, out);
     perceived.emplace(p.agent, p.object);
   }
 
   // The scene moved an object: beliefs of it now agree or differ.
   auto reconsider = [&](const EntityId& id) {
-    if (!scene_.contains(id) || sdk::isAgent(scene_.kind(id))) return;
+    if (!scene_.contains(id) || knownToAll(id)) return;
     const Entity& e = scene_.entity(id);
     for (auto& [agent, objects] : beliefs_) {
       auto it = objects.find(id);

@@ -3,7 +3,8 @@
 // it perceived, the pose and shape it perceived last. Updated once per step, serially, from
 // the measurements of a perception relation (sees), from what the agent is told (inform), and
 // from seeing the place where it believes an object is, empty. Agents are not tracked: every
-// agent knows where every agent is. Robots (and agents declared as perceivers) believe the
+// agent knows where every agent is; nor is furniture (`movable: false`) unless the settings
+// say it is perceived like other objects. Robots (and agents declared as perceivers) believe the
 // scene itself: it is their perception.
 
 #include <map>
@@ -85,6 +86,8 @@ class Beliefs {
  private:
   void perceive(const EntityId& agent, const Entity& object, double time, BeliefChanges& out);
   bool equalsScene(const Belief& b, const Entity& e) const;
+  // Agents, and furniture when it is known: in every belief as the scene has them.
+  bool knownToAll(const EntityId& id) const;
 
   const Scene& scene_;
   const Geometry& geometry_;

@@ -47,6 +47,7 @@ void Deployment::merge(const Deployment& over) {
       if (o.seen_ratio) b.seen_ratio = o.seen_ratio;
       if (o.gone_after) b.gone_after = o.gone_after;
       if (o.absence_in_attention) b.absence_in_attention = o.absence_in_attention;
+      if (o.furniture_known) b.furniture_known = o.furniture_known;
       if (o.perceivers) b.perceivers = o.perceivers;
       b.where = o.where;
     }
@@ -63,6 +64,7 @@ BeliefSettings Deployment::beliefSettings() const {
   if (beliefs->seen_ratio) s.seen_ratio = *beliefs->seen_ratio;
   if (beliefs->gone_after) s.gone_after = *beliefs->gone_after;
   if (beliefs->absence_in_attention) s.absence_in_attention = *beliefs->absence_in_attention;
+  if (beliefs->furniture_known) s.furniture_known = *beliefs->furniture_known;
   if (beliefs->perceivers) s.perceivers.insert(beliefs->perceivers->begin(), beliefs->perceivers->end());
   return s;
 }
@@ -216,7 +218,7 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       beliefs.mode = mode(b, "beliefs");
     } else {
       r.expectMap(b, "beliefs");
-      r.checkKeys(b, "beliefs", {"mode", "perception", "seen_ratio", "gone_after", "absence_seen_in", "perceivers"});
+      r.checkKeys(b, "beliefs", {"mode", "perception", "seen_ratio", "gone_after", "absence_seen_in", "furniture", "perceivers"});
       if (b["mode"]) beliefs.mode = mode(b["mode"], "beliefs.mode");
       if (b["perception"]) beliefs.perception = r.identifier(b["perception"], "beliefs.perception");
       if (const YAML::Node v = b["seen_ratio"]) {
@@ -235,6 +237,11 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
         if (where != "attention" && where != "field_of_view")
           r.fail(v, "beliefs.absence_seen_in", "expected 'attention' or 'field_of_view', got '" + where + "'");
         beliefs.absence_in_attention = where == "attention";
+      }
+      if (const YAML::Node v = b["furniture"]) {
+        const std::string f = r.str(v, "beliefs.furniture");
+        if (f != "known" && f != "perceived") r.fail(v, "beliefs.furniture", "expected 'known' or 'perceived', got '" + f + "'");
+        beliefs.furniture_known = f == "known";
       }
       if (const YAML::Node v = b["perceivers"]) {
         r.expectSequence(v, "beliefs.perceivers");
