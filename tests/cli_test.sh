@@ -49,6 +49,8 @@ plugins=$("$vantage" plugins)
 after=$("$vantage" plugins --plugin-path "$root/build-does-not-exist" 2>&1)
 [[ $after == *"$root/build-does-not-exist"* ]] || fail "plugins --plugin-path after the subcommand was not taken: $after"
 printf '%s\n' "$plugins" | grep -q "furniture = false .*(default false)" || fail "a boolean parameter does not print as false"
+printf '%s\n' "$plugins" | grep -A3 "^  isLocatedAt" | grep -q "reads: each agent's belief$" || fail "isLocatedAt does not say it reads beliefs"
+printf '%s\n' "$plugins" | grep -A3 "^  sees" | grep -q "reads: the scene (auto)" || fail "sees does not say it reads the scene"
 for r in isOn isIn isNextTo isLocatedAt; do
   printf '%s\n' "$plugins" | grep -q "^  $r 1.0.0 .*cost cheap, trigger on_change" || fail "plugins does not list $r"
 done

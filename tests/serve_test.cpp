@@ -226,6 +226,41 @@ TEST_CASE("query, subscribe, unsubscribe, history and snapshot answer as the eng
   CHECK(c.request({{"op", "ping"}}, 9)["op"] == "pong");
 }
 
+TEST_CASE("inform tells an agent where an object is and divergences say where beliefs part", "[serve][beliefs]") {
+  Live live;
+  WsClient c(live.port());
+  c.until("welcome");
+  c.request(tableScene(0.0), "scene");
+  // Achile turns his back to the table; a book is put on it.
+  Json away = stamped("ACHILE", -1.0, 0, 0);
+  away["transform"]["rotation"] = {{"x", 0}, {"y", 0}, {"z", 1}, {"w", 0}};
+  c.request({{"op", "update"}, {"time", 1.0}, {"transforms", Json::array({away})}}, "turn");
+  c.request({{"op", "update"}, {"time", 2.0}, {"add", Json::array({boxAt("BOOK", -0.2, -0.1, 0.77, {0.2, 0.15, 0.04})})}},
+            "book");
+  const Json before = c.request({{"op", "divergences"}, {"agent", "ACHILE"}}, "d1");
+  REQUIRE(before["op"] == "divergences");
+  CHECK(before["per_agent"] == true);
+  bool unseen = false;
+  for (const auto& d : before["divergences"])
+    if (d["subject"] == "BOOK" && d["predicate"] == "isOn" && d["actual"] == Json::array({"TABLE"}) && d["believed"].empty())
+      unseen = true;
+  CHECK(unseen);
+  // Ids are checked before anything is applied.
+  CHECK(c.request({{"op", "inform"}, {"agent", "NOBODY"}, {"objects", {"BOOK"}}}, "i0")["field"] == "agent");
+  CHECK(c.request({{"op", "inform"}, {"agent", "ACHILE"}, {"objects", {"BOOK", "NOTHING"}}}, "i1")["field"] == "objects[1]");
+  const Json told = c.request({{"op", "inform"}, {"agent", "ACHILE"}, {"objects", {"BOOK"}}}, "i2");
+  CHECK(told["op"] == "informed");
+  CHECK(told["objects"] == Json::array({"BOOK"}));
+  // Applied with the next update.
+  c.skipped().clear();
+  c.request({{"op", "update"}, {"time", 3.0}}, "next");
+  bool added = false;
+  for (const auto& m : c.skipped())
+    if (m["op"] == "facts" && hasChange(m, "add", "ACHILE", "BOOK", "isOn", "TABLE")) added = true;
+  CHECK(added);
+  CHECK(c.request({{"op", "divergences"}, {"agent", "ACHILE"}}, "d2")["divergences"].empty());
+}
+
 TEST_CASE("bad input gets an error naming the field, and a rejected update changes nothing", "[serve]") {
   Live live;
   WsClient c(live.port());

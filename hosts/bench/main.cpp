@@ -173,6 +173,39 @@ bool runTrace(const BuiltScene& s, const std::string& scene_name, Trace trace, i
   return true;
 }
 
+// What per-agent beliefs cost: the same trace on two engines in this run, one computing every
+// model on the scene (beliefs: shared), one keeping each agent's belief (per_agent).
+struct BeliefCost {
+  std::string trace;
+  Stats shared, per_agent;
+  std::size_t shared_facts = 0, per_agent_facts = 0, divergences = 0;
+};
+BeliefCost beliefCost(const BuiltScene& s, Trace trace, int updates, const vantage::EngineOptions& options,
+                      unsigned seed) {
+  BeliefCost out;
+  out.trace = traceName(trace);
+  for (const bool per_agent : {false, true}) {
+    vantage::Deployment d = withoutReachability();
+    d.beliefs = vantage::BeliefSetting{};
+    d.beliefs->mode = per_agent ? vantage::BeliefSetting::Mode::PerAgent : vantage::BeliefSetting::Mode::Shared;
+    auto engine = makeEngine(s, options, d);
+    engine->step(0.0);
+    Mover mover(s, seed);
+    Stats& stats = per_agent ? out.per_agent : out.shared;
+    for (int u = 1; u <= updates; ++u) {
+      mover.apply(trace, *engine);
+      const auto a = Clock::now();
+      engine->step(0.1 * u);
+      stats.samples.push_back(msSince(a));
+    }
+    const std::size_t facts = vantage::Diagnostics(*engine).statedFacts().size();
+    (per_agent ? out.per_agent_facts : out.shared_facts) = facts;
+    if (per_agent)
+      for (const auto& m : engine->models()) out.divergences += engine->divergences(m).size();
+  }
+  return out;
+}
+
 
 // The engine's own full recomputation (every pair its culling keeps, every view traced anew),
 // @p repeats times.
@@ -470,7 +503,9 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  std::ostringstream md, full_md, rays_md, accuracy_md;
+  std::ostringstream md, full_md, rays_md, accuracy_md, beliefs_md;
+  beliefs_md << "| scene | trace | updates | shared p50 / p99 / max (ms) | per_agent p50 / p99 / max (ms) | per_agent / shared (p50) | facts shared / per_agent | divergences at the end |\n"
+             << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   md << "| scene | agents / objects | trace | updates | engine p50 / p99 / max (ms) | naive p50 / p99 / max (ms) | p99 speed-up | checked |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   full_md << "| scene | engine full recomputation p50 / p99 / max (ms) | naive full (ms, p50) | one object moves, engine p50 (% of full) | facts | engine heap (MiB) |\n"
@@ -519,6 +554,21 @@ int main(int argc, char** argv) {
            << r.checked << " |\n";
       }
       if (!all_equal) break;
+
+      // Per-agent beliefs against one shared scene, same traces, same run.
+      if (spec.name == "medium" || (smoke && spec.name == "table")) {
+        for (Trace trace : {Trace::OneObject, Trace::Gaze, Trace::Walk}) {
+          if (!only_trace.empty() && only_trace != traceKey(trace)) continue;
+          const BeliefCost c = beliefCost(s, trace, n, options, seed);
+          const double ratio = c.per_agent.pct(0.5) / std::max(1e-9, c.shared.pct(0.5));
+          std::cout << spec.name << ", " << c.trace << ": beliefs shared p50 / p99 / max " << c.shared.triple()
+                    << " ms, per_agent " << c.per_agent.triple() << " ms (" << fmt(ratio, 2) << "x at p50); facts "
+                    << c.shared_facts << " / " << c.per_agent_facts << ", " << c.divergences << " divergences\n";
+          beliefs_md << "| " << spec.name << " | " << c.trace << " | " << n << " | " << c.shared.triple() << " | "
+                     << c.per_agent.triple() << " | " << fmt(ratio, 2) << "x | " << c.shared_facts << " / "
+                     << c.per_agent_facts << " | " << c.divergences << " |\n";
+        }
+      }
 
       // The engine's full recomputation, and what one engine holds.
       const double heap0 = heapMiB();
@@ -640,6 +690,7 @@ int main(int argc, char** argv) {
 
   md << "\nFull recomputation (the engine's own path, every view traced anew) and memory:\n\n" << full_md.str();
   md << "\nVisibility ray throughput against the ceiling (the same ray-casting scene):\n\n" << rays_md.str();
+  md << "\nPer-agent beliefs against one shared scene (the same trace on two engines, this run):\n\n" << beliefs_md.str();
   if (!no_accuracy) md << "\nVisibility accuracy against a dense reference (160 x 160 rays a view):\n\n" << accuracy_md.str();
   if (reach)
     md << "\nReachability on the Panda: " << reach->reached << " of " << reach->queries << " workspace targets reached, "

@@ -333,6 +333,9 @@ int plugins(const std::string& deployment_path, const std::vector<std::string>& 
               << ", trigger " << vantage::sdk::toString(r.trigger);
     if (r.trigger == vantage::sdk::Trigger::Periodic) std::cout << " every " << r.period << " s";
     std::cout << "\n    " << d.summary << "\n    from " << r.library << "\n";
+    const bool on_belief = vantage::sdk::readsBelief(d.reads, d.subject, d.object);
+    std::cout << "    reads: " << (on_belief ? "each agent's belief" : "the scene")
+              << (d.reads == vantage::sdk::Reads::Auto ? " (auto)" : "") << "\n";
     std::cout << "    depends on:";
     for (const auto& dep : d.dependencies)
       std::cout << " " << vantage::sdk::toString(dep.role) << "." << vantage::sdk::toString(dep.aspect);
