@@ -338,5 +338,25 @@ TEST_CASE("beliefs: settings are checked, naming the file and line", "[beliefs][
   CHECK_FALSE(e.perAgentBeliefs());
   REQUIRE(e.notices().size() == 1);
   CHECK_THAT(e.notices()[0], Catch::Contains("beliefs: shared"));
+
+  // A scenario's inform: ids checked at their line, and against the scene at that step.
+  const std::string scene =
+      "format: vantage-scenario/1\nagents:\n  - {id: SALLY, kind: human, pose: {xyz: [0, 0, 0]}}\n"
+      "objects:\n  - {id: MARBLE, shape: {sphere: 0.02}, pose: {xyz: [1, 0, 0.8]}}\nsteps:\n  - at: 0\n";
+  auto scenarioError = [&](const std::string& steps) {
+    try {
+      ScenarioReplay replay(loadScenario(write("inform.yaml", scene + steps)), realPlugins());
+      replay.runAll();
+    } catch (const InputError& ex) {
+      return std::string(ex.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK(scenarioError("  - at: 1\n    inform: {SALLY: [MARBLE]}\n") == "accepted");
+  CHECK_THAT(scenarioError("  - at: 1\n    inform: {ANNE: [MARBLE]}\n"),
+             Catch::Contains("inform.yaml:9") && Catch::Contains("'ANNE' is not an agent"));
+  CHECK_THAT(scenarioError("  - at: 1\n    inform: {SALLY: [SALLY]}\n"), Catch::Contains("inform names objects"));
+  CHECK_THAT(scenarioError("  - at: 1\n    remove: [MARBLE]\n  - at: 2\n    inform: {SALLY: [MARBLE]}\n"),
+             Catch::Contains("inform.yaml:11: steps[2].inform.SALLY") && Catch::Contains("not in the scene at this step"));
   fs::remove_all(scratch);
 }

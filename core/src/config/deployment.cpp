@@ -1,7 +1,7 @@
 #include "vantage/deployment.hpp"
 
 #include <filesystem>
-#include <regex>
+#include <cctype>
 
 #include "config/deployment_parse.hpp"
 #include "config/yaml_support.hpp"
@@ -86,6 +86,23 @@ Deployment loadDeployment(const std::string& path) {
 }  // namespace vantage
 
 namespace vantage::core {
+namespace {
+// scheme ":" then at least one character, none of them a space or <>"{}|^`\ ; a linear
+// scan (a recursive regex engine overflows the stack on a long value).
+bool isAbsoluteIri(const std::string& s) {
+  const std::size_t colon = s.find(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == s.size()) return false;
+  if (!std::isalpha(static_cast<unsigned char>(s[0]))) return false;
+  for (std::size_t i = 1; i < colon; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (!std::isalnum(c) && c != '+' && c != '.' && c != '-') return false;
+  }
+  static const std::string forbidden = "<>\"{}|^`\\ ";
+  for (std::size_t i = colon + 1; i < s.size(); ++i)
+    if (forbidden.find(s[i]) != std::string::npos || static_cast<unsigned char>(s[i]) < 0x20) return false;
+  return true;
+}
+}  // namespace
 
 void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std::string& base_dir, Deployment& d) {
   namespace fs = std::filesystem;
@@ -167,9 +184,12 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
     }
   }
   auto absoluteIri = [&](const YAML::Node& n, const std::string& field) {
-    static const std::regex iri(R"(^[A-Za-z][A-Za-z0-9+.-]*:[^<>"{}|^`\\ ]+$)");
     const std::string value = r.str(n, field);
-    if (!std::regex_match(value, iri)) r.fail(n, field, "'" + value + "' is not an absolute IRI (like http://example.org/ns#)");
+    if (!isAbsoluteIri(value)) {
+      const std::string shown =
+          value.size() > 200 ? value.substr(0, 200) + "... (" + std::to_string(value.size()) + " characters)" : value;
+      r.fail(n, field, "'" + shown + "' is not an absolute IRI (like http://example.org/ns#)");
+    }
     return value;
   };
   if (const YAML::Node o = node["ontology"]) {

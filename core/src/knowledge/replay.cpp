@@ -65,7 +65,14 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
     }
   }
   for (const auto& [agent, objects] : s.informs)
-    for (const auto& object : objects) e.inform(agent, object);
+    for (const auto& object : objects) {
+      try {
+        e.inform(agent, object);
+      } catch (const UsageError& error) {
+        // An id the scenario declares, but not in the scene at this step.
+        throw InputError(s.where.file, s.where.line, "step '" + s.label + "': inform: " + error.message());
+      }
+    }
   const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
   if (index == 0) {
     for (std::size_t i = 0; i < scenario_.imports.size(); ++i) {

@@ -3,10 +3,10 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
+#include <cctype>
 #include <condition_variable>
 #include <deque>
 #include <mutex>
-#include <regex>
 #include <thread>
 
 #include "vantage/engine.hpp"
@@ -24,12 +24,28 @@ struct Endpoint {
   std::string host, port, target;
 };
 
+// http://host[:port][/path], read by hand: a linear scan, whatever the length (a recursive
+// regex engine overflows the stack on long input).
 Endpoint parseEndpoint(const std::string& url) {
-  static const std::regex pattern(R"(^http://([^/:]+)(?::([0-9]+))?(/.*)?$)");
-  std::smatch m;
-  if (!std::regex_match(url, m, pattern))
-    throw UsageError("endpoint", "SPARQL endpoint '" + url + "' is not an http://host[:port]/path URL");
-  return {m[1], m[2].matched ? std::string(m[2]) : "80", m[3].matched ? std::string(m[3]) : "/"};
+  auto bad = [&] {
+    const std::string shown = url.size() > 200 ? url.substr(0, 200) + "... (" + std::to_string(url.size()) + " characters)" : url;
+    return UsageError("endpoint", "SPARQL endpoint '" + shown + "' is not an http://host[:port]/path URL");
+  };
+  const std::string scheme = "http://";
+  if (url.compare(0, scheme.size(), scheme) != 0) throw bad();
+  const std::size_t host_begin = scheme.size();
+  std::size_t i = host_begin;
+  while (i < url.size() && url[i] != '/' && url[i] != ':') ++i;
+  if (i == host_begin) throw bad();
+  Endpoint e{url.substr(host_begin, i - host_begin), "80", "/"};
+  if (i < url.size() && url[i] == ':') {
+    const std::size_t port_begin = ++i;
+    while (i < url.size() && std::isdigit(static_cast<unsigned char>(url[i]))) ++i;
+    if (i == port_begin || i - port_begin > 5 || (i < url.size() && url[i] != '/')) throw bad();
+    e.port = url.substr(port_begin, i - port_begin);
+  }
+  if (i < url.size()) e.target = url.substr(i);
+  return e;
 }
 
 std::string formEncode(const std::string& s) {
