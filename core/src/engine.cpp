@@ -60,6 +60,33 @@ double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& se
   return value;
 }
 
+// Where the scene may be: beyond it, float rounding in the ray scene (Embree works in
+// single precision) turns geometry into nonsense, and extreme values abort inside Embree.
+constexpr double kSceneBound = kSceneBoundMetres;
+
+std::string outOfBounds(const Vec3& p) {
+  if (!p.allFinite()) return "is not finite";
+  if (p.cwiseAbs().maxCoeff() <= kSceneBound) return "";
+  std::ostringstream out;
+  out << "is outside the scene (" << p.x() << ", " << p.y() << ", " << p.z() << "): every coordinate must be within +-"
+      << kSceneBound << " m";
+  return out.str();
+}
+
+// A shape's sizes: finite, not negative, at most the scene's width.
+std::string shapeProblem(const Shape& shape) {
+  auto size = [](double v) { return std::isfinite(v) && v >= 0.0 && v <= 2 * kSceneBound; };
+  if (const auto* b = std::get_if<sdk::BoxShape>(&shape); b && !(size(b->size.x()) && size(b->size.y()) && size(b->size.z())))
+    return "box sizes must be finite numbers from 0 to 20000 m";
+  if (const auto* c = std::get_if<sdk::CylinderShape>(&shape); c && !(size(c->radius) && size(c->height)))
+    return "a cylinder's radius and height must be finite numbers from 0 to 20000 m";
+  if (const auto* s = std::get_if<sdk::SphereShape>(&shape); s && !size(s->radius))
+    return "a sphere's radius must be a finite number from 0 to 20000 m";
+  if (const auto* m = std::get_if<sdk::MeshShape>(&shape); m && !(std::isfinite(m->scale) && m->scale > 0.0))
+    return "a mesh's scale must be a positive finite number";
+  return "";
+}
+
 bool isId(const std::string& s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
     return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
@@ -461,6 +488,10 @@ namespace {
 core::Entity prepareObject(const ObjectSpec& object, const std::string& field) {
   if (!isId(object.id)) throw UpdateError(field + ".id", "object id '" + object.id + "' is not an id (letters, digits and _)");
   if (!object.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "object '" + object.id + "': the pose is not finite");
+  if (const std::string p = outOfBounds(object.pose.translation()); !p.empty())
+    throw UpdateError(field + ".pose", "object '" + object.id + "': the position " + p);
+  if (const std::string p = shapeProblem(object.shape); !p.empty())
+    throw UpdateError(field + ".shape", "object '" + object.id + "': " + p);
   core::Entity e;
   e.id = object.id;
   e.kind = EntityKind::Object;
@@ -477,6 +508,8 @@ core::Entity prepareAgent(const AgentSpec& agent, const std::string& field) {
   if (!isId(agent.id)) throw UpdateError(field + ".id", "agent id '" + agent.id + "' is not an id (letters, digits and _)");
   if (!sdk::isAgent(agent.kind)) throw UpdateError(field + ".kind", "agent '" + agent.id + "' must be a human or a robot");
   if (!agent.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "agent '" + agent.id + "': the pose is not finite");
+  if (const std::string p = outOfBounds(agent.pose.translation()); !p.empty())
+    throw UpdateError(field + ".pose", "agent '" + agent.id + "': the position " + p);
   if (!std::isfinite(agent.state.height) || agent.state.height <= 0.0)
     throw UpdateError(field + ".height", "agent '" + agent.id + "': the height must be a positive number of metres");
   core::Entity e;
@@ -598,20 +631,24 @@ void Engine::apply(const PerceptionUpdate& update) {
     const std::string field = itemField(update.moves[i].field, "move", i);
     if (!present.count(id)) throw UpdateError(field, "no entity '" + id + "' in the scene");
     if (!pose.matrix().allFinite()) throw UpdateError(field, "the pose of '" + id + "' is not finite");
+    if (const std::string p = outOfBounds(pose.translation()); !p.empty())
+      throw UpdateError(field, "the position of '" + id + "' " + p);
   }
   for (std::size_t i = 0; i < update.agents.size(); ++i) {
     const AgentUpdate& a = update.agents[i].value;
     const std::string field = itemField(update.agents[i].field, "agents", i);
     auto it = present.find(a.id);
     if (it == present.end() || !sdk::isAgent(it->second)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
-    if (a.gaze_set && a.gaze && !a.gaze->allFinite())
-      throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' is not finite");
+    if (a.gaze_set && a.gaze)
+      if (const std::string p = outOfBounds(*a.gaze); !p.empty())
+        throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' " + p);
     if (a.gaze_set && !a.gaze_entity.empty() && !present.count(a.gaze_entity))
       throw UpdateError(field + ".gaze.target", "no entity '" + a.gaze_entity + "' to look at");
     if (a.pointing_set && a.pointing && !a.pointing->target_entity.empty() && !present.count(a.pointing->target_entity))
       throw UpdateError(field + ".pointing.target", "no entity '" + a.pointing->target_entity + "' to point at");
-    if (a.pointing_set && a.pointing && !a.pointing->target.allFinite())
-      throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' is not finite");
+    if (a.pointing_set && a.pointing && a.pointing->target_entity.empty())
+      if (const std::string p = outOfBounds(a.pointing->target); !p.empty())
+        throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' " + p);
     if (a.posture && it->second != EntityKind::Human)
       throw UpdateError(field + ".posture", "'" + a.id + "' is not a human: only a human has a posture");
     if (!a.joints.empty() && it->second != EntityKind::Robot)

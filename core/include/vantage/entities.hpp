@@ -12,6 +12,10 @@
 
 namespace vantage {
 
+/// Every coordinate of a position (entity, gaze or pointing target) lies within this many
+/// metres of the origin: beyond it, single-precision ray casting turns geometry into nonsense.
+inline constexpr double kSceneBoundMetres = 1e4;
+
 using sdk::EntityId;
 using sdk::EntityKind;
 using sdk::Pose;

@@ -35,6 +35,7 @@ class ScenarioParser {
     if (root["deployment"]) {
       const std::string dep = resolve(r_.str(root["deployment"], "deployment"));
       if (!fs::exists(dep)) r_.fail(root["deployment"], "deployment", "file '" + dep + "' not found");
+      if (fs::is_directory(dep)) r_.fail(root["deployment"], "deployment", "'" + dep + "' is a directory, not a deployment file");
       s.deployment = loadDeployment(dep);
     }
     if (const YAML::Node settings = root["settings"]) {

@@ -4,11 +4,13 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "vantage/deployment.hpp"
+#include "vantage/entities.hpp"
 #include "vantage/error.hpp"
 #include "vantage/sdk/types.hpp"
 
@@ -22,6 +24,8 @@ class YamlReader {
 
   // Parses the whole file; a syntax error names its line.
   YAML::Node load() const {
+    std::error_code ec;
+    if (std::filesystem::is_directory(file_, ec)) throw InputError(file_, 0, "is a directory, not a YAML file");
     try {
       return YAML::LoadFile(file_);
     } catch (const YAML::BadFile&) {
@@ -111,6 +115,8 @@ class YamlReader {
     if (!n["xyz"]) fail(n, field, "missing 'xyz'");
     sdk::Pose p = sdk::Pose::Identity();
     p.translation() = vec3(n["xyz"], field + ".xyz");
+    if (p.translation().cwiseAbs().maxCoeff() > kSceneBoundMetres)
+      fail(n["xyz"], field + ".xyz", "every coordinate must be within +-10000 m (the scene's bounds)");
     if (n["rpy"] && n["quat"]) fail(n, field, "give either 'rpy' or 'quat', not both");
     if (n["rpy"]) {
       const sdk::Vec3 rpy = vec3(n["rpy"], field + ".rpy") * (M_PI / 180.0);

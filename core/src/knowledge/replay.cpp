@@ -94,7 +94,13 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
                                 .what());
       continue;
     }
-    auto answer = e.query(q.relation, q.agent, q.object, s.at);
+    std::vector<FactChange> answer;
+    try {
+      answer = e.query(q.relation, q.agent, q.object, s.at);
+    } catch (const std::invalid_argument& error) {
+      // Ids that do not fit the relation (an agent where it takes an object...): the query's line.
+      throw InputError(q.where.file, q.where.line, "query: " + std::string(error.what()));
+    }
     out.changes.insert(out.changes.end(), answer.begin(), answer.end());
   }
   return out;

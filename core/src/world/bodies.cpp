@@ -233,22 +233,39 @@ std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path
                       std::vector<Geometry>& out, const char* what) {
     if (!g) return;
     Geometry geo{link, urdfPose(origin), {}, {}};
+    auto size = [&](double v, const char* name) {
+      if (!(std::isfinite(v) && v > 0.0 && v <= 2 * kSceneBoundMetres))
+        throw InputError(urdf_path, 0,
+                         std::string("link '") + link + "' " + what + ": " + name + " must be a positive finite size, not " +
+                             std::to_string(v));
+    };
+    if (!geo.origin.matrix().allFinite() || geo.origin.translation().cwiseAbs().maxCoeff() > kSceneBoundMetres)
+      throw InputError(urdf_path, 0, std::string("link '") + link + "' " + what + ": its origin is not a finite pose near the link");
     switch (g->type) {
       case urdf::Geometry::BOX: {
         const auto& b = static_cast<const urdf::Box&>(*g);
+        size(b.dim.x, "the box's x size");
+        size(b.dim.y, "the box's y size");
+        size(b.dim.z, "the box's z size");
         geo.shape = std::make_shared<const Shape>(sdk::BoxShape{Vec3(b.dim.x, b.dim.y, b.dim.z)});
         break;
       }
       case urdf::Geometry::CYLINDER: {
         const auto& c = static_cast<const urdf::Cylinder&>(*g);
+        size(c.radius, "the cylinder's radius");
+        size(c.length, "the cylinder's length");
         geo.shape = std::make_shared<const Shape>(sdk::CylinderShape{c.radius, c.length});
         break;
       }
       case urdf::Geometry::SPHERE:
+        size(static_cast<const urdf::Sphere&>(*g).radius, "the sphere's radius");
         geo.shape = std::make_shared<const Shape>(sdk::SphereShape{static_cast<const urdf::Sphere&>(*g).radius});
         break;
       case urdf::Geometry::MESH: {
         const auto& m = static_cast<const urdf::Mesh&>(*g);
+        size(m.scale.x, "the mesh's x scale");
+        size(m.scale.y, "the mesh's y scale");
+        size(m.scale.z, "the mesh's z scale");
         if (m.filename.rfind("package://", 0) == 0 || m.filename.rfind("file://", 0) == 0)
           throw InputError(urdf_path, 0,
                            std::string("link '") + link + "' " + what + ": mesh URI '" + m.filename +
@@ -289,7 +306,15 @@ std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path
     joint.child = j->child_link_name;
     joint.origin = urdfPose(j->parent_to_joint_origin_transform);
     joint.axis = Vec3(j->axis.x, j->axis.y, j->axis.z);
-    if (joint.axis.norm() > 1e-9) joint.axis.normalize();
+    if (!joint.origin.matrix().allFinite() || joint.origin.translation().cwiseAbs().maxCoeff() > kSceneBoundMetres)
+      throw InputError(urdf_path, 0, "joint '" + name + "': its origin is not a finite pose near its parent link");
+    // A moving joint turns or slides along its axis: a zero (or not finite) one is no axis.
+    const bool moves = j->type != urdf::Joint::FIXED;
+    if (moves && !(joint.axis.allFinite() && joint.axis.norm() > 1e-9))
+      throw InputError(urdf_path, 0,
+                       "joint '" + name + "': the axis (" + std::to_string(j->axis.x) + ", " + std::to_string(j->axis.y) +
+                           ", " + std::to_string(j->axis.z) + ") is not a direction (give a non-zero axis xyz)");
+    if (joint.axis.allFinite() && joint.axis.norm() > 1e-9) joint.axis.normalize();
     switch (j->type) {
       case urdf::Joint::FIXED: joint.type = Joint::Type::Fixed; break;
       case urdf::Joint::REVOLUTE: joint.type = Joint::Type::Revolute; break;
