@@ -715,6 +715,9 @@ std::vector<Divergence> Engine::divergences(const std::string& agent) const {
     }
     out.push_back(std::move(d));
   }
+  // What the agent wrongly believes first, then what it does not know.
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Divergence& a, const Divergence& b) { return !a.believed.empty() && b.believed.empty(); });
   return out;
 }
 

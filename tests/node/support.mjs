@@ -61,7 +61,7 @@ export function vantageSchemas() {
     byName[file.replace(/\.json$/, "")] = ajv.compile(schema);
   }
   // Replies that share an op with a request have their own schema.
-  const replyName = { history: "history-reply" };
+  const replyName = { history: "history-reply", divergences: "divergences-reply" };
   return {
     names: Object.keys(byName),
     validate(message, { reply = true } = {}) {

@@ -308,12 +308,6 @@ std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path
     joint.axis = Vec3(j->axis.x, j->axis.y, j->axis.z);
     if (!joint.origin.matrix().allFinite() || joint.origin.translation().cwiseAbs().maxCoeff() > kSceneBoundMetres)
       throw InputError(urdf_path, 0, "joint '" + name + "': its origin is not a finite pose near its parent link");
-    // A moving joint turns or slides along its axis: a zero (or not finite) one is no axis.
-    const bool moves = j->type != urdf::Joint::FIXED;
-    if (moves && !(joint.axis.allFinite() && joint.axis.norm() > 1e-9))
-      throw InputError(urdf_path, 0,
-                       "joint '" + name + "': the axis (" + std::to_string(j->axis.x) + ", " + std::to_string(j->axis.y) +
-                           ", " + std::to_string(j->axis.z) + ") is not a direction (give a non-zero axis xyz)");
     if (joint.axis.allFinite() && joint.axis.norm() > 1e-9) joint.axis.normalize();
     switch (j->type) {
       case urdf::Joint::FIXED: joint.type = Joint::Type::Fixed; break;
@@ -323,6 +317,11 @@ std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path
       default:
         throw InputError(urdf_path, 0, "joint '" + name + "': type not supported (fixed, revolute, continuous, prismatic)");
     }
+    // A moving joint turns or slides along its axis: a zero (or not finite) one is no axis.
+    if (joint.type != Joint::Type::Fixed && !(joint.axis.allFinite() && joint.axis.norm() > 1e-9))
+      throw InputError(urdf_path, 0,
+                       "joint '" + name + "': the axis (" + std::to_string(j->axis.x) + ", " + std::to_string(j->axis.y) +
+                           ", " + std::to_string(j->axis.z) + ") is not a direction (give a non-zero axis xyz)");
     if (j->limits) {
       joint.lower = j->limits->lower;
       joint.upper = j->limits->upper;
