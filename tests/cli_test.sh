@@ -124,6 +124,18 @@ ln -sf "$root/examples/robots" "$tmp/robots"; ln -sf "$root/examples/meshes" "$t
   || fail "--journal-reset failed: $(cat "$tmp/err")"
 grep -q '"subject":"MUG"' "$tmp/reset" && grep -q '"update":1,"seq":1,' "$tmp/reset" \
   || fail "--journal-reset did not start the journal anew"
+# Committed but perhaps not printed (a kill -9 between the two): printed again, marked.
+python3 -c 'import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute("UPDATE meta SET value = 1 WHERE key = '"'"'delivered'"'"'"); c.commit()' "$tmp/j.db"
+"$vantage" run "$tmp/other.yaml" --journal "$tmp/j.db" --format jsonl > "$tmp/replayed" 2>"$tmp/err" || fail "resume failed: $(cat "$tmp/err")"
+[[ $(grep -c . "$tmp/replayed") -gt 0 && $(grep -c '"replayed":true' "$tmp/replayed") -eq $(grep -c . "$tmp/replayed") ]] \
+  && ! grep -q '"update":1,' "$tmp/replayed" && [[ $(cat "$tmp/err") == *"printed again, marked replayed"* ]] \
+  || fail "undelivered updates were not printed again: $(head -3 "$tmp/replayed") / $(cat "$tmp/err")"
+# Inspection is read-only: an SQLite file of something else is refused and left as it was.
+python3 -c 'import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute("CREATE TABLE notes (t TEXT)"); c.commit()' "$tmp/app.db"
+sum=$(md5sum < "$tmp/app.db")
+"$vantage" journal "$tmp/app.db" 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"not a Vantage journal"* ]] \
+  || fail "an application's database taken as a journal: $(cat "$tmp/err")"
+[[ $(md5sum < "$tmp/app.db") == "$sum" && ! -e "$tmp/app.db-wal" ]] || fail "vantage journal wrote to a file it inspected"
 echo "not a journal" > "$tmp/bad.db"
 "$vantage" journal "$tmp/bad.db" 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/bad.db"* ]] || fail "bad journal: $(cat "$tmp/err")"
 

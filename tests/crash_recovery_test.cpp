@@ -2,7 +2,8 @@
 // a random number of acknowledged updates, plus a random delay of up to 4 ms) and
 // restarted on its journal until the scenario is done. Every change it acknowledged (printed
 // after its update committed) must be in the journal, in order, once; the journal must have
-// no gap; and it must equal the journal of a run that was never interrupted.
+// no gap; it must equal the journal of a run that was never interrupted; and every change it
+// committed must have been printed at least once (again, marked replayed, after a restart).
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
@@ -188,7 +189,7 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
   std::uniform_int_distribution<int> updates_until_kill(1, most_updates_between_kills);
   std::uniform_int_distribution<int> delay_us(0, 4000);
   std::map<std::uint64_t, std::string> acknowledged;  // seq -> change
-  int kills = 0, runs = 0;
+  int kills = 0, runs = 0, replayed = 0;
   std::uint64_t updates_before = 0;
   bool finished = false;
   while (!finished) {
@@ -205,7 +206,13 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
       const auto j = nlohmann::json::parse(line);
       const auto seq = j.at("seq").get<std::uint64_t>();
       INFO("run " << runs << ": " << line);
-      CHECK(acknowledged.count(seq) == 0);  // never acknowledged twice
+      if (j.value("replayed", false)) {
+        // Committed by the run before, perhaps not printed by it: printed again, the same.
+        if (acknowledged.count(seq)) CHECK(acknowledged.at(seq) == key(j));
+        ++replayed;
+      } else {
+        CHECK(acknowledged.count(seq) == 0);  // never acknowledged twice unless marked
+      }
       acknowledged[seq] = key(j);
       last_acknowledged_update = std::max(last_acknowledged_update, j.at("update").get<std::uint64_t>());
     }
@@ -233,8 +240,11 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
     updates_before = now.lastUpdate();
   }
   std::cout << "crash recovery: " << kills << " kills in " << runs << " runs; " << acknowledged.size() << " of "
-            << reference.lastSeq() << " changes acknowledged; an uninterrupted run takes " << clean_ms << " ms\n";
+            << reference.lastSeq() << " changes printed (" << replayed << " lines printed again, marked replayed); "
+            << "an uninterrupted run takes " << clean_ms << " ms\n";
   CHECK(kills >= 20);
+  // The output stream has every change the journal committed, at least once.
+  CHECK(acknowledged.size() == reference.lastSeq());
 
   const Journal crashed(journal);
   const auto got = crashed.changes(), want = reference.changes();

@@ -6,8 +6,11 @@
 #include "vantage/error.hpp"
 #include "vantage/rdf.hpp"
 #include "vantage/replay.hpp"
+#include "world/mesh_loader.hpp"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 using namespace vantage;
 
@@ -100,4 +103,116 @@ TEST_CASE("hardening: errors that once had no place name the file and line", "[h
     CHECK(e.line() == 9);
     CHECK_THAT(e.what(), Catch::Contains("query: reachable takes object arguments, and 'B' is an agent"));
   }
+}
+
+namespace {
+const std::string kMeshes = kData + "meshes/";
+
+// What loading @p file with @p limits says; "" when it loads.
+std::string meshError(const std::string& file, const MeshLimits& limits = {}) {
+  try {
+    core::loadMesh(kMeshes + file, 1.0, limits);
+    return "";
+  } catch (const InputError& e) {
+    CHECK(e.file() == kMeshes + file);  // always named
+    return e.what();
+  }
+}
+
+MeshLimits with(std::initializer_list<const char*> formats) {
+  MeshLimits limits;
+  for (const char* f : formats) limits.formats.insert(f);
+  limits.cpu_seconds = 2;
+  return limits;
+}
+}  // namespace
+
+TEST_CASE("hardening: only the allow-listed mesh formats are imported", "[hardening][meshes]") {
+  // OFF and PLY are off by default: assimp's other readers are never reached.
+  CHECK_THAT(meshError("truncated.off"), Catch::Contains("mesh format 'off' is not imported") &&
+                                             Catch::Contains("meshes.formats: dae, glb, gltf, obj, stl"));
+  CHECK_THAT(meshError("face_index_out_of_range.ply"), Catch::Contains("mesh format 'ply' is not imported"));
+  // The extension picks the reader, in any case; content named otherwise is not guessed at.
+  const std::string renamed = (std::filesystem::temp_directory_path() / "vantage_hardening_box.OBJ").string();
+  std::filesystem::copy_file(std::string(VANTAGE_EXAMPLES_DIR) + "/meshes/open_box.obj", renamed,
+                             std::filesystem::copy_options::overwrite_existing);
+  CHECK_NOTHROW(core::loadMesh(renamed, 1.0));
+  const std::string disguised = (std::filesystem::temp_directory_path() / "vantage_hardening_box.stl").string();
+  std::filesystem::copy_file(renamed, disguised, std::filesystem::copy_options::overwrite_existing);
+  CHECK_THROWS_WITH(core::loadMesh(disguised, 1.0), Catch::Contains("vantage_hardening_box.stl"));
+  std::filesystem::remove(renamed);
+  std::filesystem::remove(disguised);
+}
+
+TEST_CASE("hardening: a mesh that crashes, loops or floods the importer ends its child process", "[hardening][meshes]") {
+  // Enabled by the deployment, each reader's failure is a clean error naming the file.
+  CHECK_THAT(meshError("face_index_out_of_range.ply", with({"ply"})), Catch::Contains("cannot read mesh"));
+  CHECK_THAT(meshError("short_header.ply", with({"ply"})), Catch::Contains("cannot read mesh") ||
+                                                               Catch::Contains("mesh has no triangles"));
+  CHECK_THAT(meshError("truncated.off", with({"off"})), Catch::Contains("cannot read mesh") ||
+                                                            Catch::Contains("mesh has no triangles"));
+  // 20,000 nested nodes: the reader's recursion overflows the child's stack, or the nesting cap stops it.
+  CHECK_THAT(meshError("nested_nodes.dae"), Catch::Contains("cannot read mesh") || Catch::Contains("nest deeper"));
+  // An array that claims 4e9 floats: the child's memory budget or the reader's own check stops it.
+  MeshLimits small = with({});
+  small.memory_bytes = 256ull << 20;
+  CHECK_THAT(meshError("huge_count.dae", small), Catch::Contains("cannot read mesh") ||
+                                                     Catch::Contains("memory limit"));
+  // The host goes on: a good mesh still loads after each.
+  CHECK(core::loadMesh(kMeshes + "nested_40.dae", 2.0).triangles.size() == 1);
+}
+
+TEST_CASE("hardening: mesh caps are deployment settings with defaults", "[hardening][meshes]") {
+  CHECK(meshError("nested_40.dae").empty());
+  CHECK_THAT(meshError("nested_70.dae"), Catch::Contains("nest deeper than 64 levels (meshes.max_nesting)"));
+  MeshLimits deep;
+  deep.max_nesting = 100;
+  CHECK(meshError("nested_70.dae", deep).empty());
+  MeshLimits tiny;
+  tiny.max_file_bytes = 1000;
+  CHECK_THAT(meshError("nested_70.dae", tiny), Catch::Contains("more than meshes.max_file_mib"));
+  MeshLimits few;
+  few.max_vertices = 2;
+  CHECK_THAT(meshError("nested_40.dae", few), Catch::Contains("more than 2 vertices (meshes.max_vertices)"));
+  // In the host's process (import_in: host) the same checks hold.
+  MeshLimits host;
+  host.isolated = false;
+  CHECK_THAT(meshError("nested_70.dae", host), Catch::Contains("nest deeper than 64 levels"));
+
+  // From a deployment, each written key at its line.
+  const auto dir = std::filesystem::temp_directory_path() / "vantage_hardening_meshes";
+  std::filesystem::create_directories(dir);
+  auto write = [&](const std::string& text) {
+    std::ofstream(dir / "deploy.yaml") << text;
+    return (dir / "deploy.yaml").string();
+  };
+  const Deployment d = loadDeployment(write("meshes:\n  formats: [stl, ply]\n  max_vertices: 1000\n  import_in: host\n"));
+  const MeshLimits l = d.meshLimits();
+  CHECK(l.formats == std::set<std::string>{"stl", "ply"});
+  CHECK(l.max_vertices == 1000);
+  CHECK_FALSE(l.isolated);
+  CHECK(l.max_triangles == MeshLimits{}.max_triangles);
+  CHECK_THROWS_WITH(loadDeployment(write("meshes:\n  formats: [stl, xyz]\n")),
+                    Catch::Contains("deploy.yaml:2") && Catch::Contains("'xyz' is not a mesh format"));
+  CHECK_THROWS_WITH(loadDeployment(write("meshes:\n  max_nesting: 0\n")),
+                    Catch::Contains("deploy.yaml:2") && Catch::Contains("meshes.max_nesting"));
+  CHECK_THROWS_WITH(loadDeployment(write("meshes:\n  import_in: thread\n")),
+                    Catch::Contains("expected 'child_process' or 'host'"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("hardening: a mesh's content is imported once, and a changed file is read again", "[hardening][meshes]") {
+  const auto dir = std::filesystem::temp_directory_path() / "vantage_hardening_cache";
+  std::filesystem::create_directories(dir);
+  const auto a = dir / "a.dae", b = dir / "b.dae";
+  std::filesystem::copy_file(kMeshes + "nested_40.dae", a, std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::copy_file(kMeshes + "nested_40.dae", b, std::filesystem::copy_options::overwrite_existing);
+  const std::uint64_t before = core::meshImports();
+  CHECK(core::loadMesh(a.string(), 1.0).triangles.size() == 1);
+  CHECK(core::loadMesh(b.string(), 3.0).vertices[1].x() == Approx(3.0));  // same content, other scale
+  CHECK(core::meshImports() - before <= 1);  // 0 when an earlier case read the same bytes
+  // The same path with other bytes: read anew, not served from the cache.
+  std::ofstream(b) << "not a COLLADA file";
+  CHECK_THROWS_WITH(core::loadMesh(b.string(), 1.0), Catch::Contains("b.dae") && Catch::Contains("cannot read mesh"));
+  std::filesystem::remove_all(dir);
 }

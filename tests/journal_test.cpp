@@ -1,5 +1,7 @@
-// The journal: what is appended is recovered exactly; torn last records are dropped, corrupt
-// earlier ones refuse to open; an engine restarted on its journal gets its models back.
+// The journal: what is appended is recovered exactly; damage is never "repaired" away (the
+// file is refused for writing and left as it was, inspection lists what is readable);
+// what is not a journal is refused; an engine restarted on its journal gets its models back
+// and publishes again what may not have been delivered.
 #include <catch2/catch.hpp>
 #include <sqlite3.h>
 
@@ -111,7 +113,8 @@ TEST_CASE("journal: every appended update is recovered exactly", "[journal]") {
     CHECK(j.lastSeq() == 12);
   }
   Journal j(path);
-  CHECK_FALSE(j.recovery().dropped_torn);
+  CHECK(j.recovery().damage.empty());
+  CHECK(j.recovery().delivered == 0);  // nobody said these reached a subscriber
   CHECK(j.recovery().updates == 3);
   CHECK(j.recovery().changes == 12);
   REQUIRE(j.updates().size() == 3);
@@ -131,45 +134,92 @@ TEST_CASE("journal: every appended update is recovered exactly", "[journal]") {
   CHECK(j.lastSeq() == 13);
 }
 
-TEST_CASE("journal: a last update missing a change is torn and dropped", "[journal][torn]") {
+namespace {
+// The file's bytes, to show that nothing wrote to it.
+std::string bytesOf(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+}  // namespace
+
+TEST_CASE("journal: a committed update that fails its checks is damage: refused, never dropped", "[journal][damage]") {
   TempDir dir;
   const std::string path = dir.file("j.db");
   writeJournal(path, 3, 4);
-  sql(path, "DELETE FROM changes WHERE seq = 12;");
-  Journal j(path);
-  CHECK(j.recovery().dropped_torn);
-  CHECK_THAT(j.recovery().dropped, Catch::Contains("update 3 has 3 of its 4 changes"));
-  CHECK(j.lastUpdate() == 2);
-  CHECK(j.lastSeq() == 8);
-  j.append(update(3, 2));  // writing goes on where the good records end
-  Journal again(dir.file("j.db"));
-  CHECK_FALSE(again.recovery().dropped_torn);
-  CHECK(again.lastSeq() == 10);
+  std::string what;
+  SECTION("a change missing") {
+    sql(path, "DELETE FROM changes WHERE seq = 12;");
+    what = "update 3 has 3 of its 4 changes";
+  }
+  SECTION("a changed field") {
+    sql(path, "UPDATE changes SET object = 'BOOK' WHERE seq = 10;");
+    what = "change 10 of update 3 fails its checksum";
+  }
+  SECTION("an update record without its changes") {
+    sql(path, "DELETE FROM changes WHERE update_number = 3;");
+    what = "update 3 has 0 of its 4 changes";
+  }
+  SECTION("changes without their update record") {
+    sql(path, "DELETE FROM updates WHERE number = 3;");
+    what = "belong to no complete update";
+  }
+  const std::string before = bytesOf(path);
+  CHECK_THROWS_WITH(Journal(path), Catch::Contains(path) && Catch::Contains("damaged journal") && Catch::Contains(what) &&
+                                       Catch::Contains("the 2 update(s) before it are readable") &&
+                                       Catch::Contains("nothing was changed"));
+  CHECK(bytesOf(path) == before);  // nothing dropped: the same error again
+  CHECK_THROWS_WITH(Journal(path), Catch::Contains(what));
+  // Inspection reads what is sound and says where the damage is.
+  Journal seen(path, JournalSync::Full, JournalAccess::Inspect);
+  CHECK(seen.recovery().updates == 2);
+  CHECK_THAT(seen.recovery().damage, Catch::Contains(what));
+  for (const auto& c : seen.changes()) CHECK(c.fact.object == "TABLE");
+  CHECK_THROWS_WITH(seen.append(update(3, 1)), Catch::Contains("inspection only"));
+  CHECK(bytesOf(path) == before);
 }
 
-TEST_CASE("journal: a last update that fails its checksum is dropped, never misread", "[journal][torn]") {
-  TempDir dir;
-  const std::string path = dir.file("j.db");
-  writeJournal(path, 3, 4);
-  SECTION("a changed field") { sql(path, "UPDATE changes SET object = 'BOOK' WHERE seq = 10;"); }
-  SECTION("an update record without its changes") { sql(path, "DELETE FROM changes WHERE update_number = 3;"); }
-  SECTION("changes without their update record") { sql(path, "DELETE FROM updates WHERE number = 3;"); }
-  Journal j(path);
-  CHECK(j.recovery().dropped_torn);
-  CHECK(j.lastUpdate() == 2);
-  for (const auto& c : j.changes()) CHECK(c.fact.object == "TABLE");
-}
-
-TEST_CASE("journal: a corrupt update before the last refuses to open", "[journal][corrupt]") {
+TEST_CASE("journal: inspection never writes, even to a journal that opening for writing would change", "[journal][damage]") {
   TempDir dir;
   const std::string path = dir.file("j.db");
   writeJournal(path, 4, 3);
   sql(path, "UPDATE changes SET subject = 'X' WHERE seq = 4;");
-  CHECK_THROWS_WITH(Journal(path), Catch::Contains(path) && Catch::Contains("corrupt journal") &&
-                                       Catch::Contains("change 4 of update 2 fails its checksum") &&
-                                       Catch::Contains("2 later update(s)"));
-  // Nothing was dropped: the same error again.
-  CHECK_THROWS_WITH(Journal(path), Catch::Contains("change 4 of update 2"));
+  const std::string before = bytesOf(path);
+  // Damage before the last update: the two after it are committed too, and never dropped.
+  CHECK_THROWS_WITH(Journal(path), Catch::Contains("change 4 of update 2 fails its checksum") &&
+                                       Catch::Contains("the 1 update(s) before it are readable"));
+  CHECK(bytesOf(path) == before);
+  {
+    Journal seen(path, JournalSync::Full, JournalAccess::Inspect);
+    CHECK(seen.recovery().updates == 1);
+    CHECK_THAT(seen.recovery().damage, Catch::Contains("change 4 of update 2 fails its checksum"));
+  }
+  CHECK(bytesOf(path) == before);
+  CHECK_FALSE(fs::exists(path + "-wal"));
+  // Two bytes of one page changed: SQLite cannot read the page; the file stays as it was.
+  const std::string pages = dir.file("pages.db");
+  writeJournal(pages, 30, 20);
+  std::string bytes = bytesOf(pages);
+  REQUIRE(bytes.size() > 3 * 4096);
+  bytes[2 * 4096 + 0] = '\x7f';  // the page's type: none SQLite knows
+  bytes[2 * 4096 + 1] = '\x7f';
+  std::ofstream(pages, std::ios::binary | std::ios::trunc) << bytes;
+  const std::string damaged = bytesOf(pages);
+  bool refused = false;
+  try {
+    Journal j(pages);
+  } catch (const InputError& e) {
+    refused = true;
+    CHECK_THAT(e.what(), Catch::Contains(pages));
+  }
+  CHECK(refused);
+  try {
+    Journal read(pages, JournalSync::Full, JournalAccess::Inspect);
+    CHECK_FALSE(read.recovery().damage.empty());
+    CHECK(read.recovery().updates < 30);
+  } catch (const InputError& e) {
+    CHECK_THAT(e.what(), Catch::Contains(pages));  // the damage hit the schema itself
+  }
+  CHECK(bytesOf(pages) == damaged);
 }
 
 TEST_CASE("journal: a torn write in the WAL loses only the unfinished transaction", "[journal][torn][wal]") {
@@ -206,6 +256,65 @@ TEST_CASE("journal: what is not a journal is refused, naming the file", "[journa
   sql(other, "UPDATE meta SET value = 'something-else/9' WHERE key = 'format';");
   CHECK_THROWS_WITH(Journal(other), Catch::Contains("something-else/9"));
   CHECK_THROWS_WITH(Journal(dir.file("missing/dir/j.db")), Catch::Contains("cannot open"));
+  // An empty file, and an SQLite database of something else, are left as they are.
+  const std::string empty = dir.file("empty.db");
+  std::ofstream{empty};
+  CHECK_THROWS_WITH(Journal(empty), Catch::Contains(empty) && Catch::Contains("the file is empty"));
+  CHECK(fs::file_size(empty) == 0);
+  const std::string app = dir.file("app.db");
+  sql(app, "CREATE TABLE notes (text TEXT); INSERT INTO notes VALUES ('keep me');");
+  const std::string app_bytes = bytesOf(app);
+  CHECK_THROWS_WITH(Journal(app), Catch::Contains(app) && Catch::Contains("not a Vantage journal"));
+  CHECK_THROWS_WITH(Journal(app, JournalSync::Full, JournalAccess::Inspect), Catch::Contains("not a Vantage journal"));
+  CHECK(bytesOf(app) == app_bytes);
+  sql(app, "PRAGMA application_id = 1234;");
+  CHECK_THROWS_WITH(Journal(app), Catch::Contains("application id 0x4d2"));
+  // A journal of a newer schema is not read.
+  const std::string newer = dir.file("newer.db");
+  { Journal j(newer); }
+  sql(newer, "PRAGMA user_version = 7;");
+  CHECK_THROWS_WITH(Journal(newer), Catch::Contains("journal schema 7 is newer"));
+}
+
+TEST_CASE("journal: updates committed but perhaps not delivered are published again, marked", "[journal][engine]") {
+  TempDir dir;
+  EngineOptions options = testing::realPlugins();
+  options.journal_path = dir.file("robot.db");
+  auto scene = [](Engine& e) {
+    e.addAgent(testing::robot("JIDO", {-1.0, 0, 0}));
+    e.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+    e.addObject(testing::box("CUP", {0.08, 0.08, 0.1}, {0, 0, 0.8}));
+  };
+  std::vector<FactChange> second;
+  {
+    Engine first(Deployment{}, options);
+    scene(first);
+    first.step(0.0);
+    first.move("CUP", sdk::testing::poseAt({0.3, 0, 0.8}));
+    second = first.step(1.0);
+  }
+  REQUIRE_FALSE(second.empty());
+  {
+    // A clean close records the delivery: nothing is published again.
+    Engine again(Deployment{}, options);
+    CHECK(again.journal()->recovery().delivered == 2);
+  }
+  // As a crash after update 2's commit and before its delivery would leave it.
+  sql(options.journal_path, "UPDATE meta SET value = '1' WHERE key = 'delivered';");
+  Engine engine(Deployment{}, options);
+  CHECK(engine.journal()->recovery().delivered == 1);
+  std::vector<FactUpdate> heard;
+  engine.subscribeUpdates([&](const FactUpdate& u) { heard.push_back(u); });
+  scene(engine);
+  engine.move("CUP", sdk::testing::poseAt({0.3, 0, 0.8}));
+  engine.step(5.0);
+  REQUIRE(heard.size() == 2);
+  CHECK(heard[0].number == 2);
+  CHECK(heard[0].replayed);
+  REQUIRE(heard[0].changes.size() == second.size());
+  for (std::size_t i = 0; i < second.size(); ++i) sameChange(heard[0].changes[i], second[i]);
+  CHECK(heard[1].number == 3);
+  CHECK_FALSE(heard[1].replayed);
 }
 
 TEST_CASE("journal: a restarted engine recovers its models and history", "[journal][engine]") {

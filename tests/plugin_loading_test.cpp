@@ -98,7 +98,21 @@ TEST_CASE("broken plugins each get their reason and the host goes on with the ot
   REQUIRE(p);
   CHECK(p->failure == LoadFailure::NotFound);
 
-  CHECK(report.problems.size() == 7);
+  // What runs at load (static constructors, registration) and ends the process, in a probe.
+  for (const char* name : {"fixture_aborts_at_load", "fixture_exits_in_registration", "fixture_crashes_in_registration"}) {
+    INFO(name);
+    p = problemFor(report, name);
+    REQUIRE(p);
+    CHECK(p->failure == LoadFailure::CrashedWhileLoading);
+    CHECK_THAT(p->reason, Catch::Contains("in its static constructors or registration; it was not loaded"));
+  }
+  CHECK_THAT(problemFor(report, "fixture_exits_in_registration")->reason, Catch::Contains("(exit 0)"));
+#ifndef VANTAGE_SANITIZED_BUILD  // a sanitizer reports the signal itself, and exits
+  CHECK_THAT(problemFor(report, "fixture_aborts_at_load")->reason, Catch::Contains("signal 6"));
+  CHECK_THAT(problemFor(report, "fixture_crashes_in_registration")->reason, Catch::Contains("signal 11"));
+#endif
+
+  CHECK(report.problems.size() == 10);
   // The good ones run, from the real libraries (the duplicate lost: it came later).
   CHECK(engine.hasRelation("isOn"));
   CHECK(engine.hasRelation("fragile"));

@@ -101,6 +101,7 @@ struct Engine::Impl {
   core::Geometry geometry{scene};
   core::Scheduler scheduler{scene, geometry};
   std::unique_ptr<core::Beliefs> beliefs;  // per-agent beliefs; null when every model reads the scene
+  MeshLimits mesh_limits;                  // what mesh files added through the API may be
   std::unique_ptr<core::KnowledgeBase> kb;
   std::vector<std::string> notices;
   std::map<std::string, RelationInfo> info;
@@ -119,6 +120,7 @@ struct Engine::Impl {
   EngineOptions::Resume resume = EngineOptions::Resume::Continue;
   std::uint64_t recovered_updates = 0;  // updates the journal held at start
   bool reconcile_pending = false;       // the models are restored, not yet matched to the scene
+  bool redeliver_pending = false;       // recovered updates not known to have reached the subscribers
   std::uint64_t update_count = 0;
   std::string tag;
   double last_time = 0.0;
@@ -175,6 +177,7 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
     kb->restore(journal->changes());
     reconcile_pending = true;
     if (resume == EngineOptions::Resume::Continue) update_count = recovered_updates;
+    redeliver_pending = journal->recovery().delivered < recovered_updates;
     last_time = journal->updates().back().time;
   }
 }
@@ -190,7 +193,24 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
           << "' at t=" << time << " here: the journal was written by another run";
       throw InputError(journal->path(), 0, msg.str());
     }
+    // Committed by the previous run, perhaps never delivered: published again, marked.
+    if (number > journal->recovery().delivered) {
+      FactUpdate again = then;
+      again.replayed = true;
+      publish(again);
+      journal->markDelivered(number);
+    }
     return {};
+  }
+  if (journal && resume == EngineOptions::Resume::Continue && redeliver_pending) {
+    redeliver_pending = false;
+    for (const FactUpdate& then : journal->updates()) {
+      if (then.number <= journal->recovery().delivered || then.number > recovered_updates) continue;
+      FactUpdate again = then;
+      again.replayed = true;
+      publish(again);
+      journal->markDelivered(then.number);
+    }
   }
   FactUpdate u;
   u.number = number;
@@ -215,6 +235,7 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
     u.first_seq = journal->updates().back().first_seq;
   }
   publish(u);
+  if (journal) journal->markDelivered(u.number);
   return std::move(u.changes);
 }
 
@@ -301,6 +322,7 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
 Engine::~Engine() = default;
 
 void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
+  mesh_limits = d.meshLimits();
   for (auto& [descriptor, factory] : options.linked_relations) loader.addStatic(descriptor, factory);
   if (options.search_plugins) {
     std::vector<std::string> paths = d.plugin_paths;
@@ -443,6 +465,13 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
       slot.relation = entry.factory();
       if (!slot.relation) throw std::runtime_error("its factory returned no relation");
       slot.relation->configure(sdk::Parameters{values});
+      // A broken promise of where it holds would silently lose facts: refused here.
+      if (const auto locality = slot.relation->locality();
+          locality && !(std::isfinite(locality->margin) && locality->margin >= 0.0 &&
+                        std::isfinite(locality->size_factor) && locality->size_factor >= 0.0))
+        throw std::runtime_error("its locality() is not finite and non-negative (margin " +
+                                 std::to_string(locality->margin) + " m, size factor " +
+                                 std::to_string(locality->size_factor) + ")");
     } catch (const std::exception& e) {
       throw InputError(setting ? setting->where.file : entry.library, setting ? setting->where.line : 0,
                        "relation '" + name + "' rejected its configuration: " + e.what());
@@ -485,7 +514,7 @@ namespace {
 
 // An entity built from a spec and checked, ready to enter the scene: meshes loaded, a
 // robot's model read and matched against what the spec names.
-core::Entity prepareObject(const ObjectSpec& object, const std::string& field) {
+core::Entity prepareObject(const ObjectSpec& object, const std::string& field, const MeshLimits& limits) {
   if (!isId(object.id)) throw UpdateError(field + ".id", "object id '" + object.id + "' is not an id (letters, digits and _)");
   if (!object.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "object '" + object.id + "': the pose is not finite");
   if (const std::string p = outOfBounds(object.pose.translation()); !p.empty())
@@ -499,12 +528,12 @@ core::Entity prepareObject(const ObjectSpec& object, const std::string& field) {
   e.movable = object.movable;
   e.shape = object.shape;
   if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty()) {
-    e.shape = core::loadMesh(mesh->path, mesh->scale);  // a bad file is an InputError naming it
+    e.shape = core::loadMesh(mesh->path, mesh->scale, limits);  // a bad file is an InputError naming it
   }
   return e;
 }
 
-core::Entity prepareAgent(const AgentSpec& agent, const std::string& field) {
+core::Entity prepareAgent(const AgentSpec& agent, const std::string& field, const MeshLimits& limits) {
   if (!isId(agent.id)) throw UpdateError(field + ".id", "agent id '" + agent.id + "' is not an id (letters, digits and _)");
   if (!sdk::isAgent(agent.kind)) throw UpdateError(field + ".kind", "agent '" + agent.id + "' must be a human or a robot");
   if (!agent.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "agent '" + agent.id + "': the pose is not finite");
@@ -520,7 +549,7 @@ core::Entity prepareAgent(const AgentSpec& agent, const std::string& field) {
   e.agent = agent.state;
   e.agent_spec = agent;
   if (agent.kind == EntityKind::Robot && !agent.urdf.empty()) {
-    e.robot = core::RobotModel::load(agent.urdf);  // a bad file is an InputError naming it
+    e.robot = core::RobotModel::load(agent.urdf, limits);  // a bad file is an InputError naming it
     try {
       core::checkRobotSpec(*e.robot, agent);
     } catch (const std::invalid_argument& error) {
@@ -620,11 +649,11 @@ void Engine::apply(const PerceptionUpdate& update) {
   };
   for (std::size_t i = 0; i < update.add_agents.size(); ++i) {
     const std::string field = itemField(update.add_agents[i].field, "add", i);
-    admit(prepareAgent(update.add_agents[i].value, field), field);
+    admit(prepareAgent(update.add_agents[i].value, field, impl_->mesh_limits), field);
   }
   for (std::size_t i = 0; i < update.add_objects.size(); ++i) {
     const std::string field = itemField(update.add_objects[i].field, "add", update.add_agents.size() + i);
-    admit(prepareObject(update.add_objects[i].value, field), field);
+    admit(prepareObject(update.add_objects[i].value, field, impl_->mesh_limits), field);
   }
   for (std::size_t i = 0; i < update.moves.size(); ++i) {
     const auto& [id, pose] = update.moves[i].value;

@@ -117,7 +117,9 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
     if (r.updates > 0)
       std::cerr << "vantage: journal " << o.journal << ": recovered " << r.updates << " update(s), " << r.changes
                 << " change(s); resuming after them\n";
-    if (r.dropped_torn) std::cerr << "vantage: journal " << o.journal << ": dropped a torn last update: " << r.dropped << "\n";
+    if (r.delivered < r.updates)
+      std::cerr << "vantage: journal " << o.journal << ": " << r.updates - r.delivered
+                << " committed update(s) may not have been printed: printed again, marked replayed\n";
   }
   const vantage::Ontology ontology = scenario.deployment.ontology.value_or(vantage::Ontology{});
   std::unique_ptr<vantage::SparqlMirror> mirror;
@@ -140,8 +142,11 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
   engine.subscribeUpdates([&](const vantage::FactUpdate& u) {
     std::uint64_t seq = u.first_seq;
     for (const auto& change : u.changes) {
-      if (o.format == "jsonl") std::cout << vantage::toJsonLine(change, label, o.journal.empty() ? 0 : u.number, o.journal.empty() ? 0 : seq++) << "\n";
-      else std::cout << "  " << vantage::toTextLine(change) << "\n";
+      if (o.format == "jsonl")
+        std::cout << vantage::toJsonLine(change, label, o.journal.empty() ? 0 : u.number, o.journal.empty() ? 0 : seq++,
+                                         u.replayed)
+                  << "\n";
+      else std::cout << (u.replayed ? "  (replayed) " : "  ") << vantage::toTextLine(change) << "\n";
       ++printed_in_step;
     }
     std::cout.flush();
@@ -292,16 +297,22 @@ int query(const std::string& path, const std::vector<std::string>& plugin_paths,
   return answers.empty() ? 1 : 0;
 }
 
+// Read-only: the file is never written, whatever it holds. Exit 0 when every record is
+// sound, 2 when some are damaged (what is readable is listed first).
 int journalInfo(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw vantage::InputError(path, 0, "no such journal");
-  vantage::Journal journal(path);
+  vantage::Journal journal(path, vantage::JournalSync::Full, vantage::JournalAccess::Inspect);
   const auto& r = journal.recovery();
   std::cout << path << ": " << r.updates << " update(s), " << r.changes << " change(s), last seq " << journal.lastSeq()
-            << "\n";
-  if (r.dropped_torn) std::cout << "dropped a torn last update: " << r.dropped << "\n";
+            << (r.damage.empty() ? "" : " readable") << "\n";
   for (const auto& u : journal.updates())
     std::cout << "  update " << u.number << " t=" << u.time << " " << u.tag << ": " << u.changes.size()
-              << " change(s) from seq " << u.first_seq << "\n";
+              << " change(s) from seq " << u.first_seq << (u.number > r.delivered ? " (maybe not delivered)" : "")
+              << "\n";
+  if (!r.damage.empty()) {
+    std::cerr << "vantage: " << path << ": damaged after update " << r.updates << ": " << r.damage
+              << " (the file was left as it was)\n";
+    return 2;
+  }
   return 0;
 }
 
@@ -416,7 +427,7 @@ int main(int argc, char** argv) {
   divergences_cmd->add_option("--format", format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
 
   std::string journal_path;
-  auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates");
+  auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates, read-only");
   journal_cmd->add_option("JOURNAL", journal_path, "journal file")->required();
   auto* check_cmd = app.add_subcommand("check", "validate a scenario and its deployment without running it");
   check_cmd->add_option("SCENARIO", scenario, "scenario file")->required();

@@ -11,6 +11,7 @@
 
 #include "vantage/plugins.hpp"
 #include "vantage/knowledge.hpp"
+#include "vantage/mesh_import.hpp"
 #include "vantage/rdf.hpp"
 #include "vantage/sdk/relation.hpp"
 
@@ -85,6 +86,19 @@ struct BeliefSettings {
   bool written = false;  ///< whether `beliefs:` was written at all
 };
 
+/// What mesh import accepts (`meshes:`), as written; absent keys keep MeshLimits' defaults.
+struct MeshSetting {
+  std::optional<std::set<std::string>> formats;
+  std::optional<std::uint64_t> max_file_bytes;
+  std::optional<std::uint64_t> max_vertices;
+  std::optional<std::uint64_t> max_triangles;
+  std::optional<unsigned> max_nesting;
+  std::optional<double> cpu_seconds;
+  std::optional<std::uint64_t> memory_bytes;
+  std::optional<bool> isolated;
+  SourceRef where;
+};
+
 /// A whole deployment. Later settings (a scenario's `settings:`) override earlier ones key
 /// by key with merge().
 struct Deployment {
@@ -109,6 +123,11 @@ struct Deployment {
   std::optional<BeliefSetting> beliefs;
   /// The settings in force: the defaults with `beliefs` over them.
   BeliefSettings beliefSettings() const;
+
+  /// Mesh import's formats and limits (`meshes:`); merged key by key.
+  std::optional<MeshSetting> meshes;
+  /// The mesh limits in force: the defaults with `meshes` over them.
+  MeshLimits meshLimits() const;
 
   /// Overlays @p over on this one.
   void merge(const Deployment& over);

@@ -4,9 +4,13 @@
 /// knowledge-base update, every record checksummed.
 ///
 /// An update is *acknowledged* once append() has returned: it survives a crash of the
-/// process (kill -9) and, with `synchronous = FULL`, of the machine. Opening a journal checks
-/// every record; an incomplete or corrupt last update (a torn write) is dropped and reported,
-/// a corrupt update before the last is an error, since what followed it cannot be trusted.
+/// process (kill -9) and, with `synchronous = FULL`, of the machine. A crash in the middle of
+/// append() leaves an incomplete transaction, which SQLite itself rolls back at the next open;
+/// nothing else is ever removed. Opening a journal checks every record: a record that fails
+/// its checksum, or a page SQLite cannot read, is damage, and the journal is refused for
+/// writing with the file left as it was; opened for inspection, it reports what is still
+/// readable. A file that is not a Vantage journal (another SQLite database, an empty file)
+/// is refused, never given the schema.
 
 #include <cstdint>
 #include <memory>
@@ -24,14 +28,27 @@ struct FactUpdate {
   std::string tag;            ///< what the host said it was (a scenario step, "query"...)
   std::uint64_t first_seq = 0;  ///< journal sequence number of its first change
   std::vector<FactChange> changes;
+  /// Published again after a restart: the journal committed it, but it may not have reached
+  /// the subscribers before the previous process ended.
+  bool replayed = false;
 };
 
 /// What opening a journal found.
 struct JournalRecovery {
   std::uint64_t updates = 0;  ///< complete updates recovered
   std::uint64_t changes = 0;  ///< fact changes in them
-  bool dropped_torn = false;  ///< the last update was incomplete or corrupt and was dropped
-  std::string dropped;        ///< what was wrong with it
+  /// Updates the subscribers had all been given when the last of them was appended; those
+  /// after it were committed, but perhaps never delivered.
+  std::uint64_t delivered = 0;
+  /// What could not be read (inspection only: opened for writing, damage is an InputError);
+  /// "" when every record is sound. `updates` are those before it.
+  std::string damage;
+};
+
+/// What a journal is opened for.
+enum class JournalAccess {
+  Write,    ///< recovered, then appended to; created when absent
+  Inspect,  ///< read-only: nothing is ever written, damage is reported, not refused
 };
 
 /// How hard a commit waits for the disk.
@@ -43,10 +60,11 @@ enum class JournalSync {
 /// A journal file. Not thread-safe.
 class Journal {
  public:
-  /// Opens @p path, creating it when absent, and recovers what it holds. Throws InputError
-  /// naming the file when it is not a journal, or when a record before the last update is
-  /// corrupt.
-  explicit Journal(const std::string& path, JournalSync sync = JournalSync::Full);
+  /// Opens @p path and recovers what it holds; for writing, creates it when absent. Throws
+  /// InputError naming the file when it is not a Vantage journal, was written by a newer
+  /// schema, or (for writing) holds damage: nothing was changed then.
+  explicit Journal(const std::string& path, JournalSync sync = JournalSync::Full,
+                   JournalAccess access = JournalAccess::Write);
   ~Journal();
   Journal(const Journal&) = delete;
   Journal& operator=(const Journal&) = delete;
@@ -55,6 +73,9 @@ class Journal {
   /// number must follow the last one. Throws std::runtime_error when the write fails (the
   /// journal is then unchanged).
   void append(const FactUpdate& update);
+  /// Records that every update up to @p number reached the subscribers; written with the next
+  /// append, in its transaction (no extra commit).
+  void markDelivered(std::uint64_t number) { delivered_ = number; }
 
   /// Every update recovered at open and appended since, oldest first.
   const std::vector<FactUpdate>& updates() const { return updates_; }
@@ -78,6 +99,9 @@ class Journal {
   std::vector<FactUpdate> updates_;
   JournalRecovery recovery_;
   std::uint64_t last_seq_ = 0;
+  std::uint64_t delivered_ = 0;
+  std::uint64_t written_delivered_ = 0;  // the value the file holds
+  JournalAccess access_ = JournalAccess::Write;
 
   void recover();
 };

@@ -17,6 +17,10 @@ enum class LoadFailure {
   DuplicateName,       ///< a relation of that name was already loaded
   InvalidDescription,  ///< the descriptor breaks a rule (no dependencies, bad name...)
   RegistrationThrew,   ///< the registration function threw
+  /// Loading it ended the process that tried: a crash, an abort or an exit in its static
+  /// constructors or registration, or no end in time. Found by a probe in a child process,
+  /// before the host loads it.
+  CrashedWhileLoading,
 };
 
 /// Printable name ("not found", "ABI/version mismatch"...).

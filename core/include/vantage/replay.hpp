@@ -48,9 +48,10 @@ class ScenarioReplay {
 };
 
 /// One JSON object (the contract's fields, plus relation/rule, since and measurement) on one
-/// line; with a journal, also the update number and the change's journal sequence number.
+/// line; with a journal, also the update number and the change's journal sequence number,
+/// and `"replayed": true` for a change published again after a restart (FactUpdate::replayed).
 std::string toJsonLine(const FactChange& change, const std::string& step_label, std::uint64_t update = 0,
-                       std::uint64_t seq = 0);
+                       std::uint64_t seq = 0, bool replayed = false);
 /// One line for people: `+ [ACHILE] CUP isOn TABLE  (isOn)`.
 std::string toTextLine(const FactChange& change);
 

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <cctype>
+#include <cmath>
 
 #include "config/deployment_parse.hpp"
 #include "config/yaml_support.hpp"
@@ -36,6 +37,23 @@ void Deployment::merge(const Deployment& over) {
   if (over.ontology) ontology = over.ontology;
   if (over.mirror) mirror = over.mirror;
   if (over.kept_views_mib) kept_views_mib = over.kept_views_mib;
+  if (over.meshes) {
+    if (!meshes) {
+      meshes = over.meshes;
+    } else {
+      const MeshSetting& o = *over.meshes;
+      MeshSetting& m = *meshes;
+      if (o.formats) m.formats = o.formats;
+      if (o.max_file_bytes) m.max_file_bytes = o.max_file_bytes;
+      if (o.max_vertices) m.max_vertices = o.max_vertices;
+      if (o.max_triangles) m.max_triangles = o.max_triangles;
+      if (o.max_nesting) m.max_nesting = o.max_nesting;
+      if (o.cpu_seconds) m.cpu_seconds = o.cpu_seconds;
+      if (o.memory_bytes) m.memory_bytes = o.memory_bytes;
+      if (o.isolated) m.isolated = o.isolated;
+      m.where = o.where;
+    }
+  }
   if (over.beliefs) {
     if (!beliefs) {
       beliefs = over.beliefs;
@@ -52,6 +70,21 @@ void Deployment::merge(const Deployment& over) {
       b.where = o.where;
     }
   }
+}
+
+MeshLimits Deployment::meshLimits() const {
+  MeshLimits l;
+  if (!meshes) return l;
+  const MeshSetting& m = *meshes;
+  if (m.formats) l.formats = *m.formats;
+  if (m.max_file_bytes) l.max_file_bytes = *m.max_file_bytes;
+  if (m.max_vertices) l.max_vertices = *m.max_vertices;
+  if (m.max_triangles) l.max_triangles = *m.max_triangles;
+  if (m.max_nesting) l.max_nesting = *m.max_nesting;
+  if (m.cpu_seconds) l.cpu_seconds = *m.cpu_seconds;
+  if (m.memory_bytes) l.memory_bytes = *m.memory_bytes;
+  if (m.isolated) l.isolated = *m.isolated;
+  return l;
 }
 
 BeliefSettings Deployment::beliefSettings() const {
@@ -74,7 +107,7 @@ Deployment loadDeployment(const std::string& path) {
   const YAML::Node root = reader.load();
   if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
   reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                  "asserted_predicates", "visibility", "beliefs"});
+                                  "asserted_predicates", "visibility", "beliefs", "meshes"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
   Deployment d;
@@ -224,6 +257,49 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       if (!(mib >= 0) || mib > 1e6) r.fail(k, "visibility.kept_views_mib", "expected 0 (no bound) to 1000000 MiB");
       d.kept_views_mib = mib;
     }
+  }
+  if (const YAML::Node m = node["meshes"]) {
+    r.expectMap(m, "meshes");
+    r.checkKeys(m, "meshes", {"formats", "max_file_mib", "max_vertices", "max_triangles", "max_nesting",
+                              "import_cpu_seconds", "import_memory_mib", "import_in"});
+    MeshSetting meshes;
+    meshes.where = r.where(m);
+    // A count written as a whole number within [1, most].
+    auto count = [&](const YAML::Node& n, const std::string& field, double most) {
+      const double v = r.number(n, field);
+      if (!(v >= 1 && v <= most) || v != std::floor(v))
+        r.fail(n, field, "expected a whole number from 1 to " + std::to_string(static_cast<long long>(most)));
+      return static_cast<std::uint64_t>(v);
+    };
+    if (const YAML::Node v = m["formats"]) {
+      static const std::set<std::string> known{"stl", "obj", "dae", "gltf", "glb", "ply", "off", "3ds", "fbx"};
+      r.expectSequence(v, "meshes.formats");
+      std::set<std::string> formats;
+      for (const auto& item : v) {
+        const std::string f = r.str(item, "meshes.formats");
+        if (!known.count(f))
+          r.fail(item, "meshes.formats", "'" + f.substr(0, 40) + "' is not a mesh format Vantage imports (stl, obj, dae, gltf, glb, ply, off, 3ds, fbx)");
+        formats.insert(f);
+      }
+      meshes.formats = std::move(formats);
+    }
+    if (const YAML::Node v = m["max_file_mib"]) meshes.max_file_bytes = count(v, "meshes.max_file_mib", 65536) << 20;
+    if (const YAML::Node v = m["max_vertices"]) meshes.max_vertices = count(v, "meshes.max_vertices", 1e9);
+    if (const YAML::Node v = m["max_triangles"]) meshes.max_triangles = count(v, "meshes.max_triangles", 1e9);
+    if (const YAML::Node v = m["max_nesting"]) meshes.max_nesting = static_cast<unsigned>(count(v, "meshes.max_nesting", 10000));
+    if (const YAML::Node v = m["import_cpu_seconds"]) {
+      const double s = r.number(v, "meshes.import_cpu_seconds");
+      if (!(s >= 1 && s <= 3600)) r.fail(v, "meshes.import_cpu_seconds", "expected 1 to 3600 seconds");
+      meshes.cpu_seconds = s;
+    }
+    if (const YAML::Node v = m["import_memory_mib"]) meshes.memory_bytes = count(v, "meshes.import_memory_mib", 1 << 20) << 20;
+    if (const YAML::Node v = m["import_in"]) {
+      const std::string where = r.str(v, "meshes.import_in");
+      if (where != "child_process" && where != "host")
+        r.fail(v, "meshes.import_in", "expected 'child_process' or 'host', got '" + where.substr(0, 40) + "'");
+      meshes.isolated = where == "child_process";
+    }
+    d.meshes = std::move(meshes);
   }
   if (const YAML::Node b = node["beliefs"]) {
     BeliefSetting beliefs;

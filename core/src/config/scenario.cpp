@@ -40,13 +40,14 @@ class ScenarioParser {
     }
     if (const YAML::Node settings = root["settings"]) {
       r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                              "asserted_predicates", "visibility", "beliefs"});
+                                              "asserted_predicates", "visibility", "beliefs", "meshes"});
       Deployment over;
       over.file = r_.file();
       core::parseDeploymentKeys(r_, settings, dir_, over);
       if (s.deployment.file.empty()) s.deployment.file = r_.file();
       s.deployment.merge(over);
     }
+    mesh_limits_ = s.deployment.meshLimits();
 
     if (const YAML::Node agents = root["agents"]) {
       r_.expectSequence(agents, "agents");
@@ -147,7 +148,7 @@ class ScenarioParser {
     const std::string file = resolve(r_.str(n["mesh"], field + ".mesh"));
     const double scale = n["scale"] ? r_.positive(n["scale"], field + ".scale") : 1.0;
     try {
-      return core::loadMesh(file, scale);
+      return core::loadMesh(file, scale, mesh_limits_);
     } catch (const InputError& e) {
       r_.fail(n["mesh"], field + ".mesh", e.what());
     }
@@ -276,7 +277,7 @@ class ScenarioParser {
     // The URDF's own names and limits, checked here so that `check` and `run` agree and the
     // error points at this file's line.
     if (!a.urdf.empty()) {
-      const auto model = RobotModel::load(a.urdf);  // a bad URDF is an error naming it
+      const auto model = RobotModel::load(a.urdf, mesh_limits_);  // a bad URDF is an error naming it
       models_[a.id] = model;
       if (const YAML::Node j = n["joints"])
         for (const auto& kv : j)
@@ -421,6 +422,7 @@ class ScenarioParser {
   std::set<EntityId> agents_, objects_;
   std::map<EntityId, EntityKind> kinds_;
   std::map<EntityId, std::shared_ptr<const RobotModel>> models_;  // robots with a URDF, by id
+  MeshLimits mesh_limits_;  // the deployment's, once it is read
   struct NamedTarget {
     EntityId id;
     YAML::Node node;

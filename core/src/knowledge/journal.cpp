@@ -2,8 +2,12 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <boost/crc.hpp>
+#include <cctype>
 #include <cstring>
+#include <filesystem>
+#include <sstream>
 #include <stdexcept>
 
 #include "knowledge/fact_json.hpp"
@@ -13,6 +17,9 @@ namespace vantage {
 namespace {
 
 constexpr const char* kFormat = "vantage-journal/1";
+// SQLite's header fields that say what a database file is: "VTJL", and the schema's version.
+constexpr std::int64_t kApplicationId = 0x56544a4c;
+constexpr std::int64_t kSchemaVersion = 1;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -169,23 +176,104 @@ struct Journal::Db {
   }
 };
 
-Journal::Journal(const std::string& path, JournalSync sync) : db_(std::make_unique<Db>()), path_(path) {
-  if (sqlite3_open_v2(path.c_str(), &db_->handle, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK)
+Journal::Journal(const std::string& path, JournalSync sync, JournalAccess access)
+    : db_(std::make_unique<Db>()), path_(path), access_(access) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const bool exists = fs::exists(path, ec);
+  const bool inspect = access == JournalAccess::Inspect;
+  if (inspect && !exists) throw InputError(path, 0, "no such journal");
+  if (exists && !fs::is_regular_file(path, ec)) throw InputError(path, 0, "not a journal: not a regular file");
+  // SQLite would take an empty file for an empty database and give it the schema.
+  if (exists && fs::file_size(path, ec) == 0 && !(fs::exists(path + "-wal", ec) && fs::file_size(path + "-wal", ec) > 0))
+    throw InputError(path, 0, "not a journal: the file is empty (nothing was changed; delete it, or start anew with vantage run --journal-reset)");
+  int flags = inspect ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | (exists ? 0 : SQLITE_OPEN_CREATE));
+  std::string name = path;
+  if (inspect && !fs::exists(path + "-wal", ec)) {
+    // Without a WAL, everything is in the file: opened immutable, SQLite creates no -wal or
+    // -shm beside it (a read-only connection otherwise leaves both behind).
+    std::ostringstream uri;
+    uri << "file:";
+    for (unsigned char c : fs::absolute(path, ec).string()) {
+      if (std::isalnum(c) || c == '/' || c == '.' || c == '_' || c == '-') uri << c;
+      else uri << '%' << std::hex << std::uppercase << (c >> 4) << (c & 15) << std::dec;
+    }
+    uri << "?immutable=1";
+    name = uri.str();
+    flags |= SQLITE_OPEN_URI;
+  }
+  if (sqlite3_open_v2(name.c_str(), &db_->handle, flags, nullptr) != SQLITE_OK)
     throw InputError(path, 0, std::string("cannot open the journal: ") + sqlite3_errmsg(db_->handle));
+  bool fresh = !exists;
   try {
-    db_->exec("PRAGMA journal_mode=WAL;");
-    db_->exec(sync == JournalSync::Full ? "PRAGMA synchronous=FULL;" : "PRAGMA synchronous=NORMAL;");
-    db_->exec(kSchema);
+    // What the file is, read before anything is written to it.
+    // Each statement is finished before the next: an open one holds a read transaction,
+    // and the journal mode cannot change inside one.
+    auto integer = [&](const char* sql) {
+      Statement q(db_->handle, sql);
+      return q.step() ? q.integer(0) : std::int64_t{0};
+    };
+    const std::int64_t application = integer("PRAGMA application_id");
+    const std::int64_t schema = integer("PRAGMA user_version");
+    if (exists && application != kApplicationId) {
+      const std::int64_t objects = integer("SELECT COUNT(*) FROM sqlite_master");
+      if (application != 0) {
+        std::ostringstream hex;
+        hex << std::hex << application;
+        throw InputError(path, 0, "not a Vantage journal: an SQLite database of another application (application id 0x" +
+                                      hex.str() + "); nothing was changed");
+      }
+      // A journal from before the application id, or an empty database this process made.
+      bool earlier_journal = false;
+      if (objects > 0) {
+        if (integer("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'meta'") > 0)
+          earlier_journal = meta("format") == kFormat;
+      }
+      if (!earlier_journal && objects > 0)
+        throw InputError(path, 0, "not a Vantage journal: an SQLite database of another application; nothing was changed");
+      if (!earlier_journal && inspect) throw InputError(path, 0, "not a Vantage journal: an empty SQLite database");
+      fresh = !earlier_journal;
+    }
+    if (schema > kSchemaVersion)
+      throw InputError(path, 0, "journal schema " + std::to_string(schema) + " is newer than this Vantage reads (" +
+                                    std::to_string(kSchemaVersion) + "); nothing was changed");
+    if (!inspect) {
+      db_->exec("PRAGMA journal_mode=WAL;");
+      db_->exec(sync == JournalSync::Full ? "PRAGMA synchronous=FULL;" : "PRAGMA synchronous=NORMAL;");
+      // A journal that has them is not written to before its records are checked.
+      if (fresh || application != kApplicationId) {
+        db_->exec("BEGIN IMMEDIATE;");
+        db_->exec(kSchema);
+        db_->exec("PRAGMA application_id = " + std::to_string(kApplicationId) + ";");
+        db_->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion) + ";");
+        if (fresh) setMeta("format", kFormat);
+        db_->exec("COMMIT;");
+      }
+    }
+  } catch (const InputError&) {
+    throw;
   } catch (const std::exception& e) {
     throw InputError(path, 0, std::string("not a journal: ") + e.what());
   }
-  const std::string format = meta("format");
-  if (format.empty()) setMeta("format", kFormat);
-  else if (format != kFormat) throw InputError(path, 0, "journal format is '" + format + "', expected " + kFormat);
+  std::string format;
+  try {
+    format = meta("format");
+  } catch (const std::exception& e) {
+    throw InputError(path, 0, std::string("damaged journal: its header cannot be read (") + e.what() + "); nothing was changed");
+  }
+  if (format != kFormat) throw InputError(path, 0, "journal format is '" + format + "', expected " + kFormat);
   recover();
 }
 
-Journal::~Journal() = default;
+Journal::~Journal() {
+  // A clean close records the last delivery, so that a later run replays nothing.
+  if (access_ != JournalAccess::Write || delivered_ == written_delivered_ || !db_->handle) return;
+  try {
+    setMeta("delivered", std::to_string(delivered_));
+  } catch (const std::exception&) {
+    // The next run publishes the last update again, marked replayed: at least once.
+  }
+}
 
 std::string Journal::meta(const std::string& key) const {
   Statement q(db_->handle, "SELECT value FROM meta WHERE key = ?");
@@ -201,11 +289,12 @@ void Journal::setMeta(const std::string& key, const std::string& value) {
 void Journal::recover() {
   std::vector<FactUpdate> found;
   std::string problem;  // what is wrong with the update being read, if anything
+  std::uint64_t expected_number = 1, expected_seq = 1;
+  try {
   Statement updates(db_->handle, "SELECT number, time, tag, first_seq, count, checksum FROM updates ORDER BY number");
   Statement rows(db_->handle,
                  "SELECT seq, update_number, op, model, subject, predicate, object, inferred, source, premises, "
                  "measurement, since, checksum FROM changes WHERE update_number = ? ORDER BY seq");
-  std::uint64_t expected_number = 1, expected_seq = 1;
   while (updates.step()) {
     FactUpdate u;
     u.number = static_cast<std::uint64_t>(updates.integer(0));
@@ -274,22 +363,26 @@ void Journal::recover() {
       problem = std::to_string(stray.integer(0)) + " change(s) after change " + std::to_string(expected_seq - 1) +
                 " belong to no complete update";
   }
-  if (!problem.empty()) {
-    // Only the last update may be torn; anything after a bad record means corruption.
-    Statement later(db_->handle, "SELECT COUNT(*) FROM updates WHERE number > ?");
-    later.bind(1, expected_number);
-    if (later.step() && later.integer(0) > 0)
-      throw InputError(path_, 0, "corrupt journal: " + problem + ", and " + std::to_string(later.integer(0)) +
-                                     " later update(s) depend on it; not opened (nothing was changed)");
-    db_->exec("BEGIN IMMEDIATE;");
-    Statement drop_rows(db_->handle, "DELETE FROM changes WHERE seq >= ? OR update_number >= ?");
-    drop_rows.bind(1, expected_seq).bind(2, expected_number).run();
-    Statement drop_update(db_->handle, "DELETE FROM updates WHERE number >= ?");
-    drop_update.bind(1, expected_number).run();
-    db_->exec("COMMIT;");
-    recovery_.dropped_torn = true;
-    recovery_.dropped = problem;
+  } catch (const std::exception& e) {
+    // SQLite could not read a page: the records before it are what is readable.
+    problem = std::string("a page cannot be read (") + e.what() + ")";
   }
+  if (!problem.empty()) {
+    // Each update was one committed transaction: a record that fails is damage, never a
+    // torn write (SQLite rolls those back itself). Nothing is removed.
+    if (access_ == JournalAccess::Write)
+      throw InputError(path_, 0, "damaged journal: " + problem + "; the " + std::to_string(found.size()) +
+                                     " update(s) before it are readable (vantage journal lists them); nothing was "
+                                     "changed: keep the file, or start anew (vantage run --journal-reset)");
+    recovery_.damage = problem;
+  }
+  try {
+    const std::string delivered = meta("delivered");
+    recovery_.delivered = delivered.empty() ? found.size() : std::min<std::uint64_t>(std::stoull(delivered), found.size());
+  } catch (const std::exception&) {
+    recovery_.delivered = 0;  // unknown: every update is published again
+  }
+  delivered_ = written_delivered_ = recovery_.delivered;
   updates_ = std::move(found);
   recovery_.updates = updates_.size();
   for (const auto& u : updates_) recovery_.changes += u.changes.size();
@@ -297,6 +390,7 @@ void Journal::recover() {
 }
 
 void Journal::append(const FactUpdate& update) {
+  if (access_ != JournalAccess::Write) throw std::runtime_error("journal " + path_ + " is open for inspection only");
   if (update.number != lastUpdate() + 1)
     throw std::runtime_error("journal " + path_ + ": update " + std::to_string(update.number) + " does not follow " +
                              std::to_string(lastUpdate()));
@@ -323,7 +417,10 @@ void Journal::append(const FactUpdate& update) {
     record.bind(1, update.number).bind(2, update.time).bind(3, update.tag).bind(4, stored.first_seq).bind(5, count)
         .bind(6, updateChecksum(update.number, update.time, update.tag, stored.first_seq, count, sums));
     record.run();
+    Statement delivered(db_->handle, "INSERT INTO meta (key, value) VALUES ('delivered', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
+    delivered.bind(1, std::to_string(delivered_)).run();
     db_->exec("COMMIT;");
+    written_delivered_ = delivered_;
   } catch (...) {
     sqlite3_exec(db_->handle, "ROLLBACK;", nullptr, nullptr, nullptr);
     throw;

@@ -113,13 +113,14 @@ std::vector<StepOutcome> ScenarioReplay::runAll() {
 }
 
 std::string toJsonLine(const FactChange& change, const std::string& step_label, std::uint64_t update,
-                       std::uint64_t seq) {
+                       std::uint64_t seq, bool replayed) {
   const FactRecord& f = change.fact;
   nlohmann::ordered_json j;
   j["t"] = change.time;
   j["step"] = step_label;
   if (update) j["update"] = update;
   if (seq) j["seq"] = seq;
+  if (replayed) j["replayed"] = true;
   j["op"] = change.op == FactChange::Op::Add ? "add" : "remove";
   j["model"] = f.model;
   j["subject"] = f.subject;

@@ -4,8 +4,19 @@
 #include <mutex>
 
 #include <boost/dll/runtime_symbol_info.hpp>
+#include <dlfcn.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <cerrno>
+#include <chrono>
 
 #include <algorithm>
+#include <cmath>
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
@@ -25,6 +36,7 @@ const char* toString(LoadFailure failure) {
     case LoadFailure::DuplicateName: return "duplicate name";
     case LoadFailure::InvalidDescription: return "invalid description";
     case LoadFailure::RegistrationThrew: return "registration threw";
+    case LoadFailure::CrashedWhileLoading: return "crashed while loading";
   }
   return "?";
 }
@@ -71,6 +83,10 @@ std::vector<std::string> exportedSymbols(const std::string& path) {
   if (header.e_ident[EI_CLASS] != ELFCLASS64) throw std::runtime_error("not a 64-bit ELF file");
   if (header.e_type != ET_DYN) throw std::runtime_error("not an ELF shared object");
   if (header.e_shentsize != sizeof(Elf64_Shdr)) throw std::runtime_error("unexpected ELF section header size");
+  // Every size the file claims is bounded by the file's own before anything is allocated.
+  auto within = [&](std::uint64_t offset, std::uint64_t n) { return offset <= file_size && n <= file_size - offset; };
+  if (!within(header.e_shoff, std::uint64_t{header.e_shnum} * sizeof(Elf64_Shdr)))
+    throw std::runtime_error("ELF section headers lie beyond the end of the file");
   std::vector<Elf64_Shdr> sections(header.e_shnum);
   for (std::size_t i = 0; i < sections.size(); ++i)
     read(header.e_shoff + i * sizeof(Elf64_Shdr), &sections[i], sizeof(Elf64_Shdr));
@@ -78,9 +94,12 @@ std::vector<std::string> exportedSymbols(const std::string& path) {
   for (const auto& section : sections) {
     if (section.sh_type != SHT_DYNSYM || section.sh_link >= sections.size()) continue;
     const Elf64_Shdr& strings = sections[section.sh_link];
+    if (!within(strings.sh_offset, strings.sh_size)) throw std::runtime_error("ELF string table lies beyond the end of the file");
+    if (section.sh_entsize != sizeof(Elf64_Sym)) throw std::runtime_error("unexpected ELF symbol entry size");
+    if (!within(section.sh_offset, section.sh_size)) throw std::runtime_error("ELF symbol table lies beyond the end of the file");
     std::vector<char> text(strings.sh_size + 1, '\0');
     read(strings.sh_offset, text.data(), strings.sh_size);
-    const std::size_t count = section.sh_entsize ? section.sh_size / section.sh_entsize : 0;
+    const std::size_t count = section.sh_size / section.sh_entsize;
     for (std::size_t i = 0; i < count; ++i) {
       Elf64_Sym symbol{};
       read(section.sh_offset + i * section.sh_entsize, &symbol, sizeof(symbol));
@@ -110,8 +129,24 @@ std::string validateDescriptor(const sdk::RelationDescriptor& d) {
   if (d.predicates.empty()) return "no predicates declared";
   for (const auto& p : d.predicates)
     if (!isIdentifier(p)) return "predicate '" + p + "' is not an identifier";
-  if (d.trigger == sdk::Trigger::Periodic && !(d.period > 0.0))
-    return "periodic trigger with a period that is not positive";
+  // Enumerations and numbers crossing the ABI are checked: a plugin built against a newer
+  // SDK, or one that casts, may hand over any bit pattern.
+  if (static_cast<unsigned>(d.cost) > static_cast<unsigned>(sdk::CostClass::Expensive)) return "cost class out of range";
+  if (static_cast<unsigned>(d.trigger) > static_cast<unsigned>(sdk::Trigger::OnDemand)) return "trigger out of range";
+  if (static_cast<unsigned>(d.reads) > static_cast<unsigned>(sdk::Reads::Scene)) return "reads out of range";
+  if (static_cast<unsigned>(d.subject) > static_cast<unsigned>(sdk::ArgumentKind::Entity) ||
+      static_cast<unsigned>(d.object) > static_cast<unsigned>(sdk::ArgumentKind::Entity))
+    return "argument kind out of range";
+  constexpr unsigned kAllAspects = static_cast<unsigned>(sdk::Aspect::Pose) | static_cast<unsigned>(sdk::Aspect::Shape) |
+                                   static_cast<unsigned>(sdk::Aspect::Gaze) | static_cast<unsigned>(sdk::Aspect::Pointing);
+  for (const auto& dep : d.dependencies) {
+    if (static_cast<unsigned>(dep.role) > static_cast<unsigned>(sdk::Role::Between)) return "dependency role out of range";
+    const auto aspect = static_cast<unsigned>(dep.aspect);
+    if (aspect == 0 || (aspect & ~kAllAspects) != 0) return "dependency aspect out of range";
+  }
+  if (d.trigger == sdk::Trigger::Periodic && !(d.period > 0.0 && std::isfinite(d.period)))
+    return "periodic trigger with a period that is not a positive number of seconds";
+  if (!std::isfinite(d.period) || d.period < 0.0) return "period is not a finite number of seconds";
   if (d.symmetric && d.subject != d.object) return "symmetric, but its two argument kinds differ";
   std::set<std::string> names;
   for (const auto& p : d.parameters) {
@@ -119,6 +154,11 @@ std::string validateDescriptor(const sdk::RelationDescriptor& d) {
     if (!names.insert(p.name).second) return "parameter '" + p.name + "' declared twice";
     if (p.name == "enabled" || p.name == "trigger" || p.name == "period")
       return "parameter name '" + p.name + "' is reserved for the deployment config";
+    if (std::isnan(p.min) || std::isnan(p.max) || p.min > p.max)
+      return "parameter '" + p.name + "' has a range whose bounds are not numbers in order";
+    if (static_cast<unsigned>(p.type) > static_cast<unsigned>(sdk::ParameterType::Choice))
+      return "parameter '" + p.name + "' has a type out of range";
+    if (!std::isfinite(p.default_value)) return "default of parameter '" + p.name + "' is not a finite number";
     if (!(p.default_value >= p.min && p.default_value <= p.max))
       return "default of parameter '" + p.name + "' is outside its range";
     if (p.type == sdk::ParameterType::Choice) {
@@ -190,6 +230,109 @@ void keepLoaded(const std::string& path, std::shared_ptr<boost::dll::shared_libr
 }
 }  // namespace
 
+namespace {
+// What a child process that loads @p path (running its static constructors and its
+// registration function) says about it: "" when it came through, else how the child ended.
+// A library that aborts, crashes, exits or hangs while loading then costs the child, not the
+// host. Probed once per file version (path, size, modification time) in this process.
+std::string probeInChild(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return "";  // the host's own load reports it
+  const std::string version = path + "|" + std::to_string(st.st_size) + "|" + std::to_string(st.st_mtim.tv_sec) + "." +
+                              std::to_string(st.st_mtim.tv_nsec);
+  static std::mutex mutex;
+  static auto* probed = new std::map<std::string, std::string>();  // never destroyed
+  {
+    std::lock_guard lock(mutex);
+    if (auto it = probed->find(version); it != probed->end()) return it->second;
+  }
+  constexpr int kDeadlineSeconds = 20;
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return "";
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return "";  // no probe: the host loads it as before
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      ::dup2(null, STDOUT_FILENO);
+      ::dup2(null, STDERR_FILENO);
+    }
+    rlimit no_core{0, 0};
+    ::setrlimit(RLIMIT_CORE, &no_core);
+    rlimit cpu{kDeadlineSeconds, kDeadlineSeconds + 1};
+    ::setrlimit(RLIMIT_CPU, &cpu);
+    char verdict = 'L';  // cannot be loaded: the host's load says why
+    if (void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+      verdict = 'S';  // a stamp the host refuses: registration is not run
+      const auto* stamp = static_cast<const sdk::AbiStamp*>(::dlsym(handle, sdk::kStampSymbol));
+      const sdk::AbiStamp expected = sdk::currentAbiStamp();
+      auto* entry = reinterpret_cast<sdk::RegisterFunction*>(::dlsym(handle, sdk::kEntrySymbol));
+      if (stamp && entry && stamp->magic == expected.magic && stamp->abi_version == expected.abi_version &&
+          stamp->sizeof_descriptor == expected.sizeof_descriptor && stamp->sizeof_fact == expected.sizeof_fact &&
+          stamp->cxx_abi == expected.cxx_abi) {
+        verdict = 'K';
+        try {
+          CollectingRegistry registry;
+          entry(registry);
+        } catch (...) {
+          verdict = 'R';  // it threw: the host's own registration reports what
+        }
+      }
+    }
+    (void)!::write(fds[1], &verdict, 1);
+    ::_exit(0);  // no atexit handlers of the library, no flushing of the host's buffers
+  }
+  ::close(fds[1]);
+  std::string outcome;
+  char verdict = 0;
+  bool answered = false, late = false;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(kDeadlineSeconds);
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+    if (left <= 0) {
+      late = true;
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) continue;
+    const ssize_t n = ::read(fds[0], &verdict, 1);
+    if (n < 0 && errno == EINTR) continue;
+    answered = n == 1;
+    break;
+  }
+  ::close(fds[0]);
+  if (late) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (late) {
+    outcome = "loading it did not finish in " + std::to_string(kDeadlineSeconds) +
+              " s (static constructors or registration hang); it was not loaded";
+  } else if (!answered) {
+    if (WIFSIGNALED(status)) {
+      const int sig = WTERMSIG(status);
+      outcome = std::string("loading it killed the probing process (signal ") + std::to_string(sig) + ": " +
+                ::strsignal(sig) + ") in its static constructors or registration; it was not loaded";
+    } else if (WIFEXITED(status)) {
+      outcome = "loading it ended the probing process (exit " + std::to_string(WEXITSTATUS(status)) +
+                ") in its static constructors or registration; it was not loaded";
+    } else {
+      outcome = "loading it ended the probing process; it was not loaded";
+    }
+  }
+  std::lock_guard lock(mutex);
+  probed->emplace(version, outcome);
+  return outcome;
+}
+}  // namespace
+
 void PluginLoader::loadLibrary(const std::string& path) {
   // 1. The symbol table, read without running any of the library's code.
   try {
@@ -207,7 +350,13 @@ void PluginLoader::loadLibrary(const std::string& path) {
     return;
   }
 
-  // 2. Load it, and read the stamp (plain data) before calling anything.
+  // 2. Probe it in a child process: what runs at load must not take the host down.
+  if (std::string crash = probeInChild(path); !crash.empty()) {
+    problem(path, "", LoadFailure::CrashedWhileLoading, crash);
+    return;
+  }
+
+  // 3. Load it, and read the stamp (plain data) before calling anything.
   auto library = std::make_shared<boost::dll::shared_library>();
   try {
     library->load(path, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
@@ -230,7 +379,7 @@ void PluginLoader::loadLibrary(const std::string& path) {
     return;
   }
 
-  // 3. Run its registration function.
+  // 4. Run its registration function.
   CollectingRegistry registry;
   try {
     auto& entry = library->get<sdk::RegisterFunction>(sdk::kEntrySymbol);

@@ -198,7 +198,7 @@ AgentBody humanBody(const Pose& base, const sdk::AgentState& state) {
   return body;
 }
 
-std::shared_ptr<const RobotModel> RobotModel::load(const std::string& urdf_path) {
+std::shared_ptr<const RobotModel> RobotModel::load(const std::string& urdf_path, const MeshLimits& limits) {
   namespace fs = std::filesystem;
   if (!fs::is_regular_file(urdf_path)) throw InputError(urdf_path, 0, "URDF file not found");
   // Loaded once per file while any robot uses it (its meshes are the expensive part).
@@ -207,12 +207,12 @@ std::shared_ptr<const RobotModel> RobotModel::load(const std::string& urdf_path)
   std::lock_guard<std::mutex> lock(mutex);
   if (auto it = cache.find(urdf_path); it != cache.end())
     if (auto model = it->second.lock()) return model;
-  auto model = parse(urdf_path);
+  auto model = parse(urdf_path, limits);
   cache[urdf_path] = model;
   return model;
 }
 
-std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path) {
+std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path, const MeshLimits& limits) {
   namespace fs = std::filesystem;
   urdf::ModelInterfaceSharedPtr urdf;
   std::string parser_says;
@@ -276,7 +276,7 @@ std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path
         auto it = meshes.find(path);
         if (it == meshes.end()) {
           try {
-            it = meshes.emplace(path, loadMesh(path, 1.0)).first;
+            it = meshes.emplace(path, loadMesh(path, 1.0, limits)).first;
           } catch (const InputError& e) {
             throw InputError(urdf_path, 0, std::string("link '") + link + "' " + what + ": " + e.what());
           }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "vantage/entities.hpp"
+#include "vantage/mesh_import.hpp"
 #include "vantage/sdk/scene_view.hpp"
 
 namespace vantage::core {
@@ -44,7 +45,8 @@ class RobotModel {
   };
 
   // Throws InputError naming the URDF file and the element at fault.
-  static std::shared_ptr<const RobotModel> load(const std::string& urdf_path);
+  // @p limits: what its mesh files may be. Loaded once per file while any robot uses it.
+  static std::shared_ptr<const RobotModel> load(const std::string& urdf_path, const MeshLimits& limits = {});
 
   // World pose of every link for @p joints (as written in scenarios: degrees for revolute and
   // continuous joints, metres for prismatic ones; absent joints are at 0).
@@ -67,7 +69,7 @@ class RobotModel {
   const std::string& root() const { return root_; }
 
  private:
-  static std::shared_ptr<const RobotModel> parse(const std::string& urdf_path);
+  static std::shared_ptr<const RobotModel> parse(const std::string& urdf_path, const MeshLimits& limits);
   std::string file_;
   std::string root_;
   std::map<std::string, std::vector<std::string>> children_;  // link -> child joints

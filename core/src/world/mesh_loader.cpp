@@ -3,61 +3,399 @@
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <assimp/Importer.hpp>
+#include <boost/uuid/detail/sha1.hpp>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <deque>
 #include <filesystem>
-#include <functional>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <vector>
 
 #include "vantage/error.hpp"
 
 namespace vantage::core {
+namespace {
 
-sdk::MeshShape loadMesh(const std::string& path, double scale) {
+using Triangle = std::array<std::uint32_t, 3>;
+using sdk::Vec3;
+
+// A mesh as the file holds it: unscaled, in the file's frame.
+struct RawMesh {
+  std::vector<Vec3> vertices;
+  std::vector<Triangle> triangles;
+  unsigned depth = 0;  // of the node tree
+};
+
+// Checks a mesh read earlier against this import's limits (a cached mesh met another's).
+void checkLimits(const std::string& path, const RawMesh& mesh, const MeshLimits& limits) {
+  if (mesh.depth > limits.max_nesting)
+    throw InputError(path, 0, "mesh nodes nest deeper than " + std::to_string(limits.max_nesting) + " levels (meshes.max_nesting)");
+  if (mesh.vertices.size() > limits.max_vertices)
+    throw InputError(path, 0, "mesh has more than " + std::to_string(limits.max_vertices) + " vertices (meshes.max_vertices)");
+  if (mesh.triangles.size() > limits.max_triangles)
+    throw InputError(path, 0, "mesh has more than " + std::to_string(limits.max_triangles) + " triangles (meshes.max_triangles)");
+}
+
+std::string lowerExtension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  if (!ext.empty() && ext[0] == '.') ext.erase(0, 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+std::string formatList(const std::set<std::string>& formats) {
+  std::string out;
+  for (const auto& f : formats) out += (out.empty() ? "" : ", ") + f;
+  return out;
+}
+
+// The import itself: assimp with validation, the node tree walked without recursion, every
+// limit checked. Throws InputError naming the file.
+RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
+  Assimp::Importer importer;
+  // Geometry is taken in the file's own axes, as URDF and scenario poses expect: assimp would
+  // otherwise turn a Z-up COLLADA file into its Y-up convention.
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
+  // The extension picks the reader (it is on the allow-list): never a guess by content.
+  const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate |
+                                                     aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+  if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || scene->mRootNode == nullptr) {
+    const std::string why = importer.GetErrorString();
+    // Validation refuses a mesh without faces: an empty file, said plainly.
+    if (why.find("contains no faces") != std::string::npos || why.find("no vertices") != std::string::npos)
+      throw InputError(path, 0, "mesh has no triangles (" + why + ")");
+    throw InputError(path, 0, "cannot read mesh: " + why);
+  }
+
+  RawMesh mesh;
+  struct Pending {
+    const aiNode* node;
+    aiMatrix4x4 parent;
+    unsigned depth;
+  };
+  // COLLADA and glTF place parts with node transforms: each mesh gets its node's.
+  std::vector<Pending> stack{{scene->mRootNode, aiMatrix4x4{}, 1}};
+  while (!stack.empty()) {
+    const Pending p = stack.back();
+    stack.pop_back();
+    if (p.depth > limits.max_nesting)
+      throw InputError(path, 0, "mesh nodes nest deeper than " + std::to_string(limits.max_nesting) +
+                                    " levels (meshes.max_nesting)");
+    mesh.depth = std::max(mesh.depth, p.depth);
+    const aiMatrix4x4 transform = p.parent * p.node->mTransformation;
+    for (unsigned i = 0; i < p.node->mNumMeshes; ++i) {
+      if (p.node->mMeshes[i] >= scene->mNumMeshes) throw InputError(path, 0, "a node names a mesh the file does not have");
+      const aiMesh* m = scene->mMeshes[p.node->mMeshes[i]];
+      if (!(m->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      if (mesh.vertices.size() + m->mNumVertices > limits.max_vertices)
+        throw InputError(path, 0, "mesh has more than " + std::to_string(limits.max_vertices) + " vertices (meshes.max_vertices)");
+      const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+      for (unsigned v = 0; v < m->mNumVertices; ++v) {
+        const aiVector3D q = transform * m->mVertices[v];
+        mesh.vertices.emplace_back(q.x, q.y, q.z);
+      }
+      for (unsigned f = 0; f < m->mNumFaces; ++f) {
+        const aiFace& face = m->mFaces[f];
+        if (face.mNumIndices != 3) continue;
+        for (unsigned k = 0; k < 3; ++k)
+          if (face.mIndices[k] >= m->mNumVertices) throw InputError(path, 0, "a face names a vertex the mesh does not have");
+        if (mesh.triangles.size() >= limits.max_triangles)
+          throw InputError(path, 0, "mesh has more than " + std::to_string(limits.max_triangles) + " triangles (meshes.max_triangles)");
+        mesh.triangles.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
+      }
+    }
+    for (unsigned c = 0; c < p.node->mNumChildren; ++c) stack.push_back({p.node->mChildren[c], transform, p.depth + 1});
+  }
+  if (mesh.triangles.empty()) throw InputError(path, 0, "mesh has no triangles");
+  for (const auto& v : mesh.vertices)
+    if (!v.allFinite()) throw InputError(path, 0, "mesh has a vertex that is not a finite number");
+  return mesh;
+}
+
+// The child's answer on the pipe: a tag, then the mesh or the error's text.
+constexpr char kMeshTag = 'M';
+constexpr char kErrorTag = 'E';
+
+bool writeAll(int fd, const void* data, std::size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+void answerFromChild(int fd, const std::string& path, const MeshLimits& limits) {
+  std::string error;
+  try {
+    const RawMesh mesh = importWithAssimp(path, limits);
+    const std::uint64_t counts[3] = {mesh.vertices.size(), mesh.triangles.size(), mesh.depth};
+    std::vector<double> coordinates;
+    coordinates.reserve(3 * mesh.vertices.size());
+    for (const auto& v : mesh.vertices) coordinates.insert(coordinates.end(), {v.x(), v.y(), v.z()});
+    const char tag = kMeshTag;
+    if (writeAll(fd, &tag, 1) && writeAll(fd, counts, sizeof(counts)) &&
+        writeAll(fd, coordinates.data(), coordinates.size() * sizeof(double)))
+      writeAll(fd, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle));
+    return;
+  } catch (const InputError& e) {
+    error = e.what();
+    const std::string prefix = path + ": ";
+    if (error.rfind(prefix, 0) == 0) error.erase(0, prefix.size());
+  } catch (const std::bad_alloc&) {
+    error = "the import ran out of its memory limit (meshes.import_memory_mib)";
+  } catch (const std::exception& e) {
+    error = std::string("cannot read mesh: ") + e.what();
+  }
+  const char tag = kErrorTag;
+  const std::uint64_t size = error.size();
+  if (writeAll(fd, &tag, 1) && writeAll(fd, &size, sizeof(size))) writeAll(fd, error.data(), error.size());
+}
+
+// Bytes of address space this process has mapped, from /proc/self/statm (0 if unknown).
+std::uint64_t mappedBytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::uint64_t pages = 0;
+  statm >> pages;
+  return pages * static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
+}
+
+void limitChild(const MeshLimits& limits) {
+  const auto cpu = static_cast<rlim_t>(std::ceil(limits.cpu_seconds));
+  rlimit r{cpu, cpu + 1};
+  ::setrlimit(RLIMIT_CPU, &r);
+  // The budget counts from what the host (copied into this child) already maps: sanitizer
+  // builds map terabytes of shadow memory up front.
+  const std::uint64_t mapped = mappedBytes();
+  if (mapped > 0) {
+    rlimit as{static_cast<rlim_t>(mapped + limits.memory_bytes), static_cast<rlim_t>(mapped + limits.memory_bytes)};
+    ::setrlimit(RLIMIT_AS, &as);
+  }
+  rlimit no_core{0, 0};
+  ::setrlimit(RLIMIT_CORE, &no_core);
+}
+
+std::string describeEnd(int status) {
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    if (sig == SIGXCPU) return "the import used up its CPU time (meshes.import_cpu_seconds)";
+    return std::string("the importer crashed (signal ") + std::to_string(sig) + ": " + ::strsignal(sig) + ")";
+  }
+  if (WIFEXITED(status)) return "the importer ended (exit " + std::to_string(WEXITSTATUS(status)) + ") without an answer";
+  return "the importer ended without an answer";
+}
+
+// Imports in a child process forked from this one, which answers over a pipe. Whatever the
+// importer does (crash, loop, allocate without end) ends the child; the host reads a clean
+// error. A fork, not a helper executable: the core is a library embedded in programs that
+// ship no helper, and the child has the same build (sanitizers included) as its parent.
+RawMesh importInChild(const std::string& path, const MeshLimits& limits) {
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) throw InputError(path, 0, std::string("cannot start the mesh importer: ") + std::strerror(errno));
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw InputError(path, 0, std::string("cannot start the mesh importer: ") + std::strerror(errno));
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    // The child says nothing on the host's terminal: a sanitizer's report of the importer's
+    // crash is the importer's, and the host reports the crash itself.
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      ::dup2(null, STDOUT_FILENO);
+      ::dup2(null, STDERR_FILENO);
+    }
+    limitChild(limits);
+    answerFromChild(fds[1], path, limits);
+    ::_exit(0);  // no atexit handlers, no flushing of the parent's buffers
+  }
+  ::close(fds[1]);
+
+  // Read everything the child says, up to the most a mesh within the limits can take, until
+  // it closes the pipe or the deadline passes.
+  const std::uint64_t most = 1 + 24 + limits.max_vertices * 3 * sizeof(double) + limits.max_triangles * sizeof(Triangle) + (1 << 16);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(2 * limits.cpu_seconds + 5);
+  std::string answer;
+  std::string problem;
+  char buffer[1 << 16];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+    if (left <= 0) {
+      problem = "the import did not finish in " + std::to_string(static_cast<int>(2 * limits.cpu_seconds + 5)) + " s";
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready < 0) {
+      problem = std::string("cannot read the importer's answer: ") + std::strerror(errno);
+      break;
+    }
+    if (ready == 0) continue;
+    const ssize_t n = ::read(fds[0], buffer, sizeof(buffer));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    answer.append(buffer, static_cast<std::size_t>(n));
+    if (answer.size() > most) {
+      problem = "the importer's answer is larger than the mesh limits allow";
+      break;
+    }
+  }
+  ::close(fds[0]);
+  int status = 0;
+  if (!problem.empty()) ::kill(pid, SIGKILL);
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!problem.empty()) throw InputError(path, 0, "cannot read mesh: " + problem);
+
+  auto take = [&](std::size_t& at, void* out, std::size_t n) {
+    if (n > answer.size() - at) return false;
+    std::memcpy(out, answer.data() + at, n);
+    at += n;
+    return true;
+  };
+  std::size_t at = 0;
+  char tag = 0;
+  if (!take(at, &tag, 1)) throw InputError(path, 0, "cannot read mesh: " + describeEnd(status));
+  if (tag == kErrorTag) {
+    std::uint64_t size = 0;
+    if (!take(at, &size, sizeof(size)) || size > answer.size() - at) throw InputError(path, 0, "cannot read mesh: " + describeEnd(status));
+    throw InputError(path, 0, answer.substr(at, size));
+  }
+  std::uint64_t counts[3] = {0, 0, 0};
+  if (tag != kMeshTag || !take(at, counts, sizeof(counts)) || counts[0] > limits.max_vertices ||
+      counts[1] > limits.max_triangles || counts[2] > limits.max_nesting ||
+      answer.size() - at != counts[0] * 3 * sizeof(double) + counts[1] * sizeof(Triangle))
+    throw InputError(path, 0, "cannot read mesh: " + describeEnd(status));
+  RawMesh mesh;
+  mesh.depth = static_cast<unsigned>(counts[2]);
+  mesh.vertices.resize(counts[0]);
+  for (auto& v : mesh.vertices) {
+    double xyz[3];
+    take(at, xyz, sizeof(xyz));
+    v = Vec3(xyz[0], xyz[1], xyz[2]);
+  }
+  mesh.triangles.resize(counts[1]);
+  take(at, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle));
+  for (const auto& t : mesh.triangles)
+    for (auto i : t)
+      if (i >= mesh.vertices.size()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  return mesh;
+}
+
+// Meshes already read, by their content's SHA-1 (with the format that read them): a file is
+// imported once however many links or objects use it. Bounded: the oldest go first.
+class MeshCache {
+ public:
+  std::shared_ptr<const RawMesh> find(const std::string& key) {
+    std::lock_guard lock(mutex_);
+    auto it = meshes_.find(key);
+    return it == meshes_.end() ? nullptr : it->second;
+  }
+  void add(const std::string& key, std::shared_ptr<const RawMesh> mesh) {
+    std::lock_guard lock(mutex_);
+    if (meshes_.count(key)) return;
+    bytes_ += size(*mesh);
+    meshes_.emplace(key, std::move(mesh));
+    order_.push_back(key);
+    while (bytes_ > kMaxBytes && order_.size() > 1) {
+      auto oldest = meshes_.find(order_.front());
+      bytes_ -= size(*oldest->second);
+      meshes_.erase(oldest);
+      order_.pop_front();
+    }
+  }
+
+ private:
+  static std::size_t size(const RawMesh& m) { return m.vertices.size() * sizeof(Vec3) + m.triangles.size() * sizeof(Triangle); }
+  static constexpr std::size_t kMaxBytes = 512u << 20;
+  std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<const RawMesh>> meshes_;
+  std::deque<std::string> order_;
+  std::size_t bytes_ = 0;
+};
+
+std::atomic<std::uint64_t> imports{0};
+
+MeshCache& cache() {
+  static MeshCache instance;
+  return instance;
+}
+
+std::string digest(const std::string& bytes) {
+  boost::uuids::detail::sha1 sha;
+  sha.process_bytes(bytes.data(), bytes.size());
+  boost::uuids::detail::sha1::digest_type words;
+  sha.get_digest(words);
+  std::ostringstream out;
+  out << std::hex;
+  for (unsigned w : words) out << w << '.';
+  return out.str();
+}
+
+}  // namespace
+
+std::uint64_t meshImports() { return imports.load(); }
+
+sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits& limits) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path, 0, "mesh file not found");
   if (!fs::is_regular_file(path, ec)) throw InputError(path, 0, "mesh path is not a regular file");
   if (!(scale > 0.0) || !std::isfinite(scale)) throw InputError(path, 0, "mesh scale must be a positive number");
+  const std::string format = lowerExtension(path);
+  if (!limits.formats.count(format))
+    throw InputError(path, 0, "mesh format '" + format.substr(0, 16) + "' is not imported (meshes.formats: " +
+                                  formatList(limits.formats) + ")");
+  const auto bytes = fs::file_size(path, ec);
+  if (ec) throw InputError(path, 0, "cannot read mesh: " + ec.message());
+  if (bytes > limits.max_file_bytes)
+    throw InputError(path, 0, "mesh file is " + std::to_string(bytes >> 20) + " MiB, more than meshes.max_file_mib (" +
+                                  std::to_string(limits.max_file_bytes >> 20) + ")");
 
-  Assimp::Importer importer;
-  // Geometry is taken in the file's own axes, as URDF and scenario poses expect: assimp would
-  // otherwise turn a Z-up COLLADA file into its Y-up convention.
-  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
-  const aiScene* scene = importer.ReadFile(
-      path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
-  if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || scene->mRootNode == nullptr) {
-    throw InputError(path, 0, std::string("cannot read mesh: ") + importer.GetErrorString());
+  std::string content;
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, 0, "cannot open mesh file");
+    content.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string key = format + ":" + digest(content);
+  std::shared_ptr<const RawMesh> raw = cache().find(key);
+  if (!raw) {
+    ++imports;
+    raw = std::make_shared<const RawMesh>(limits.isolated ? importInChild(path, limits) : importWithAssimp(path, limits));
+    cache().add(key, raw);
+  } else {
+    checkLimits(path, *raw, limits);
   }
 
   sdk::MeshShape mesh;
   mesh.path = path;
   mesh.scale = scale;
-  // Walk the node tree so that each mesh gets its node's transform (COLLADA and glTF
-  // place parts with node transforms).
-  std::function<void(const aiNode*, const aiMatrix4x4&)> walk = [&](const aiNode* node,
-                                                                   const aiMatrix4x4& parent) {
-    const aiMatrix4x4 transform = parent * node->mTransformation;
-    for (unsigned i = 0; i < node->mNumMeshes; ++i) {
-      const aiMesh* m = scene->mMeshes[node->mMeshes[i]];
-      if (!(m->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
-      const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-      for (unsigned v = 0; v < m->mNumVertices; ++v) {
-        const aiVector3D p = transform * m->mVertices[v];
-        mesh.vertices.emplace_back(scale * p.x, scale * p.y, scale * p.z);
-      }
-      for (unsigned f = 0; f < m->mNumFaces; ++f) {
-        const aiFace& face = m->mFaces[f];
-        if (face.mNumIndices != 3) continue;
-        mesh.triangles.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
-      }
-    }
-    for (unsigned c = 0; c < node->mNumChildren; ++c) walk(node->mChildren[c], transform);
-  };
-  walk(scene->mRootNode, aiMatrix4x4{});
-
-  if (mesh.triangles.empty()) throw InputError(path, 0, "mesh has no triangles");
-  for (const auto& v : mesh.vertices)
-    if (!v.allFinite()) throw InputError(path, 0, "mesh has a vertex that is not a finite number");
+  mesh.vertices.reserve(raw->vertices.size());
+  for (const auto& v : raw->vertices) mesh.vertices.push_back(scale * v);
+  mesh.triangles = raw->triangles;
   return mesh;
 }
 

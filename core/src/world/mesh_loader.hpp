@@ -1,14 +1,21 @@
 #pragma once
-// Loads triangle meshes through assimp (OBJ, STL, COLLADA, glTF and every other format it reads).
+// Loads triangle meshes through assimp, in a child process with limits (vantage/mesh_import.hpp).
 
+#include <cstdint>
 #include <string>
 
+#include "vantage/mesh_import.hpp"
 #include "vantage/sdk/types.hpp"
 
 namespace vantage::core {
 
 // Reads @p path, scales it, and returns its triangles in the file's frame. Throws
-// InputError naming the file when it is missing, unreadable, corrupt or has no triangles.
-sdk::MeshShape loadMesh(const std::string& path, double scale);
+// InputError naming the file when it is missing, of a format not in @p limits, larger than
+// they allow, unreadable, corrupt, has no triangles, or when the importer crashed, hung or
+// ran out of memory. A file's content is imported once per process (cached by digest).
+sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits& limits = {});
+
+// How many imports this process has run (cache misses), for tests and the bench.
+std::uint64_t meshImports();
 
 }  // namespace vantage::core
