@@ -9,6 +9,7 @@
 #include "world/mesh_loader.hpp"
 
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 
@@ -215,4 +216,64 @@ TEST_CASE("hardening: a mesh's content is imported once, and a changed file is r
   std::ofstream(b) << "not a COLLADA file";
   CHECK_THROWS_WITH(core::loadMesh(b.string(), 1.0), Catch::Contains("b.dae") && Catch::Contains("cannot read mesh"));
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+std::vector<FactRecord> chainFacts(int n) {
+  std::vector<FactRecord> facts;
+  for (int i = 0; i < n; ++i) {
+    FactRecord f;
+    f.model = "JIDO";
+    f.subject = "O" + std::to_string(i);
+    f.predicate = i % 2 ? "isOn" : "isNextTo";
+    f.object = "O" + std::to_string(i + 1);
+    facts.push_back(f);
+  }
+  return facts;
+}
+}  // namespace
+
+TEST_CASE("hardening: a query is capped in answers and time, with a clear error", "[hardening][query]") {
+  const auto facts = chainFacts(400);
+  // Four unconstrained patterns: 400^4 answers. Capped, not evaluated to exhaustion.
+  const Query everything = parseQuery("?a ?p ?b, ?c ?q ?d, ?e ?r ?f, ?g ?s ?h");
+  CHECK_THROWS_WITH(matchQuery(everything, "JIDO", facts),
+                    Catch::Contains("has more than 100000 answers in model 'JIDO'") && Catch::Contains("bind more"));
+  QueryLimits quick;
+  quick.max_answers = std::numeric_limits<std::size_t>::max();
+  quick.seconds = 0.2;
+  CHECK_THROWS_WITH(matchQuery(parseQuery("?a ?p ?b, ?c ?q ?d, ?e ?r ?f, ?g ?s O3"), "JIDO", facts, quick),
+                    Catch::Contains("took more than its 0.2 s"));
+  try {
+    matchQuery(everything, "JIDO", facts);
+  } catch (const UsageError& e) {
+    CHECK(e.field() == "query");
+  }
+  // Through the engine: the same error, and the limits are the caller's.
+  Engine engine({}, testing::realPlugins());
+  engine.addAgent(testing::robot("JIDO", {-1, 0, 0}));
+  engine.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+  for (int i = 0; i < 6; ++i) engine.addObject(testing::box("B" + std::to_string(i), {0.05, 0.05, 0.05}, {-0.3 + 0.12 * i, 0, 0.775}));
+  engine.step(0);
+  AskOptions few;
+  few.limits.max_answers = 3;
+  CHECK_THROWS_AS(engine.ask(parseQuery("?x isOn TABLE"), few), UsageError);
+  CHECK(engine.ask(parseQuery("?x isOn TABLE"), AskOptions{}).size() >= 6);  // every model's
+}
+
+TEST_CASE("hardening: patterns are joined most-bound first, answers as written", "[hardening][query]") {
+  const auto facts = chainFacts(4000);
+  // Written scan-first: the last pattern is the one with a constant.
+  const Query q = parseQuery("?a isOn ?b, ?b isNextTo ?c, ?c isOn O2000");
+  const auto answers = matchQuery(q, "JIDO", facts);
+  REQUIRE(answers.size() == 1);
+  CHECK(answers[0].bindings.at("?a") == "O1997");
+  // Each answer's facts follow the written patterns.
+  REQUIRE(answers[0].facts.size() == 3);
+  CHECK(answers[0].facts[0].subject == "O1997");
+  CHECK(answers[0].facts[1].subject == "O1998");
+  CHECK(answers[0].facts[2].object == "O2000");
+  // A cross product the query asks for is still answered in full, within the cap.
+  CHECK(matchQuery(parseQuery("?a isOn O2, ?b isOn O4"), "JIDO", chainFacts(10)).size() == 1);
+  CHECK(matchQuery(parseQuery("?a isOn ?b, ?c isOn ?d"), "JIDO", chainFacts(10)).size() == 25);
 }

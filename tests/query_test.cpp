@@ -159,7 +159,7 @@ TEST_CASE("engine: a query computes the on-demand relation it needs", "[query][e
   ScenarioReplay replay(loadScenario(scenarioPath("paper_fig6.yaml")), testing::realPlugins());
   replay.run(0);  // 6.1: no reachability asked yet
   Engine& e = replay.engine();
-  CHECK(e.ask(parseQuery("?o isReachable ?v"), {"ACHILE", std::nullopt, false}).empty());
+  CHECK(e.ask(parseQuery("?o isReachable ?v"), {"ACHILE", std::nullopt, false, {}}).empty());
   std::vector<FactChange> heard;
   e.subscribe([&](const FactChange& c) { heard.push_back(c); });
   AskOptions achile;
@@ -170,7 +170,7 @@ TEST_CASE("engine: a query computes the on-demand relation it needs", "[query][e
   // Only the pair the query named was evaluated, for that agent only.
   CHECK(heard.size() == 1);
   CHECK(testing::changed(heard, Op::Add, "ACHILE", "SMALL_GREY_BOX", "isReachable", "true"));
-  CHECK(e.ask(parseQuery("?o isReachable ?v"), {"JIDO", std::nullopt, false}).empty());
+  CHECK(e.ask(parseQuery("?o isReachable ?v"), {"JIDO", std::nullopt, false, {}}).empty());
   // A query over every object evaluates every pair of that model.
   const auto every = e.ask(parseQuery("?o isReachable ?v"), achile);
   CHECK(every.size() == 5);

@@ -111,6 +111,7 @@ struct Engine::Impl {
     std::string model;
     std::function<void(const AnswerChange&)> callback;
     std::map<std::string, std::vector<QueryAnswer>> answers;  // per model, as last announced
+    std::set<std::string> over_limits;  // models whose answers exceed the query limits
   };
   std::map<int, QuerySubscription> query_subscribers;
   std::map<int, std::function<void(const FactUpdate&)>> update_subscribers;
@@ -257,7 +258,16 @@ void Engine::Impl::notifyQueries(const std::vector<FactChange>& changes, double 
         return isVariable(p[1]) || predicates.count(p[1]);
       });
       if (!relevant) continue;
-      std::vector<QueryAnswer> now = matchQuery(sub.query, model, kb->facts(model));
+      std::vector<QueryAnswer> now;
+      try {
+        now = matchQuery(sub.query, model, kb->facts(model));
+      } catch (const UsageError& e) {
+        // Grown beyond its limits since it was subscribed: its answers stay as last announced.
+        if (sub.over_limits.insert(model).second)
+          notices.push_back("subscription " + std::to_string(id) + ": " + e.message() + "; its answers are no longer updated");
+        continue;
+      }
+      sub.over_limits.erase(model);
       std::vector<QueryAnswer>& before = sub.answers[model];
       std::vector<QueryAnswer> gone, came;
       std::set_difference(before.begin(), before.end(), now.begin(), now.end(), std::back_inserter(gone));
@@ -818,6 +828,14 @@ std::vector<FactChange> Engine::query(const std::string& relation, const EntityI
   return impl_->update(base, time);
 }
 
+namespace {
+void checkAnswerCount(std::size_t answers, const QueryLimits& limits) {
+  if (answers > limits.max_answers)
+    throw UsageError("query", "the query has more than " + std::to_string(limits.max_answers) +
+                                  " answers over the models: bind more of its terms, or ask one model");
+}
+}  // namespace
+
 std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& options) {
   if (query.empty()) throw UsageError("query", "the query has no pattern");
   std::vector<std::string> models;
@@ -834,8 +852,9 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
   std::vector<QueryAnswer> out;
   if (options.at) {
     for (const auto& m : models) {
-      auto answers = matchQuery(query, m, impl_->kb->factsAt(m, *options.at));
+      auto answers = matchQuery(query, m, impl_->kb->factsAt(m, *options.at), options.limits);
       out.insert(out.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
+      checkAnswerCount(out.size(), options.limits);
     }
     return out;
   }
@@ -850,8 +869,9 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
     }
   }
   for (const auto& m : models) {
-    auto answers = matchQuery(query, m, impl_->kb->facts(m));
+    auto answers = matchQuery(query, m, impl_->kb->facts(m), options.limits);
     out.insert(out.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
+    checkAnswerCount(out.size(), options.limits);
   }
   return out;
 }
@@ -880,7 +900,7 @@ std::vector<FactChange> Engine::assertFacts(const std::vector<FactRecord>& facts
 int Engine::subscribe(Query query, std::string model, std::function<void(const AnswerChange&)> callback) {
   if (query.empty()) throw UsageError("query", "subscribe: the query has no pattern");
   const int id = impl_->next_subscriber++;
-  Impl::QuerySubscription sub{std::move(query), std::move(model), std::move(callback), {}};
+  Impl::QuerySubscription sub{std::move(query), std::move(model), std::move(callback), {}, {}};
   for (const auto& m : impl_->kb->models())
     if (sub.model.empty() || sub.model == m) sub.answers[m] = matchQuery(sub.query, m, impl_->kb->facts(m));
   impl_->query_subscribers.emplace(id, std::move(sub));

@@ -779,6 +779,8 @@ void Server::Impl::resume(Client& client, std::uint64_t from, const Json& reques
 }
 
 void Server::Impl::onUpdate(const FactUpdate& u) {
+  // Published again after a restart: clients get it from the journal when they resume.
+  if (u.replayed) return;
   count(&ServerStats::updates);
   last_update_clock = std::chrono::steady_clock::now();  // the scene clock runs on from here
   if (u.changes.empty()) return;

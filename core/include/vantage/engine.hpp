@@ -92,6 +92,9 @@ struct AskOptions {
   std::optional<double> at;
   /// Evaluate the on-demand relations the query's predicates need first (not with `at`).
   bool compute_on_demand = true;
+  /// The most answers (over all models) and time (per model) the query may take; beyond
+  /// them, ask() throws UsageError saying which.
+  QueryLimits limits;
 };
 
 /// A running relation as the engine configured it.

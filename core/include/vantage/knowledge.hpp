@@ -65,10 +65,19 @@ struct QueryAnswer {
   bool operator==(const QueryAnswer& o) const { return model == o.model && bindings == o.bindings; }
 };
 
+/// What one query evaluation may cost: a pattern query over n facts can have n^k answers.
+struct QueryLimits {
+  std::size_t max_answers = 100000;  ///< answers of one model
+  double seconds = 10.0;             ///< wall-clock time of one model's evaluation
+};
+
 /// Every answer of @p query over @p facts (the facts of model @p model), sorted by
 /// bindings. A query without variables has one answer (empty bindings) when it holds.
+/// Patterns are joined most-bound first (constants, then variables bound by the patterns
+/// before), so a query binds before it scans. Throws UsageError (field "query") when the
+/// answers or the time exceed @p limits.
 std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model,
-                                    const std::vector<FactRecord>& facts);
+                                    const std::vector<FactRecord>& facts, const QueryLimits& limits = {});
 
 /// A query answer that starts or stops holding (what a subscription receives).
 struct AnswerChange {

@@ -1,7 +1,12 @@
 #include "knowledge/knowledge_base.hpp"
 
+#include "vantage/error.hpp"
+
 #include <algorithm>
+#include <chrono>
 #include <functional>
+#include <set>
+#include <tuple>
 #include <sstream>
 #include <stdexcept>
 
@@ -88,17 +93,65 @@ Query parseQuery(const std::string& text) {
   return q;
 }
 
-std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model,
-                                    const std::vector<FactRecord>& facts) {
+namespace {
+// The patterns in the order they are joined: at each place, the one with the most terms
+// that are constants or bound by the patterns before it (ties: the fewest facts of its
+// predicate, then the written order). A pattern that shares no variable with the ones
+// before it comes last, where a cross product cannot be avoided.
+Query joinOrder(const Query& query, const std::map<std::string, std::vector<const FactRecord*>>& by_predicate,
+                const std::set<std::string>& bound_at_start) {
+  std::vector<bool> used(query.size(), false);
+  std::set<std::string> bound = bound_at_start;
+  Query order;
+  for (std::size_t n = 0; n < query.size(); ++n) {
+    std::size_t best = query.size();
+    std::tuple<int, long, std::size_t> best_key{};
+    for (std::size_t i = 0; i < query.size(); ++i) {
+      if (used[i]) continue;
+      int fixed = 0;
+      for (const auto& term : query[i]) fixed += !isVariable(term) || bound.count(term) ? 1 : 0;
+      long size = 0;
+      if (!isVariable(query[i][1])) {
+        auto it = by_predicate.find(query[i][1]);
+        size = it == by_predicate.end() ? 0 : static_cast<long>(it->second.size());
+      } else {
+        for (const auto& [name, facts] : by_predicate) size += static_cast<long>(facts.size());
+      }
+      const std::tuple<int, long, std::size_t> key{-fixed, size, i};
+      if (best == query.size() || key < best_key) {
+        best = i;
+        best_key = key;
+      }
+    }
+    used[best] = true;
+    order.push_back(query[best]);
+    for (const auto& term : query[best])
+      if (isVariable(term)) bound.insert(term);
+  }
+  return order;
+}
+}  // namespace
+
+std::vector<QueryAnswer> matchQuery(const Query& written, const std::string& model,
+                                    const std::vector<FactRecord>& facts, const QueryLimits& limits) {
   // Facts indexed by predicate: each pattern scans only the facts of its predicate.
   std::map<std::string, std::vector<const FactRecord*>> by_predicate;
   for (const auto& f : facts) by_predicate[f.predicate].push_back(&f);
+  const Query query = joinOrder(written, by_predicate, model.empty() ? std::set<std::string>{} : std::set<std::string>{kSelf});
   std::vector<QueryAnswer> out;
   Bindings binding;
   if (!model.empty()) binding[kSelf] = model;
   std::vector<FactRecord> matched;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limits.seconds);
+  std::uint64_t tried = 0;
+  auto tooCostly = [&](const std::string& what) {
+    return UsageError("query", "the query " + what + " in model '" + model +
+                                   "': bind more of its terms (constants, or variables shared between patterns)");
+  };
   std::function<void(std::size_t)> match = [&](std::size_t i) {
     if (i == query.size()) {
+      if (out.size() >= limits.max_answers)
+        throw tooCostly("has more than " + std::to_string(limits.max_answers) + " answers");
       QueryAnswer a{model, binding, matched};
       a.bindings.erase(kSelf);
       out.push_back(std::move(a));
@@ -107,6 +160,11 @@ std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model
     const TriplePattern& p = query[i];
     auto scan = [&](const std::vector<const FactRecord*>& candidates) {
       for (const FactRecord* f : candidates) {
+        if ((++tried & 0xfff) == 0 && std::chrono::steady_clock::now() > deadline) {
+          std::ostringstream seconds;
+          seconds << limits.seconds;
+          throw tooCostly("took more than its " + seconds.str() + " s after " + std::to_string(tried) + " candidate matches");
+        }
         std::vector<std::string> bound_here;
         if (unify(p, {f->subject, f->predicate, f->object}, binding, bound_here)) {
           matched.push_back(*f);
@@ -119,6 +177,20 @@ std::vector<QueryAnswer> matchQuery(const Query& query, const std::string& model
     forCandidates(by_predicate, p[1], binding, scan);
   };
   match(0);
+  // Each answer's facts in the order the query was written.
+  if (query != written)
+    for (auto& a : out) {
+      std::vector<FactRecord> in_written_order;
+      std::vector<bool> taken(a.facts.size(), false);
+      for (const auto& w : written)
+        for (std::size_t k = 0; k < query.size(); ++k)
+          if (!taken[k] && query[k] == w) {
+            taken[k] = true;
+            in_written_order.push_back(a.facts[k]);
+            break;
+          }
+      a.facts = std::move(in_written_order);
+    }
   std::sort(out.begin(), out.end());
   return out;
 }

@@ -80,6 +80,8 @@ RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
     // Validation refuses a mesh without faces: an empty file, said plainly.
     if (why.find("contains no faces") != std::string::npos || why.find("no vertices") != std::string::npos)
       throw InputError(path, 0, "mesh has no triangles (" + why + ")");
+    if (why.find("bad_alloc") != std::string::npos)
+      throw InputError(path, 0, "cannot read mesh: the import ran out of its memory limit (meshes.import_memory_mib)");
     throw InputError(path, 0, "cannot read mesh: " + why);
   }
 
