@@ -12,6 +12,7 @@ endif()
 option(VANTAGE_BUILD_TESTS "Build the tests" ON)
 option(VANTAGE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VANTAGE_TSAN "Build with ThreadSanitizer (for the threaded tests)" OFF)
+option(VANTAGE_BUILD_BENCH "Build vantage-bench (and its smoke test)" ON)
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake ${CMAKE_CURRENT_SOURCE_DIR}/sdk/cmake)

@@ -1,3 +1,5 @@
 add_subdirectory(serve)
 add_subdirectory(cli)
-add_subdirectory(bench)
+if(VANTAGE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -101,8 +101,10 @@ vantage_add_test(sparql_store_test sparql_store_test.cpp)
 
 # The bench on its smallest scene: the engine's facts must equal the naive baseline's at
 # every update (no timing is judged).
-add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's"
-         COMMAND vantage-bench --smoke --panda ${PROJECT_SOURCE_DIR}/examples/robots/panda/panda_arm.urdf)
+if(VANTAGE_BUILD_BENCH)
+  add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's"
+           COMMAND vantage-bench --smoke --panda ${PROJECT_SOURCE_DIR}/examples/robots/panda/panda_arm.urdf)
+endif()
 
 # The live host through the npm clients (FoxgloveClient, ws), when Node and the project's npm
 # packages (npm ci, done by .ci/setup) are there. They test protocols, not memory: the

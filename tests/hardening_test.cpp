@@ -4,6 +4,7 @@
 
 #include "test_support.hpp"
 #include "vantage/error.hpp"
+#include "vantage/journal.hpp"
 #include "vantage/rdf.hpp"
 #include "vantage/replay.hpp"
 #include "world/mesh_loader.hpp"
@@ -11,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <filesystem>
+#include <unistd.h>
 #include <fstream>
 
 using namespace vantage;
@@ -276,4 +278,71 @@ TEST_CASE("hardening: patterns are joined most-bound first, answers as written",
   // A cross product the query asks for is still answered in full, within the cap.
   CHECK(matchQuery(parseQuery("?a isOn O2, ?b isOn O4"), "JIDO", chainFacts(10)).size() == 1);
   CHECK(matchQuery(parseQuery("?a isOn ?b, ?c isOn ?d"), "JIDO", chainFacts(10)).size() == 25);
+}
+
+TEST_CASE("hardening: history is kept for a bounded time and count, older answers are refused", "[hardening][history]") {
+  Deployment d;
+  d.history = HistorySetting{};
+  d.history->keep_seconds = 5;
+  d.history->keep_updates = 8;
+  const auto journal = std::filesystem::temp_directory_path() / ("vantage_history_" + std::to_string(::getpid()) + ".db");
+  std::filesystem::remove(journal);
+  EngineOptions options = testing::realPlugins();
+  options.journal_path = journal.string();
+  {
+    Engine engine(d, options);
+    engine.addAgent(testing::robot("JIDO", {-1, 0, 0}));
+    engine.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+    engine.addObject(testing::box("CUP", {0.05, 0.05, 0.05}, {0, 0, 0.775}));
+    // The cup is lifted off the table and put back every second.
+    for (int t = 0; t <= 40; ++t) {
+      engine.move("CUP", sdk::testing::poseAt({0, 0, t % 2 ? 1.5 : 0.775}));
+      engine.step(t);
+    }
+    REQUIRE(engine.historyKeptFrom());
+    CHECK(*engine.historyKeptFrom() >= 35);
+    for (const auto& period : engine.history("JIDO", {"CUP", "isOn", "TABLE"}))
+      CHECK((!period.to || *period.to > 35));
+    CHECK(engine.factsAt("JIDO", 38).size() > 0);
+    CHECK_THROWS_WITH(engine.factsAt("JIDO", 2), Catch::Contains("before the history kept"));
+    AskOptions past;
+    past.at = 2;
+    try {
+      engine.ask(parseQuery("CUP isOn TABLE"), past);
+      FAIL("a time before the history kept was answered");
+    } catch (const UsageError& e) {
+      CHECK(e.field() == "at");
+      CHECK_THAT(e.message(), Catch::Contains("history.keep_seconds 5"));
+    }
+    past.at = 38;
+    CHECK(engine.ask(parseQuery("CUP isOn TABLE"), past).size() == 1);
+    // The journal's memory holds a window; the file holds every update.
+    const Journal* j = engine.journal();
+    REQUIRE(j);
+    CHECK(j->lastUpdate() == 41);
+    CHECK(j->updates().size() <= 10);
+    CHECK(j->firstInMemory() == 41 - j->updates().size() + 1);
+    CHECK(j->lastChangeBeforeMemory() > 0);
+  }
+  Journal reopened(journal.string(), JournalSync::Full, JournalAccess::Inspect);
+  CHECK(reopened.updates().size() == 41);
+  std::filesystem::remove(journal);
+
+  // As a deployment setting, each key checked at its line.
+  const auto dir = std::filesystem::temp_directory_path() / "vantage_hardening_history";
+  std::filesystem::create_directories(dir);
+  auto write = [&](const std::string& text) {
+    std::ofstream(dir / "deploy.yaml") << text;
+    return (dir / "deploy.yaml").string();
+  };
+  const HistoryRetention r = loadDeployment(write("history:\n  keep_seconds: 60\n  keep_periods: 1000\n")).historyRetention();
+  CHECK(r.keep_seconds == 60);
+  CHECK(r.keep_periods == 1000);
+  CHECK(r.keep_updates == HistoryRetention{}.keep_updates);
+  CHECK_THROWS_WITH(loadDeployment(write("history:\n  keep_seconds: -1\n")),
+                    Catch::Contains("deploy.yaml:2") && Catch::Contains("history.keep_seconds"));
+  CHECK_THROWS_WITH(loadDeployment(write("history:\n  keep_periods: 2.5\n")),
+                    Catch::Contains("deploy.yaml:2") && Catch::Contains("history.keep_periods"));
+  CHECK_THROWS_WITH(loadDeployment(write("history:\n  keep: 3\n")), Catch::Contains("deploy.yaml:2"));
+  std::filesystem::remove_all(dir);
 }

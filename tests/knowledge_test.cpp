@@ -277,3 +277,53 @@ TEST_CASE("delete and re-derive: after every change the models equal a fresh clo
     }
   }
 }
+
+TEST_CASE("history keeps ended periods for keep_seconds of scene time, at most keep_periods, and what holds now",
+          "[kb][history]") {
+  KnowledgeBase kb(builtinRules());
+  HistoryRetention retention;
+  retention.keep_seconds = 10;
+  kb.setRetention(retention);
+  kb.apply({add("TABLE", "isNextTo", "SHELF")}, kAgents, 0);  // holds throughout
+  // CUP goes on and off the table every second for 100 s: 50 ended periods.
+  for (int t = 1; t <= 100; ++t)
+    kb.apply({t % 2 ? add("CUP", "isOn", "TABLE") : del("CUP", "isOn", "TABLE")}, kAgents, t);
+  // Only the periods that ended within the last 10 s are left (ended at 92, 94, ..., 100).
+  CHECK(kb.endedPeriods() == 5 * kAgents.size());
+  REQUIRE(kb.historyKeptFrom());
+  CHECK(*kb.historyKeptFrom() == 90);
+  const auto periods = kb.history("JIDO", {"CUP", "isOn", "TABLE"});
+  REQUIRE(periods.size() == 5);
+  CHECK(periods.front().from == 91);
+  // What held throughout is kept however old: it has not ended.
+  CHECK(hasFact(kb.factsAt("JIDO", 95), "TABLE", "isNextTo", "SHELF"));
+  CHECK(hasFact(kb.factsAt("JIDO", 95), "CUP", "isOn", "TABLE"));
+  CHECK_FALSE(hasFact(kb.factsAt("JIDO", 96), "CUP", "isOn", "TABLE"));
+  CHECK(kb.history("JIDO", {"TABLE", "isNextTo", "SHELF"}).front().from == 0);
+
+  // A count bound: the oldest ended periods go first, whatever their age.
+  retention.keep_seconds = 1e9;
+  retention.keep_periods = 4;
+  KnowledgeBase counted(builtinRules());
+  counted.setRetention(retention);
+  for (int t = 1; t <= 40; ++t)
+    counted.apply({t % 2 ? add("CUP", "isOn", "TABLE") : del("CUP", "isOn", "TABLE")}, {"JIDO"}, t);
+  CHECK(counted.endedPeriods() == 4);
+  CHECK(*counted.historyKeptFrom() == 32);
+  CHECK(counted.history("JIDO", {"CUP", "isOn", "TABLE"}).front().from == 33);
+
+  // Restored from a journal, the same bound holds.
+  KnowledgeBase unbounded(builtinRules());
+  std::vector<FactChange> all;
+  for (int t = 1; t <= 40; ++t) {
+    auto changes = unbounded.apply({t % 2 ? add("CUP", "isOn", "TABLE") : del("CUP", "isOn", "TABLE")}, {"JIDO"}, t);
+    all.insert(all.end(), changes.begin(), changes.end());
+  }
+  CHECK_FALSE(unbounded.historyKeptFrom());
+  CHECK(unbounded.endedPeriods() == 20);
+  KnowledgeBase restored(builtinRules());
+  restored.setRetention(retention);
+  restored.restore(all);
+  CHECK(restored.endedPeriods() == 4);
+  CHECK(*restored.historyKeptFrom() == 32);
+}

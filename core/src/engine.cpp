@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <optional>
 #include <thread>
 #include <cmath>
 #include <set>
@@ -103,6 +104,7 @@ struct Engine::Impl {
   std::unique_ptr<core::Beliefs> beliefs;  // per-agent beliefs; null when every model reads the scene
   MeshLimits mesh_limits;                  // what mesh files added through the API may be
   std::unique_ptr<core::KnowledgeBase> kb;
+  HistoryRetention retention;
   std::vector<std::string> notices;
   std::map<std::string, RelationInfo> info;
   std::map<int, std::function<void(const FactChange&)>> subscribers;
@@ -150,6 +152,7 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
   resume = options.resume;
   if (options.journal_path.empty()) return;
   journal = std::make_unique<Journal>(options.journal_path, options.journal_sync);
+  journal->keepInMemory(retention.keep_updates);
   // What this journal records: the caller's inputs and the relations as configured. A
   // journal of other inputs would resume with wrong `since` times, so it is refused.
   std::string summary = options.journal_identity.empty() ? "inputs: not given" : "inputs: " + options.journal_identity;
@@ -187,7 +190,7 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
   const std::uint64_t number = ++update_count;
   last_time = time;
   if (resume == EngineOptions::Resume::Replay && number <= recovered_updates) {
-    const FactUpdate& then = journal->updates()[number - 1];
+    const FactUpdate& then = journal->updates()[number - journal->firstInMemory()];  // not trimmed before the first append
     if (then.tag != tag || then.time != time) {
       std::ostringstream msg;
       msg << "update " << number << " is '" << then.tag << "' at t=" << then.time << " in the journal but '" << tag
@@ -435,6 +438,8 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     rules.push_back(r.rule);
   }
   kb = std::make_unique<core::KnowledgeBase>(std::move(rules));
+  retention = d.historyRetention();
+  kb->setRetention(retention);
 
   // A shared parameter takes one value for every relation that declares it: the one set
   // under any of them (two different settings are an error naming both).
@@ -834,6 +839,15 @@ void checkAnswerCount(std::size_t answers, const QueryLimits& limits) {
     throw UsageError("query", "the query has more than " + std::to_string(limits.max_answers) +
                                   " answers over the models: bind more of its terms, or ask one model");
 }
+// An answer about a time whose history is no longer kept would be silently incomplete.
+void checkKept(const core::KnowledgeBase& kb, const HistoryRetention& retention, double time) {
+  const auto from = kb.historyKeptFrom();
+  if (!from || time >= *from) return;
+  std::ostringstream msg;
+  msg << "t=" << time << " is before the history kept (from t=" << *from << "; history.keep_seconds "
+      << retention.keep_seconds << ", history.keep_periods " << retention.keep_periods << ")";
+  throw UsageError("at", msg.str());
+}
 }  // namespace
 
 std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& options) {
@@ -851,6 +865,7 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
   }
   std::vector<QueryAnswer> out;
   if (options.at) {
+    checkKept(*impl_->kb, impl_->retention, *options.at);
     for (const auto& m : models) {
       auto answers = matchQuery(query, m, impl_->kb->factsAt(m, *options.at), options.limits);
       out.insert(out.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
@@ -877,9 +892,12 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
 }
 
 std::vector<FactRecord> Engine::facts(const std::string& model) const { return impl_->kb->facts(model); }
+
 std::vector<FactRecord> Engine::factsAt(const std::string& model, double time) const {
+  checkKept(*impl_->kb, impl_->retention, time);
   return impl_->kb->factsAt(model, time);
 }
+std::optional<double> Engine::historyKeptFrom() const { return impl_->kb->historyKeptFrom(); }
 std::vector<FactInterval> Engine::history(const std::string& model, const TriplePattern& pattern) const {
   return impl_->kb->history(model, pattern);
 }

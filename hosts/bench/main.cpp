@@ -25,6 +25,7 @@
 #include "reach_bench.hpp"
 #include "scenes.hpp"
 #include "serve_bench.hpp"
+#include "soak_bench.hpp"
 #include "vantage/engine.hpp"
 #include <vantage/diagnostics.hpp>
 #include "vantage/error.hpp"
@@ -452,6 +453,8 @@ int main(int argc, char** argv) {
   int serve_updates = 300;
   app.add_flag("--serve", serve_only, "measure the live host only (vantage serve over loopback, medium scene)");
   app.add_option("--serve-updates", serve_updates, "updates of the 30 Hz run of --serve");
+  int soak_updates = 0;
+  app.add_option("--soak", soak_updates, "measure memory only: this many updates of the table scene (100000 for the report)");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
@@ -469,6 +472,16 @@ int main(int argc, char** argv) {
       out << "## The live host (`vantage-bench --serve`)\n\n" << serve_md.str();
     }
     return ok ? 0 : 3;
+  }
+  if (soak_updates > 0) {
+    std::ostringstream soak_md;
+    const bool flat = vantage::bench::runSoakBench(buildScene({"table", 2, 6, false}, seed), options, seed,
+                                                   soak_updates, soak_md);
+    if (!report.empty()) {
+      std::ofstream out(report);
+      out << "## Memory over a long run (`vantage-bench --soak " << soak_updates << "`)\n\n" << soak_md.str();
+    }
+    return flat ? 0 : 3;
   }
   if (reach_only) {
     if (urdf.empty()) {

@@ -567,6 +567,7 @@ void Server::Impl::build() {
     log("plugin " + p.library + ": " + toString(p.failure) + ": " + p.reason);
   for (const auto& n : engine->notices()) log(n);
   if (const Journal* j = engine->journal()) {
+    last_delta = j->lastChangeBeforeMemory();
     for (const auto& u : j->updates())
       if (!u.changes.empty()) last_delta = u.number;
     if (j->lastUpdate() > 0)
@@ -745,8 +746,11 @@ void Server::Impl::resume(Client& client, std::uint64_t from, const Json& reques
     gap = "seq " + std::to_string(from) + " is ahead of this server (at " + std::to_string(engine->updateCount()) +
           "): it restarted without a journal";
   } else if (from < upto) {
-    if (const Journal* j = engine->journal()) {
-      std::uint64_t prev = 0;
+    if (const Journal* j = engine->journal(); j && from + 1 < j->firstInMemory()) {
+      gap = "deltas after seq " + std::to_string(from) + " up to " + std::to_string(j->firstInMemory() - 1) +
+            " are no longer held in memory (history.keep_updates); the journal " + j->path() + " has them all";
+    } else if (j) {
+      std::uint64_t prev = j->lastChangeBeforeMemory();
       for (const auto& u : j->updates()) {
         if (u.changes.empty()) continue;
         if (u.number > from && u.number <= upto) replayed.push_back(mark(deltaJson(u, prev).dump()));
@@ -1099,7 +1103,9 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
           j["to"] = i.to ? Json(*i.to) : Json(nullptr);
           intervals.push_back(std::move(j));
         }
-        reply({{"op", "history"}, {"model", model}, {"intervals", std::move(intervals)}});
+        Json answer{{"op", "history"}, {"model", model}, {"intervals", std::move(intervals)}};
+        if (const auto from = engine->historyKeptFrom()) answer["kept_from"] = *from;  // older periods are gone
+        reply(std::move(answer));
       }
     } else if (op == "snapshot") {
       const std::string model = optionalString(msg, "model", "").value_or("");

@@ -99,6 +99,15 @@ struct MeshSetting {
   SourceRef where;
 };
 
+/// How much of the past is kept (`history:`), as written; absent keys keep
+/// HistoryRetention's defaults.
+struct HistorySetting {
+  std::optional<double> keep_seconds;
+  std::optional<std::uint64_t> keep_periods;
+  std::optional<std::uint64_t> keep_updates;
+  SourceRef where;
+};
+
 /// A whole deployment. Later settings (a scenario's `settings:`) override earlier ones key
 /// by key with merge().
 struct Deployment {
@@ -128,6 +137,12 @@ struct Deployment {
   std::optional<MeshSetting> meshes;
   /// The mesh limits in force: the defaults with `meshes` over them.
   MeshLimits meshLimits() const;
+
+  /// How much history the knowledge base and the journal's memory keep (`history:`);
+  /// merged key by key.
+  std::optional<HistorySetting> history;
+  /// The retention in force: the defaults with `history` over them.
+  HistoryRetention historyRetention() const;
 
   /// Overlays @p over on this one.
   void merge(const Deployment& over);

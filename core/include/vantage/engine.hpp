@@ -13,6 +13,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -190,7 +191,12 @@ class Engine {
   /// Current facts of one agent's model, sorted.
   std::vector<FactRecord> facts(const std::string& model) const;
   /// The facts of @p model that held at scene time @p time (after the update at that time).
+  /// Throws UsageError (field "at") for a time before the history kept (`history:`).
   std::vector<FactRecord> factsAt(const std::string& model, double time) const;
+  /// The scene time from which history is complete; empty while no ended period was
+  /// dropped by the retention (`history:` in the deployment). history() holds no period
+  /// that ended before it.
+  std::optional<double> historyKeptFrom() const;
   /// Every period in which a fact matching @p pattern held in @p model, oldest first: since
   /// when a fact holds, what held when.
   std::vector<FactInterval> history(const std::string& model, const TriplePattern& pattern) const;

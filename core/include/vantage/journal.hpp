@@ -77,14 +77,21 @@ class Journal {
   /// append, in its transaction (no extra commit).
   void markDelivered(std::uint64_t number) { delivered_ = number; }
 
-  /// Every update recovered at open and appended since, oldest first.
+  /// The updates held in memory, oldest first: every one recovered at open and appended
+  /// since, up to the last keepInMemory() after the first append. The file keeps them all.
   const std::vector<FactUpdate>& updates() const { return updates_; }
+  /// Holds at most @p count appended updates in memory (the oldest go; 0: all). Default: all.
+  void keepInMemory(std::size_t count) { keep_in_memory_ = count; }
+  /// Number of the oldest update held in memory (lastUpdate() + 1 when none is).
+  std::uint64_t firstInMemory() const { return updates_.empty() ? lastUpdate() + 1 : updates_.front().number; }
+  /// Number of the last update with changes among those no longer held in memory (0: none).
+  std::uint64_t lastChangeBeforeMemory() const { return last_change_dropped_; }
   /// Every change, oldest first.
   std::vector<FactChange> changes() const;
   const JournalRecovery& recovery() const { return recovery_; }
   const std::string& path() const { return path_; }
   /// Number of the last update (0 for an empty journal).
-  std::uint64_t lastUpdate() const { return updates_.empty() ? 0 : updates_.back().number; }
+  std::uint64_t lastUpdate() const { return last_number_; }
   /// Sequence number of the last change (0 for none).
   std::uint64_t lastSeq() const { return last_seq_; }
 
@@ -99,6 +106,9 @@ class Journal {
   std::vector<FactUpdate> updates_;
   JournalRecovery recovery_;
   std::uint64_t last_seq_ = 0;
+  std::uint64_t last_number_ = 0;
+  std::uint64_t last_change_dropped_ = 0;
+  std::size_t keep_in_memory_ = 0;
   std::uint64_t delivered_ = 0;
   std::uint64_t written_delivered_ = 0;  // the value the file holds
   JournalAccess access_ = JournalAccess::Write;

@@ -94,6 +94,16 @@ struct FactInterval {
   bool holdsAt(double t) const { return from <= t && (!to || t < *to); }
 };
 
+/// How much of the past is kept (`history:` in a deployment). Facts that hold now are always
+/// kept; what goes are periods that ended: those that ended more than `keep_seconds` of scene
+/// time before the latest update, and the oldest ended ones beyond `keep_periods`. Answers
+/// about a time before what is kept are refused, never silently incomplete.
+struct HistoryRetention {
+  double keep_seconds = 3600.0;           ///< scene seconds of ended periods kept
+  std::size_t keep_periods = 1000000;     ///< ended periods kept over every model
+  std::size_t keep_updates = 10000;       ///< journaled updates held in memory (all stay in the file)
+};
+
 /// A Horn rule: when every body pattern matches (with consistent variables), the head holds.
 /// Inverse and symmetric rules are written as Horn rules too.
 struct Rule {

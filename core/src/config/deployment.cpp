@@ -54,6 +54,16 @@ void Deployment::merge(const Deployment& over) {
       m.where = o.where;
     }
   }
+  if (over.history) {
+    if (!history) {
+      history = over.history;
+    } else {
+      if (over.history->keep_seconds) history->keep_seconds = over.history->keep_seconds;
+      if (over.history->keep_periods) history->keep_periods = over.history->keep_periods;
+      if (over.history->keep_updates) history->keep_updates = over.history->keep_updates;
+      history->where = over.history->where;
+    }
+  }
   if (over.beliefs) {
     if (!beliefs) {
       beliefs = over.beliefs;
@@ -87,6 +97,15 @@ MeshLimits Deployment::meshLimits() const {
   return l;
 }
 
+HistoryRetention Deployment::historyRetention() const {
+  HistoryRetention h;
+  if (!history) return h;
+  if (history->keep_seconds) h.keep_seconds = *history->keep_seconds;
+  if (history->keep_periods) h.keep_periods = *history->keep_periods;
+  if (history->keep_updates) h.keep_updates = *history->keep_updates;
+  return h;
+}
+
 BeliefSettings Deployment::beliefSettings() const {
   BeliefSettings s;
   if (!beliefs) return s;
@@ -107,7 +126,7 @@ Deployment loadDeployment(const std::string& path) {
   const YAML::Node root = reader.load();
   if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
   reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                  "asserted_predicates", "visibility", "beliefs", "meshes"});
+                                  "asserted_predicates", "visibility", "beliefs", "meshes", "history"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
   Deployment d;
@@ -300,6 +319,25 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       meshes.isolated = where == "child_process";
     }
     d.meshes = std::move(meshes);
+  }
+  if (const YAML::Node h = node["history"]) {
+    r.expectMap(h, "history");
+    r.checkKeys(h, "history", {"keep_seconds", "keep_periods", "keep_updates"});
+    HistorySetting history;
+    history.where = r.where(h);
+    auto count = [&](const YAML::Node& n, const std::string& field) {
+      const double v = r.number(n, field);
+      if (!(v >= 1 && v <= 1e12) || v != std::floor(v)) r.fail(n, field, "expected a whole number from 1 to 1000000000000");
+      return static_cast<std::uint64_t>(v);
+    };
+    if (const YAML::Node v = h["keep_seconds"]) {
+      const double s = r.number(v, "history.keep_seconds");
+      if (!(s >= 0) || s > 1e12) r.fail(v, "history.keep_seconds", "expected 0 to 1e12 seconds of scene time");
+      history.keep_seconds = s;
+    }
+    if (const YAML::Node v = h["keep_periods"]) history.keep_periods = count(v, "history.keep_periods");
+    if (const YAML::Node v = h["keep_updates"]) history.keep_updates = count(v, "history.keep_updates");
+    d.history = std::move(history);
   }
   if (const YAML::Node b = node["beliefs"]) {
     BeliefSetting beliefs;

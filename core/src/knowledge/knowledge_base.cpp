@@ -600,14 +600,42 @@ void KnowledgeBase::syncInert(const std::string& model, double time, std::vector
 
 void KnowledgeBase::record(const std::vector<FactChange>& changes) {
   for (const auto& c : changes) {
-    auto& periods = history_[c.fact.model][{c.fact.subject, c.fact.predicate, c.fact.object}];
+    const Triple triple{c.fact.subject, c.fact.predicate, c.fact.object};
+    auto& facts = history_[c.fact.model];
+    auto& periods = facts[triple];
+    latest_time_ = std::max(latest_time_, c.time);
     if (c.op == FactChange::Op::Add) {
       periods.push_back({c.fact, c.time, std::nullopt});
     } else if (!periods.empty() && !periods.back().to) {
       // A fact that starts and stops at the same time never held: it leaves no period.
-      if (periods.back().from == c.time) periods.pop_back();
-      else periods.back().to = c.time;
+      if (periods.back().from == c.time) {
+        periods.pop_back();
+      } else {
+        periods.back().to = c.time;
+        ended_.push_back({c.fact.model, triple, c.time});
+      }
     }
+    if (periods.empty()) facts.erase(triple);
+  }
+  prune();
+}
+
+void KnowledgeBase::prune() {
+  const double cutoff = latest_time_ - retention_.keep_seconds;
+  while (!ended_.empty() && (ended_.size() > retention_.keep_periods || ended_.front().to <= cutoff)) {
+    const Ended& e = ended_.front();
+    auto model = history_.find(e.model);
+    if (model != history_.end()) {
+      auto fact = model->second.find(e.triple);
+      if (fact != model->second.end() && !fact->second.empty() && fact->second.front().to) {
+        fact->second.pop_front();
+        if (fact->second.empty()) model->second.erase(fact);
+      }
+      if (model->second.empty()) history_.erase(model);
+    }
+    // What held at any time before this end is no longer fully known.
+    kept_from_ = std::max(kept_from_.value_or(e.to), e.to);
+    ended_.pop_front();
   }
 }
 
@@ -635,6 +663,9 @@ void KnowledgeBase::restore(const std::vector<FactChange>& journal) {
   visible_.clear();
   rule_facts_.clear();
   history_.clear();
+  ended_.clear();
+  kept_from_.reset();
+  latest_time_ = 0.0;
   for (const auto& c : journal) {
     const Triple t{c.fact.subject, c.fact.predicate, c.fact.object};
     Visible& model = visible_[c.fact.model];

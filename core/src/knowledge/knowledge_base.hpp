@@ -4,7 +4,9 @@
 // change is maintained incrementally (delete and re-derive); new models and reconciles are
 // closed from scratch.
 
+#include <deque>
 #include <functional>
+#include <optional>
 #include <map>
 #include <set>
 #include <string>
@@ -53,6 +55,12 @@ class KnowledgeBase {
   std::vector<FactInterval> history(const std::string& model, const TriplePattern& pattern) const;
   // Models that have any history (including agents that are gone).
   std::vector<std::string> historyModels() const;
+  // Bounds the history (ended periods); applied after every update and restore.
+  void setRetention(const HistoryRetention& retention) { retention_ = retention; }
+  // The scene time from which factsAt() is complete: empty while nothing was dropped.
+  std::optional<double> historyKeptFrom() const { return kept_from_; }
+  // Ended periods held, over every model.
+  std::size_t endedPeriods() const { return ended_.size(); }
 
  private:
   using Triple = std::array<std::string, 3>;
@@ -104,13 +112,26 @@ class KnowledgeBase {
                    std::vector<FactChange>& removes, std::vector<FactChange>& adds);
   bool inert(const std::string& predicate) const;
   void record(const std::vector<FactChange>& changes);
+  // Drops the ended periods retention_ no longer keeps, oldest first.
+  void prune();
 
   std::vector<Rule> rules_;
   mutable std::map<std::string, bool> inert_;  // by predicate
   std::map<std::string, std::map<Triple, Base>> base_;  // "" = every agent's model
   std::map<std::string, Visible> visible_;
   std::map<std::string, RuleFacts> rule_facts_;  // by model, built on first use
-  std::map<std::string, std::map<Triple, std::vector<FactInterval>>> history_;
+  std::map<std::string, std::map<Triple, std::deque<FactInterval>>> history_;
+  // Ended periods in the order they ended (model, fact, end): per fact, that is the order
+  // of its periods, so the front here is the front of its fact's periods.
+  struct Ended {
+    std::string model;
+    Triple triple;
+    double to;
+  };
+  std::deque<Ended> ended_;
+  HistoryRetention retention_;
+  std::optional<double> kept_from_;
+  double latest_time_ = 0.0;
 };
 
 }  // namespace vantage::core
