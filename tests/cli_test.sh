@@ -78,6 +78,16 @@ for case in "unknown_key.yaml:5:unknown key 'colour'" "unknown_id.yaml:10:unknow
     [[ -z $stdout ]] || fail "$cmd $file printed on stdout: $stdout"
   done
 done
+# check reads what run reads before its first step (imports, URDFs, meshes, the plugins'
+# settings): a bad import fails both, naming the imported file and its line.
+for cmd in run check; do
+  stdout=$("$vantage" $cmd "$data/bad/bad_import.yaml" 2>/tmp/vantage_cli_err.$$)
+  code=$?
+  err=$(cat /tmp/vantage_cli_err.$$)
+  [[ $code -eq 2 ]] || fail "$cmd bad_import.yaml exited $code, expected 2"
+  [[ $err == *"$data/bad/bad_import.nq:2: not an N-Quads statement"* ]] || fail "$cmd bad_import.yaml: stderr '$err' does not name bad_import.nq and its line 2"
+  [[ -z $stdout ]] || fail "$cmd bad_import.yaml printed on stdout: $stdout"
+done
 "$vantage" run "$data/no_such_file.yaml" 2>/dev/null; [[ $? -eq 2 ]] || fail "a missing scenario did not exit 2"
 "$vantage" run "$root/examples/tabletop.yaml" --format xml >/dev/null 2>&1 && fail "--format xml was accepted"
 

@@ -257,8 +257,8 @@ void Engine::Impl::notifyQueries(const std::vector<FactChange>& changes, double 
   for (auto& [id, sub] : query_subscribers) {
     for (const auto& [model, predicates] : touched) {
       if (!sub.model.empty() && sub.model != model) continue;
-      const bool relevant = std::any_of(sub.query.begin(), sub.query.end(), [&](const TriplePattern& p) {
-        return isVariable(p[1]) || predicates.count(p[1]);
+      const bool relevant = std::any_of(sub.query.begin(), sub.query.end(), [&changed = predicates](const TriplePattern& p) {
+        return isVariable(p[1]) || changed.count(p[1]);
       });
       if (!relevant) continue;
       std::vector<QueryAnswer> now;
@@ -376,7 +376,7 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     const auto& desc = loader.relations().at(name).descriptor;
     for (const auto& [param, value] : setting.parameters) {
       const bool known = std::any_of(desc.parameters.begin(), desc.parameters.end(),
-                                     [&](const sdk::ParameterSpec& p) { return p.name == param; });
+                                     [&param_name = param](const sdk::ParameterSpec& p) { return p.name == param_name; });
       if (!known) {
         std::vector<std::string> names{"enabled", "trigger", "period"};
         for (const auto& p : desc.parameters) names.push_back(p.name);

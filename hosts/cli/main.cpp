@@ -320,7 +320,10 @@ int check(const std::string& path, const std::vector<std::string>& plugin_paths)
   const vantage::Scenario scenario = vantage::loadScenario(path);
   vantage::EngineOptions options;
   options.plugin_paths = plugin_paths;
-  vantage::Engine engine(scenario.deployment, options);  // checks settings against the plugins
+  // Everything run reads before its first step: imports, the plugins and their settings,
+  // every agent and object added to the scene (URDFs and meshes were read by the parser).
+  vantage::ScenarioReplay replay(scenario, options);
+  vantage::Engine& engine = replay.engine();
   printProblems(engine);
   std::size_t objects = scenario.objects.size(), agents = scenario.agents.size();
   std::cout << path << ": ok (" << agents << " agents, " << objects << " objects, " << scenario.steps.size()

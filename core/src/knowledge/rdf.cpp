@@ -1,5 +1,6 @@
 #include "vantage/rdf.hpp"
 
+#include <fstream>
 #include <serd/serd.h>
 
 #include <cstdarg>
@@ -228,6 +229,21 @@ void exportFacts(const std::vector<FactRecord>& facts, const Ontology& ontology,
   if (write_failed) throw InputError(path, 0, "cannot write the file");
 }
 
+// N-Quads has one statement per line. The reader may stop at a line it cannot read without
+// reporting it; a statement line it did not read is then an error naming that line.
+static void checkEveryLineRead(const std::string& path, unsigned statements_read) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned statement_lines = 0, number = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++number;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    if (++statement_lines > statements_read)
+      throw InputError(path, number, "not an N-Quads statement ('" +
+                                         line.substr(first, 60) + "'): expected <subject> <predicate> <object> <graph> .");
+  }
+}
+
 std::vector<FactRecord> importFacts(const std::string& path, const Ontology& ontology, const std::string& turtle_model) {
   const RdfSyntax syntax = rdfSyntaxOf(path);
   FILE* in = std::fopen(path.c_str(), "rb");
@@ -250,6 +266,7 @@ std::vector<FactRecord> importFacts(const std::string& path, const Ontology& ont
   if (!state.error.empty()) throw InputError(path, 0, state.error);
   if (status != SERD_SUCCESS && status != SERD_FAILURE)
     throw InputError(path, 0, std::string("cannot read RDF: ") + reinterpret_cast<const char*>(serd_strerror(status)));
+  if (syntax == RdfSyntax::NQuads) checkEveryLineRead(path, state.statements);
   return state.facts;
 }
 
