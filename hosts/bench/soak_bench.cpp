@@ -72,12 +72,10 @@ std::vector<Checkpoint> soak(const BuiltScene& s, const EngineOptions& base, uns
 
 bool runSoakBench(const BuiltScene& s, const EngineOptions& options, unsigned seed, int updates, std::ostringstream& md) {
   Deployment retained;  // the defaults: an hour of scene time, 1e6 periods, 10,000 updates held
-  for (const char* off : {"reachable"}) {
-    RelationSetting r;
-    r.name = off;
-    r.enabled = false;
-    retained.relations[off] = r;
-  }
+  RelationSetting no_reach;  // the search would dominate the run; memory is what is measured
+  no_reach.name = "reachable";
+  no_reach.enabled = false;
+  retained.relations["reachable"] = no_reach;
   Deployment everything = retained;
   everything.history = HistorySetting{};
   everything.history->keep_seconds = 1e12;

@@ -2,7 +2,6 @@
 // pipe and checked (sizes, indices) by the host. A crash in assimp ends the child only; what
 // this target checks is that the host side never crashes, whatever the child sends.
 #include "fuzz_support.hpp"
-#include "vantage/error.hpp"
 #include "world/mesh_loader.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -11,10 +10,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   vantage::MeshLimits limits;
   limits.cpu_seconds = 2;
   limits.memory_bytes = 512ull << 20;
-  try {
+  return vantage::fuzz::expectOnlyInputErrors([&] {
     (void)vantage::core::loadMesh(path, 1.0, limits);
-  } catch (const vantage::InputError&) {
-  } catch (const vantage::UsageError&) {
-  }
-  return 0;
+  });
 }

@@ -1,14 +1,10 @@
 // The scenario parser (YAML, every field, URDFs and meshes it names) on arbitrary bytes.
 #include "fuzz_support.hpp"
-#include "vantage/error.hpp"
 #include "vantage/scenario.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string path = vantage::fuzz::inputFile("scenario.yaml", data, size);
-  try {
+  return vantage::fuzz::expectOnlyInputErrors([&] {
     (void)vantage::loadScenario(path);
-  } catch (const vantage::InputError&) {
-  } catch (const vantage::UsageError&) {
-  }
-  return 0;
+  });
 }

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <string>
 
+#include "vantage/error.hpp"
+
 namespace vantage::fuzz {
 
 // A folder of this process's own, made once.
@@ -29,6 +31,18 @@ inline std::string inputFile(const std::string& name, const std::uint8_t* data, 
   std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data),
                                                                 static_cast<std::streamsize>(size));
   return path.string();
+}
+
+// Runs @p read on the input; the project's input errors are the expected answers to bad
+// input, anything else escapes to libFuzzer as a finding.
+template <class Read>
+int expectOnlyInputErrors(Read&& read) {
+  try {
+    read();
+  } catch (const InputError&) {
+  } catch (const UsageError&) {
+  }
+  return 0;
 }
 
 }  // namespace vantage::fuzz
