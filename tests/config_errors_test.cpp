@@ -69,6 +69,10 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/camera_fov.yaml", 7, "agents[0].camera.fov: a camera's field is below 180 degrees either way (got 270 x 45)"},
       {"bad/missing_deployment.yaml", 2, "no_such_deploy.yaml' not found"},
       {"bad/query_unknown_agent.yaml", 9, "'NOBODY' is not an agent in the scene"},
+      // YAML allows a list as a key (`? [a, b]`); no field is one.
+      {"bad/complex_key.yaml", 5, "relations.isOn: a key must be a name, not a list or a mapping"},
+      // The file system's refusal of an over-long name is an input error, not an exception.
+      {"bad/long_urdf_path.yaml", 6, "cannot be opened: File name too long"},
   };
   for (const auto& c : cases) {
     INFO(c.file);
@@ -77,6 +81,16 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
     CHECK(e.line() == c.line);
     CHECK_THAT(e.what(), Catch::Contains(c.message));
     CHECK_THAT(e.what(), Catch::StartsWith(dataPath(c.file) + ":"));
+  }
+}
+
+TEST_CASE("a deployment file with a list as a key names the line", "[config]") {
+  try {
+    loadDeployment(dataPath("bad/complex_key_deployment.yaml"));
+    FAIL("accepted");
+  } catch (const InputError& e) {
+    CHECK(e.line() == 2);
+    CHECK_THAT(e.what(), Catch::Contains("a key must be a name, not a list or a mapping"));
   }
 }
 

@@ -5,9 +5,12 @@
 
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <set>
 #include <thread>
+
+#include <unistd.h>
 
 #include "serve_client.hpp"
 #include "server.hpp"
@@ -169,6 +172,26 @@ TEST_CASE("a client is welcomed, updates the scene and gets the facts delta and 
   CHECK(health["seq"] == c.skipped().at(0)["seq"]);
   CHECK(health["clients"]["vantage"] == 1);
   CHECK(httpGet(live.port(), "/nothing-here").first == 404);
+}
+
+TEST_CASE("files under the web root are served, and a path the file system refuses is not found", "[serve]") {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("vantage-webroot-" + std::to_string(::getpid()));
+  fs::create_directories(root);
+  std::ofstream(root / "index.html") << "<html>viewer</html>";
+  serve::ServeOptions o = loopback();
+  o.web_root = root.string();
+  Live live(o);
+  const auto [status, body] = httpGet(live.port(), "/");
+  CHECK(status == 200);
+  CHECK(body == "<html>viewer</html>");
+  // One name longer than any file system allows (ENAMETOOLONG), and a way out of the root.
+  CHECK(httpGet(live.port(), "/" + std::string(300, 'a')).first == 404);
+  CHECK(httpGet(live.port(), "/" + std::string(300, 'a') + "/index.html").first == 404);
+  CHECK(httpGet(live.port(), "/../" + root.filename().string() + "/index.html").first == 200);
+  CHECK(httpGet(live.port(), "/../etc/passwd").first == 404);
+  CHECK(httpGet(live.port(), "/health").first == 200);
+  fs::remove_all(root);
 }
 
 TEST_CASE("query, subscribe, unsubscribe, history and snapshot answer as the engine knows", "[serve]") {

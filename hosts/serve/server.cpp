@@ -312,11 +312,12 @@ class Session : public std::enable_shared_from_this<Session> {
     if (!server.options.web_root.empty()) {
       namespace fs = std::filesystem;
       std::string rel = path == "/" ? "index.html" : path.substr(1);
-      const fs::path root = fs::weakly_canonical(server.options.web_root);
-      const fs::path file = fs::weakly_canonical(root / rel);
-      const auto [r, f] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
+      // A path the file system refuses (a name too long, say) is simply not found.
       std::error_code ec;
-      if (r == root.end() && fs::is_regular_file(file, ec)) {
+      const fs::path root = fs::weakly_canonical(server.options.web_root, ec);
+      const fs::path file = ec ? fs::path() : fs::weakly_canonical(root / rel, ec);
+      const auto [r, f] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
+      if (!ec && !file.empty() && r == root.end() && fs::is_regular_file(file, ec)) {
         std::ifstream in(file, std::ios::binary);
         std::ostringstream body;
         body << in.rdbuf();

@@ -121,7 +121,9 @@ BeliefSettings Deployment::beliefSettings() const {
   return s;
 }
 
-Deployment loadDeployment(const std::string& path) {
+namespace {
+
+Deployment parseDeploymentFile(const std::string& path) {
   core::YamlReader reader(path);
   const YAML::Node root = reader.load();
   if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
@@ -133,6 +135,17 @@ Deployment loadDeployment(const std::string& path) {
   d.file = path;
   core::parseDeploymentKeys(reader, root, std::filesystem::path(path).parent_path().string(), d);
   return d;
+}
+
+}  // namespace
+
+Deployment loadDeployment(const std::string& path) {
+  try {
+    return parseDeploymentFile(path);
+  } catch (const YAML::Exception& e) {
+    // Anything yaml-cpp itself rejects past parsing; the reader's checks name the field first.
+    throw InputError(path, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
 }
 
 }  // namespace vantage
@@ -189,7 +202,7 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       }
       r.expectMap(kv.second, field);
       for (const auto& item : kv.second) {
-        const std::string key = item.first.as<std::string>();
+        const std::string key = r.key(item.first, field);
         if (key == "enabled") {
           s.enabled = r.boolean(item.second, field + ".enabled");
         } else if (key == "trigger") {

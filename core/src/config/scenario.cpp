@@ -34,8 +34,7 @@ class ScenarioParser {
     if (root["name"]) s.name = r_.str(root["name"], "name");
     if (root["deployment"]) {
       const std::string dep = resolve(r_.str(root["deployment"], "deployment"));
-      if (!fs::exists(dep)) r_.fail(root["deployment"], "deployment", "file '" + dep + "' not found");
-      if (fs::is_directory(dep)) r_.fail(root["deployment"], "deployment", "'" + dep + "' is a directory, not a deployment file");
+      if (const auto why = YamlReader::fileProblem(dep, "deployment file"); !why.empty()) r_.fail(root["deployment"], "deployment", why);
       s.deployment = loadDeployment(dep);
     }
     if (const YAML::Node settings = root["settings"]) {
@@ -73,7 +72,7 @@ class ScenarioParser {
         KnowledgeImport k;
         k.where = r_.where(item);
         k.path = resolve(r_.str(item["file"], field + ".file"));
-        if (!fs::exists(k.path)) r_.fail(item["file"], field + ".file", "file '" + k.path + "' not found");
+        if (const auto why = YamlReader::fileProblem(k.path); !why.empty()) r_.fail(item["file"], field + ".file", why);
         const auto ext = fs::path(k.path).extension().string();
         if (ext != ".nq" && ext != ".ttl") r_.fail(item["file"], field + ".file", "expected an .nq or .ttl file");
         if (item["model"]) {
@@ -242,7 +241,7 @@ class ScenarioParser {
     if (n["pointing"]) a.state.pointing = pointing(n["pointing"], field + ".pointing", a.kind);
     if (n["urdf"]) {
       a.urdf = resolve(r_.str(n["urdf"], field + ".urdf"));
-      if (!fs::is_regular_file(a.urdf)) r_.fail(n["urdf"], field + ".urdf", "file '" + a.urdf + "' not found");
+      if (const auto why = YamlReader::fileProblem(a.urdf); !why.empty()) r_.fail(n["urdf"], field + ".urdf", why);
     }
     if (n["joints"]) a.joints = joints(n["joints"], field + ".joints");
     if (const YAML::Node cam = n["camera"]) {
@@ -435,7 +434,7 @@ class ScenarioParser {
 }  // namespace
 
 Scenario loadScenario(const std::string& path) {
-  if (!fs::exists(path)) throw InputError(path, 0, "scenario file not found");
+  if (const auto why = YamlReader::fileProblem(path, "scenario file"); !why.empty()) throw InputError(path, 0, why);
   try {
     return ScenarioParser(path).parse();
   } catch (const YAML::Exception& e) {

@@ -49,11 +49,28 @@ class YamlReader {
     if (!n.IsSequence()) fail(n, field, "expected a list");
   }
 
+  // A mapping key; YAML also allows a list or a mapping as a key (`? [a, b]`), which no field is.
+  std::string key(const YAML::Node& k, const std::string& field) const {
+    if (!k.IsScalar()) fail(k, field, "a key must be a name, not a list or a mapping");
+    return k.Scalar();
+  }
+
+  // Why @p path cannot be read as a file ("" when it can). The file system's own refusals
+  // (a name too long, a permission) are answers here, not exceptions.
+  static std::string fileProblem(const std::string& path, const std::string& kind = "file") {
+    std::error_code ec;
+    const auto st = std::filesystem::status(path, ec);
+    if (st.type() == std::filesystem::file_type::not_found) return "file '" + path + "' not found";
+    if (ec) return "file '" + path + "' cannot be opened: " + ec.message();
+    if (std::filesystem::is_directory(st)) return "'" + path + "' is a directory, not a " + kind;
+    return "";
+  }
+
   // Every key of @p n must be one of @p allowed.
   void checkKeys(const YAML::Node& n, const std::string& field, const std::vector<std::string>& allowed) const {
     expectMap(n, field);
     for (const auto& kv : n) {
-      const std::string key = kv.first.as<std::string>();
+      const std::string key = this->key(kv.first, field);
       bool ok = false;
       for (const auto& a : allowed) ok = ok || a == key;
       if (!ok) {

@@ -412,7 +412,7 @@ void PluginLoader::loadDirectories(const std::vector<SearchDirectory>& directori
     }
     std::vector<fs::path> files;
     for (const auto& item : fs::directory_iterator(dir, ec))
-      if (item.is_regular_file() && item.path().extension() == ".so") files.push_back(item.path());
+      if (item.is_regular_file(ec) && item.path().extension() == ".so") files.push_back(item.path());
     std::sort(files.begin(), files.end());
     for (const auto& f : files) loadLibrary(f.string());
   }

@@ -200,7 +200,9 @@ AgentBody humanBody(const Pose& base, const sdk::AgentState& state) {
 
 std::shared_ptr<const RobotModel> RobotModel::load(const std::string& urdf_path, const MeshLimits& limits) {
   namespace fs = std::filesystem;
-  if (!fs::is_regular_file(urdf_path)) throw InputError(urdf_path, 0, "URDF file not found");
+  std::error_code ec;
+  if (!fs::is_regular_file(urdf_path, ec))
+    throw InputError(urdf_path, 0, ec && ec != std::errc::no_such_file_or_directory ? "URDF file cannot be opened: " + ec.message() : "URDF file not found");
   // Loaded once per file while any robot uses it (its meshes are the expensive part).
   static std::mutex mutex;
   static std::map<std::string, std::weak_ptr<const RobotModel>> cache;

@@ -1,0 +1,6 @@
+format: vantage-scenario/1
+settings:
+  relations:
+    isOn:
+      ? [trigger, period]
+      : on_change
