@@ -2,10 +2,11 @@
 # have, and sees only the headers of those: its include root holds a link to its own folder
 # alone, and a target gets the roots of what it links. A wrong include fails to compile.
 #
-#   world       scene, bodies, kinematic chains, meshes             -> sdk
+#   process     child processes the host must survive (fork, limits) -> (the system)
+#   world       scene, bodies, kinematic chains, meshes             -> sdk, process
 #   queries     the geometry facade: collision, visibility, reach   -> world
-#   scheduling  scheduler, worker pool, occlusion culling, changes  -> queries, world
-#   loading     plugin libraries: symbols, ABI stamp, registration  -> sdk
+#   scheduling  scheduler, worker pool, occlusion culling, changes  -> queries, world, process
+#   loading     plugin libraries: symbols, ABI stamp, registration  -> sdk, process
 #   knowledge   knowledge base, journal, RDF, mirror, replay        -> scheduling/changes.hpp
 #   config      deployment and scenario files, YAML                 -> world
 #   engine.cpp  the composition root                                -> all of them
@@ -37,8 +38,11 @@ file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/src/scheduling/changes.hpp ${_modul
 add_library(vantage_core_changes INTERFACE)
 target_include_directories(vantage_core_changes INTERFACE $<BUILD_INTERFACE:${_module_roots}/changes>)
 
+vantage_core_module(process
+  SOURCES src/process/child.cpp)
 vantage_core_module(world
   SOURCES src/world/bodies.cpp src/world/kinematics.cpp src/world/mesh_loader.cpp src/world/scene.cpp
+  DEPENDS vantage_core_process
   LIBRARIES assimp::assimp ${urdfdom_LIBRARIES})
 target_include_directories(vantage_core_world PRIVATE ${urdfdom_INCLUDE_DIRS})
 vantage_core_module(queries
@@ -52,11 +56,12 @@ vantage_core_module(beliefs
   DEPENDS vantage_core_queries)
 vantage_core_module(scheduling
   SOURCES src/scheduling/scheduler.cpp src/scheduling/scheduler_beliefs.cpp src/scheduling/worker_pool.cpp
-          src/scheduling/occlusion_culling.cpp
-  DEPENDS vantage_core_beliefs vantage_core_queries vantage_core_changes
+          src/scheduling/occlusion_culling.cpp src/scheduling/watchdog.cpp src/scheduling/isolated_evaluation.cpp
+  DEPENDS vantage_core_beliefs vantage_core_queries vantage_core_changes vantage_core_process
   LIBRARIES Threads::Threads)
 vantage_core_module(loading
   SOURCES src/loading/plugin_loader.cpp
+  DEPENDS vantage_core_process
   LIBRARIES Boost::filesystem ${CMAKE_DL_LIBS})
 target_compile_definitions(vantage_core_loading PRIVATE VANTAGE_INSTALL_PLUGIN_DIR="${VANTAGE_INSTALL_PLUGIN_DIR}")
 vantage_core_module(knowledge
@@ -70,7 +75,7 @@ vantage_core_module(config
   LIBRARIES yaml-cpp)
 target_include_directories(vantage_core_config PRIVATE ${urdfdom_INCLUDE_DIRS})
 
-set(_modules world queries beliefs scheduling loading knowledge config)
+set(_modules process world queries beliefs scheduling loading knowledge config)
 set(_module_objects)
 foreach(_m ${_modules})
   list(APPEND _module_objects $<TARGET_OBJECTS:vantage_core_${_m}>)

@@ -15,6 +15,7 @@ set(_test_definitions
   VANTAGE_TEST_LOCATION_PLUGIN_DIR="${VANTAGE_LOCATION_PLUGIN_DIR}"
   VANTAGE_TEST_PLUGIN_DIR="${VANTAGE_PLUGIN_OUTPUT_DIR}"
   VANTAGE_TEST_FIXTURE_DIR="${VANTAGE_FIXTURE_PLUGIN_DIR}"
+  VANTAGE_TEST_MISBEHAVING_DIR="${VANTAGE_MISBEHAVING_PLUGIN_DIR}"
   VANTAGE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   VANTAGE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples"
   $<$<BOOL:${VANTAGE_SANITIZE}>:VANTAGE_SANITIZED_BUILD>)
@@ -40,6 +41,7 @@ vantage_add_test(config_errors_test config_errors_test.cpp)
 vantage_add_test(tabletop_test tabletop_test.cpp)
 vantage_add_test(beliefs_test beliefs_test.cpp)
 vantage_add_test(hardening_test hardening_test.cpp)
+vantage_add_test(isolation_test isolation_test.cpp)
 vantage_add_test(paper_fig5_test paper_fig5_test.cpp)
 vantage_add_test(paper_fig6_test paper_fig6_test.cpp)
 vantage_add_test(geometry_test geometry_test.cpp)

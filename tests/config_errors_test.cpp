@@ -48,7 +48,7 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/duplicate_id.yaml", 6, "'CUP' is already used"},
       {"bad/negative_size.yaml", 4, "sizes must be greater than 0"},
       {"bad/unknown_relation.yaml", 5, "unknown relation 'isOnTop' (available: isIn, isLocatedAt, isNextTo, isOn, looksAt, pointsAt, reachable, sees)"},
-      {"bad/unknown_parameter.yaml", 6, "relation 'isOn' has no parameter 'tolerence' (it has: enabled, trigger, period, contact_tolerance)"},
+      {"bad/unknown_parameter.yaml", 6, "relation 'isOn' has no parameter 'tolerence' (it has: enabled, trigger, period, isolation, deadline, contact_tolerance)"},
       {"bad/parameter_type.yaml", 5, "relations.isLocatedAt.sectors: expected one of 4 | 8, got 'four'"},
       {"bad/parameter_number.yaml", 5, "relations.isLocatedAt.near_distance: expected a number, got 'far'"},
       {"bad/shared_parameter.yaml", 7,
@@ -73,6 +73,8 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/complex_key.yaml", 5, "relations.isOn: a key must be a name, not a list or a mapping"},
       // The file system's refusal of an over-long name is an input error, not an exception.
       {"bad/long_urdf_path.yaml", 6, "cannot be opened: File name too long"},
+      {"bad/isolation_value.yaml", 5, "relations.isOn.isolation: expected in_process or process, got 'thread'"},
+      {"bad/deadline_negative.yaml", 5, "relations.sees.deadline: must be greater than 0"},
   };
   for (const auto& c : cases) {
     INFO(c.file);

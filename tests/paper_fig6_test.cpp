@@ -41,7 +41,7 @@ TEST_CASE("paper figure 6: reachable by the robot, by the human, then not by the
 TEST_CASE("on_change instead of on_demand changes when reachability facts appear, not what they are", "[e2e]") {
   Scenario eager = fig6();
   eager.deployment.relations["reachable"] =
-      RelationSetting{"reachable", {}, std::nullopt, sdk::Trigger::OnChange, std::nullopt, {}};
+      RelationSetting{"reachable", {}, std::nullopt, sdk::Trigger::OnChange, std::nullopt, {}, std::nullopt, std::nullopt};
   ScenarioReplay replay(eager, testing::realPlugins());
   // Every (object, agent) pair is evaluated at the first step, without a query.
   auto s = replay.run(0);

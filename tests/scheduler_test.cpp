@@ -105,7 +105,7 @@ TEST_CASE("a change of measurement alone prints nothing - a fact that stops hold
 
 TEST_CASE("on_demand: facts appear only through a query, and are the same facts", "[scheduler]") {
   Deployment d;
-  d.relations["watch"] = RelationSetting{"watch", {}, std::nullopt, sdk::Trigger::OnDemand, std::nullopt, {}};
+  d.relations["watch"] = RelationSetting{"watch", {}, std::nullopt, sdk::Trigger::OnDemand, std::nullopt, {}, std::nullopt, std::nullopt};
   Engine lazy(d, onlyWatch());
   Engine eager({}, onlyWatch());
   scene(lazy, 3);
@@ -124,7 +124,7 @@ TEST_CASE("on_demand: facts appear only through a query, and are the same facts"
 
 TEST_CASE("periodic: every pair once per period of scene time", "[scheduler]") {
   Deployment d;
-  d.relations["watch"] = RelationSetting{"watch", {}, std::nullopt, sdk::Trigger::Periodic, 1.0, {}};
+  d.relations["watch"] = RelationSetting{"watch", {}, std::nullopt, sdk::Trigger::Periodic, 1.0, {}, std::nullopt, std::nullopt};
   Engine e(d, onlyWatch());
   scene(e, 2);
   e.step(0.0);

@@ -35,7 +35,8 @@ serve::ServeOptions loopback() {
 
 // A started server over the real plugins, keeping what it logs.
 struct Live {
-  explicit Live(serve::ServeOptions o = loopback()) : server(withLog(std::move(o), *this), vantage::testing::realPlugins()) {
+  explicit Live(serve::ServeOptions o = loopback(), EngineOptions engine = vantage::testing::realPlugins())
+      : server(withLog(std::move(o), *this), std::move(engine)) {
     server.start();
   }
   std::uint16_t port() const { return server.port(); }
@@ -192,6 +193,33 @@ TEST_CASE("files under the web root are served, and a path the file system refus
   CHECK(httpGet(live.port(), "/../etc/passwd").first == 404);
   CHECK(httpGet(live.port(), "/health").first == 200);
   fs::remove_all(root);
+}
+
+TEST_CASE("a relation whose worker process dies is stopped, logged and shown in health, and the host goes on", "[serve]") {
+  namespace fs = std::filesystem;
+  const fs::path deployment = fs::temp_directory_path() / ("vantage-isolated-" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(deployment) << "format: vantage-deployment/1\nrelations:\n  unruly: {isolation: process}\n";
+  serve::ServeOptions o = loopback();
+  o.deployment = deployment.string();
+  EngineOptions misbehaving;
+  misbehaving.plugin_paths = {VANTAGE_TEST_MISBEHAVING_DIR};
+  misbehaving.default_search_path = false;
+  Live live(o, misbehaving);
+  WsClient c(live.port());
+  c.until("welcome");
+  c.request(tableScene(0.0), "scene");
+  CHECK(Json::parse(httpGet(live.port(), "/health").second)["stopped"].empty());
+  Json culprit = tableScene(1.0);
+  culprit["add"] = Json::array({boxAt("ABORT", 0.4, 0.1, 0.8, {0.08, 0.08, 0.1})});
+  CHECK(c.request(culprit, "abort")["op"] == "updated");
+  const Json health = Json::parse(httpGet(live.port(), "/health").second);
+  CHECK(health["status"] == "ok");
+  CHECK_THAT(health["stopped"]["unruly"].get<std::string>(), Catch::Contains("its worker process ended while evaluating"));
+  CHECK(live.logged("relation unruly(ABORT, ACHILE) failed: its worker process ended while evaluating"));
+  // Still serving: updates, queries.
+  CHECK(c.request({{"op", "update"}, {"time", 2.0}, {"transforms", Json::array({stamped("CUP", 0.2, 0.1, 0.8)})}}, "move")["op"] ==
+        "updated");
+  fs::remove(deployment);
 }
 
 TEST_CASE("query, subscribe, unsubscribe, history and snapshot answer as the engine knows", "[serve]") {

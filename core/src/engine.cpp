@@ -142,6 +142,7 @@ struct Engine::Impl {
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
   setVisibilitySampling(options.visibility);
   impl_->scheduler.setThreads(options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency()));
+  if (options.on_hang) impl_->scheduler.setHangReport(options.on_hang);
   impl_->configure(deployment, options);
   const double kept_mib = deployment.kept_views_mib.value_or(Deployment::kDefaultKeptViewsMiB);
   impl_->geometry.keptViews().setLimit(static_cast<std::size_t>(kept_mib * 1024 * 1024));
@@ -378,7 +379,7 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
       const bool known = std::any_of(desc.parameters.begin(), desc.parameters.end(),
                                      [&param_name = param](const sdk::ParameterSpec& p) { return p.name == param_name; });
       if (!known) {
-        std::vector<std::string> names{"enabled", "trigger", "period"};
+        std::vector<std::string> names{"enabled", "trigger", "period", "isolation", "deadline"};
         for (const auto& p : desc.parameters) names.push_back(p.name);
         throw InputError(value.where.file, value.where.line,
                          "relation '" + name + "' has no parameter '" + param + "' (it has: " + joined(names) + ")");
@@ -469,6 +470,10 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     slot.descriptor = entry.descriptor;
     slot.trigger = setting && setting->trigger ? *setting->trigger : entry.descriptor.trigger;
     slot.period = setting && setting->period ? *setting->period : entry.descriptor.period;
+    slot.isolation = setting && setting->isolation ? *setting->isolation : Isolation::InProcess;
+    slot.deadline = setting && setting->deadline ? *setting->deadline
+                    : slot.isolation == Isolation::Process ? kIsolatedDeadlineSeconds
+                                                           : 0.0;
     std::map<std::string, double> values = sdk::defaultParameters(entry.descriptor).values();
     for (const auto& spec : entry.descriptor.parameters) {
       if (spec.shared && shared_values.count(spec.name)) values[spec.name] = shared_values.at(spec.name).first;
@@ -491,7 +496,7 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
       throw InputError(setting ? setting->where.file : entry.library, setting ? setting->where.line : 0,
                        "relation '" + name + "' rejected its configuration: " + e.what());
     }
-    info[name] = RelationInfo{entry.descriptor, slot.trigger, slot.period, values, entry.library};
+    info[name] = RelationInfo{entry.descriptor, slot.trigger, slot.period, values, entry.library, slot.isolation, slot.deadline, ""};
     scheduler.add(std::move(slot));
   }
   configureBeliefs(d);
@@ -952,7 +957,10 @@ const std::vector<RuntimeFailure>& Engine::failures() const { return impl_->sche
 
 std::vector<RelationInfo> Engine::relations() const {
   std::vector<RelationInfo> out;
-  for (const auto& kv : impl_->info) out.push_back(kv.second);
+  for (const auto& kv : impl_->info) {
+    out.push_back(kv.second);
+    out.back().stopped = impl_->scheduler.stopped(kv.first);
+  }
   return out;
 }
 bool Engine::hasRelation(const std::string& name) const { return impl_->info.count(name) != 0; }

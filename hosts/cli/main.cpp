@@ -57,7 +57,8 @@ void printFailures(const vantage::Engine& engine, std::size_t& shown) {
   for (; shown < failures.size(); ++shown) {
     const auto& f = failures[shown];
     std::cerr << "vantage: relation " << f.relation << "(" << f.subject << ", " << f.object << ") failed at t=" << f.time
-              << ": " << f.message << " (its previous facts are kept)\n";
+              << ": " << f.message
+              << (f.stopped ? " (its facts are withdrawn, and it is not evaluated again)\n" : " (its previous facts are kept)\n");
   }
 }
 

@@ -138,6 +138,15 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   net::io_context engine_context{1};
   std::optional<net::executor_work_guard<net::io_context::executor_type>> engine_work;
   std::thread engine_thread;
+  std::size_t failures_logged = 0;  // engine->failures() already in the log
+  // Logs the relations' failures since the last call (a stopped relation among them).
+  void logFailures() {
+    const auto& failures = engine->failures();
+    for (; failures_logged < failures.size(); ++failures_logged) {
+      const auto& f = failures[failures_logged];
+      log("relation " + f.relation + "(" + f.subject + ", " + f.object + ") failed: " + f.message);
+    }
+  }
   std::unique_ptr<ScenarioReplay> replay;
   std::unique_ptr<Engine> own_engine;
   Engine* engine = nullptr;
@@ -554,6 +563,8 @@ void Server::Impl::build() {
   if (options.max_clients == 0) throw std::invalid_argument("--max-clients must be at least 1");
   engine_options.journal_path = options.journal;
   engine_options.resume = EngineOptions::Resume::Continue;
+  // The watchdog's thread reports a hang while the engine's thread is inside the plugin.
+  if (!engine_options.on_hang) engine_options.on_hang = [log = log](const std::string& line) { log("relation hangs: " + line); };
   if (!options.scenario.empty()) {
     Scenario scenario = loadScenario(options.scenario);
     if (options.base_dir == ".") options.base_dir = std::filesystem::path(scenario.file).parent_path().string();
@@ -688,7 +699,11 @@ std::string Server::Impl::health() const {
   std::size_t vantage_clients = 0, foxglove_clients = 0;
   for (const auto& [id, c] : clients) (c.protocol == Protocol::Vantage ? vantage_clients : foxglove_clients)++;
   Json relations = Json::array();
-  for (const auto& r : engine->relations()) relations.push_back(r.descriptor.name);
+  Json stopped = Json::object();
+  for (const auto& r : engine->relations()) {
+    relations.push_back(r.descriptor.name);
+    if (!r.stopped.empty()) stopped[r.descriptor.name] = r.stopped;
+  }
   Json j{{"status", stopping ? "stopping" : "ok"},
          {"version", VANTAGE_VERSION_STRING},
          {"server_id", server_id},
@@ -700,6 +715,7 @@ std::string Server::Impl::health() const {
          {"models", engine->models()},
          {"relations", std::move(relations)},
          {"failures", engine->failures().size()},
+         {"stopped", std::move(stopped)},
          {"journal", engine->journal() ? Json(engine->journal()->path()) : Json(nullptr)}};
   if (replay) j["replay"] = {{"scenario", options.scenario}, {"step", next_step}, {"steps", replay->size()}};
   return j.dump();
@@ -784,6 +800,7 @@ void Server::Impl::resume(Client& client, std::uint64_t from, const Json& reques
 }
 
 void Server::Impl::onUpdate(const FactUpdate& u) {
+  logFailures();  // an on-demand evaluation's, say
   // Published again after a restart: clients get it from the journal when they resume.
   if (u.replayed) return;
   count(&ServerStats::updates);
@@ -1007,6 +1024,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       engine->apply(p.update);  // all or nothing
       engine->setUpdateTag(p.tag.empty() ? "update" : p.tag);
       const auto changes = engine->step(time);
+      logFailures();
       last_update_clock = std::chrono::steady_clock::now();
       {
         std::lock_guard<std::mutex> lock(stats_mutex);

@@ -37,6 +37,11 @@ struct RelationSetting {
   std::optional<sdk::Trigger> trigger;
   std::optional<double> period;
   std::map<std::string, ParameterSetting> parameters;
+  /// `isolation: in_process | process`.
+  std::optional<Isolation> isolation;
+  /// `deadline:` seconds one evaluation may take (default: none in process,
+  /// kIsolatedDeadlineSeconds isolated).
+  std::optional<double> deadline;
 };
 
 /// A rule written in the config.

@@ -83,6 +83,10 @@ struct EngineOptions {
   /// sdk::RelationDescriptor::concurrent), the calling thread included: 0 = one per core,
   /// 1 = everything on the thread that calls step().
   unsigned threads = 0;
+  /// Called, on the watchdog's own thread, with one line when an in-process evaluation runs
+  /// past its relation's `deadline` while it still runs (the engine's thread is then inside
+  /// the plugin). Default: the line goes to standard error.
+  std::function<void(const std::string&)> on_hang;
 };
 
 /// How ask() answers.
@@ -105,6 +109,11 @@ struct RelationInfo {
   double period = 0.0;
   std::map<std::string, double> parameters;  ///< the values in force
   std::string library;
+  Isolation isolation = Isolation::InProcess;
+  double deadline = 0.0;  ///< seconds one evaluation may take; 0: no deadline
+  /// Why the relation was stopped (a crash, an overrun: see RuntimeFailure::stopped); empty
+  /// while it runs.
+  std::string stopped;
 };
 
 /// Where an agent's belief and the scene disagree: what the agent's model holds of one

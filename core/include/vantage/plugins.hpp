@@ -47,13 +47,31 @@ struct LoadReport {
   std::vector<LoadProblem> problems;
 };
 
-/// A relation that threw or broke its contract while evaluating one pair. The host goes on;
-/// the pair keeps the facts it stated last.
+/// Where a relation's evaluations run (deployment `relations.<name>.isolation`).
+enum class Isolation {
+  /// In the host's process, on its threads: the fastest. A crash in the plugin is the
+  /// host's; a hang is reported by the watchdog when the relation has a deadline.
+  InProcess,
+  /// In a worker process forked for each batch of pairs: a crash, an exit or an evaluation
+  /// past its deadline ends the worker and stops the relation; the host goes on.
+  Process,
+};
+
+/// The deadline of one evaluation of a relation run with Isolation::Process when the
+/// deployment sets none, in seconds.
+inline constexpr double kIsolatedDeadlineSeconds = 10.0;
+
+/// A relation that threw, broke its contract, crashed or overran its deadline while
+/// evaluating one pair. The host goes on. After a throw or a broken contract the pair keeps
+/// the facts it stated last; after a crash or an overrun the relation is stopped.
 struct RuntimeFailure {
   std::string relation;
   std::string subject, object;
   std::string message;
   double time = 0.0;
+  /// The relation was stopped by it: it is not scheduled again, and its facts are withdrawn
+  /// (nothing keeps them true any more).
+  bool stopped = false;
 };
 
 /// Adds the plugin directory of an installed Vantage package to the default search path

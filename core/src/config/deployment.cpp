@@ -29,6 +29,8 @@ void Deployment::merge(const Deployment& over) {
     if (setting.enabled) mine.enabled = setting.enabled;
     if (setting.trigger) mine.trigger = setting.trigger;
     if (setting.period) mine.period = setting.period;
+    if (setting.isolation) mine.isolation = setting.isolation;
+    if (setting.deadline) mine.deadline = setting.deadline;
     for (const auto& [k, v] : setting.parameters) mine.parameters[k] = v;
   }
   if (!over.builtin_rules) builtin_rules = false;
@@ -213,6 +215,13 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
           else r.fail(item.second, field + ".trigger", "expected on_change, periodic or on_demand, got '" + t + "'");
         } else if (key == "period") {
           s.period = r.positive(item.second, field + ".period");
+        } else if (key == "isolation") {
+          const std::string i = r.str(item.second, field + ".isolation");
+          if (i == "in_process") s.isolation = Isolation::InProcess;
+          else if (i == "process") s.isolation = Isolation::Process;
+          else r.fail(item.second, field + ".isolation", "expected in_process or process, got '" + i + "'");
+        } else if (key == "deadline") {
+          s.deadline = r.positive(item.second, field + ".deadline");
         } else {
           if (!item.second.IsScalar()) r.fail(item.second, field + "." + key, "a parameter value is a number or a boolean");
           s.parameters[key] = ParameterSetting{item.second.Scalar(), r.where(item.first)};

@@ -1,7 +1,11 @@
 #include "loading/plugin_loader.hpp"
 
+#include "process/child.hpp"
+
 #include <map>
 #include <mutex>
+#include <optional>
+#include <system_error>
 
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <dlfcn.h>
@@ -247,75 +251,45 @@ std::string probeInChild(const std::string& path) {
     if (auto it = probed->find(version); it != probed->end()) return it->second;
   }
   constexpr int kDeadlineSeconds = 20;
-  int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) return "";
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
+  ChildLimits limits;
+  limits.cpu_seconds = kDeadlineSeconds;
+  std::optional<Child> child;
+  try {
+    child.emplace(
+        [&](int fd) {
+          char verdict = 'L';  // cannot be loaded: the host's load says why
+          if (void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+            verdict = 'S';  // a stamp the host refuses: registration is not run
+            const auto* stamp = static_cast<const sdk::AbiStamp*>(::dlsym(handle, sdk::kStampSymbol));
+            const sdk::AbiStamp expected = sdk::currentAbiStamp();
+            auto* entry = reinterpret_cast<sdk::RegisterFunction*>(::dlsym(handle, sdk::kEntrySymbol));
+            if (stamp && entry && stamp->magic == expected.magic && stamp->abi_version == expected.abi_version &&
+                stamp->sizeof_descriptor == expected.sizeof_descriptor && stamp->sizeof_fact == expected.sizeof_fact &&
+                stamp->cxx_abi == expected.cxx_abi) {
+              verdict = 'K';
+              try {
+                CollectingRegistry registry;
+                entry(registry);
+              } catch (...) {
+                verdict = 'R';  // it threw: the host's own registration reports what
+              }
+            }
+          }
+          writeAll(fd, &verdict, 1);
+        },
+        limits);
+  } catch (const std::system_error&) {
     return "";  // no probe: the host loads it as before
   }
-  if (pid == 0) {
-    ::close(fds[0]);
-    const int null = ::open("/dev/null", O_WRONLY);
-    if (null >= 0) {
-      ::dup2(null, STDOUT_FILENO);
-      ::dup2(null, STDERR_FILENO);
-    }
-    rlimit no_core{0, 0};
-    ::setrlimit(RLIMIT_CORE, &no_core);
-    rlimit cpu{kDeadlineSeconds, kDeadlineSeconds + 1};
-    ::setrlimit(RLIMIT_CPU, &cpu);
-    char verdict = 'L';  // cannot be loaded: the host's load says why
-    if (void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL)) {
-      verdict = 'S';  // a stamp the host refuses: registration is not run
-      const auto* stamp = static_cast<const sdk::AbiStamp*>(::dlsym(handle, sdk::kStampSymbol));
-      const sdk::AbiStamp expected = sdk::currentAbiStamp();
-      auto* entry = reinterpret_cast<sdk::RegisterFunction*>(::dlsym(handle, sdk::kEntrySymbol));
-      if (stamp && entry && stamp->magic == expected.magic && stamp->abi_version == expected.abi_version &&
-          stamp->sizeof_descriptor == expected.sizeof_descriptor && stamp->sizeof_fact == expected.sizeof_fact &&
-          stamp->cxx_abi == expected.cxx_abi) {
-        verdict = 'K';
-        try {
-          CollectingRegistry registry;
-          entry(registry);
-        } catch (...) {
-          verdict = 'R';  // it threw: the host's own registration reports what
-        }
-      }
-    }
-    (void)!::write(fds[1], &verdict, 1);
-    ::_exit(0);  // no atexit handlers of the library, no flushing of the host's buffers
-  }
-  ::close(fds[1]);
+  std::string answer;
+  const bool late = child->readAll(answer, Child::Clock::now() + std::chrono::seconds(kDeadlineSeconds), 1) ==
+                    Child::Read::Late;
+  const int status = child->finish(late);
   std::string outcome;
-  char verdict = 0;
-  bool answered = false, late = false;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(kDeadlineSeconds);
-  for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
-    if (left <= 0) {
-      late = true;
-      break;
-    }
-    pollfd p{fds[0], POLLIN, 0};
-    const int ready = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready <= 0) continue;
-    const ssize_t n = ::read(fds[0], &verdict, 1);
-    if (n < 0 && errno == EINTR) continue;
-    answered = n == 1;
-    break;
-  }
-  ::close(fds[0]);
-  if (late) ::kill(pid, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
   if (late) {
     outcome = "loading it did not finish in " + std::to_string(kDeadlineSeconds) +
               " s (static constructors or registration hang); it was not loaded";
-  } else if (!answered) {
+  } else if (answer.empty()) {
     if (WIFSIGNALED(status)) {
       const int sig = WTERMSIG(status);
       outcome = std::string("loading it killed the probing process (signal ") + std::to_string(sig) + ": " +

@@ -1,6 +1,9 @@
 #include "scheduling/scheduler.hpp"
 
+#include "scheduling/isolated_evaluation.hpp"
+
 #include <algorithm>
+#include <chrono>
 #include <sstream>
 #include <stdexcept>
 
@@ -35,7 +38,13 @@ void Scheduler::add(RelationSlot slot) {
   state.locality = state.slot.relation->locality();
   const auto& d = state.slot.descriptor;
   state.per_agent = beliefs_ && sdk::readsBelief(d.reads, d.subject, d.object);
+  if (state.slot.deadline > 0 && state.slot.isolation == Isolation::InProcess && !watchdog_) watchdog_.emplace(nullptr);
   states_.emplace(name, std::move(state));
+}
+
+std::string Scheduler::stopped(const std::string& relation) const {
+  auto it = states_.find(relation);
+  return it == states_.end() ? std::string() : it->second.stopped;
 }
 
 void Scheduler::setBeliefs(Beliefs* beliefs) {
@@ -297,8 +306,8 @@ std::vector<sdk::Fact> Scheduler::evaluate(const State& s, const EntityId& subje
   return std::move(sink.facts);
 }
 
-Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair, const sdk::SceneView& view,
-                                      const sdk::GeometryQueries& queries) const {
+Scheduler::Outcome Scheduler::attemptHere(const State& s, const Pair& pair, const sdk::SceneView& view,
+                                          const sdk::GeometryQueries& queries) const {
   try {
     return {evaluate(s, pair.first, pair.second, view, queries), std::nullopt};
   } catch (const std::exception& e) {
@@ -308,8 +317,52 @@ Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair, const sd
   }
 }
 
+Scheduler::Outcome Scheduler::attempt(const State& s, const Pair& pair, const sdk::SceneView& view,
+                                      const sdk::GeometryQueries& queries) const {
+  if (s.slot.isolation == Isolation::Process) return std::move(attemptIsolated(s, {pair}, view, queries).front());
+  if (s.slot.deadline <= 0) return attemptHere(s, pair, view, queries);
+  const std::string what = s.slot.descriptor.name + "(" + pair.first + ", " + pair.second + ")";
+  const auto start = std::chrono::steady_clock::now();
+  Outcome outcome;
+  {
+    const auto watch = watchdog_->watch(what, s.slot.deadline);
+    outcome = attemptHere(s, pair, view, queries);
+  }
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (took > s.slot.deadline) {
+    std::ostringstream why;
+    why << "an evaluation took " << took << " s, past its deadline of " << s.slot.deadline << " s";
+    return {{}, why.str(), true};
+  }
+  return outcome;
+}
+
+std::vector<Scheduler::Outcome> Scheduler::attemptIsolated(const State& s, const std::vector<Pair>& pairs,
+                                                           const sdk::SceneView& view,
+                                                           const sdk::GeometryQueries& queries) const {
+  // The worker evaluates on its copy of this process; audits and the pool stay here.
+  const IsolatedRun run = runIsolated(
+      pairs.size(),
+      [&](std::size_t i) {
+        Outcome o = attemptHere(s, pairs[i], view, queries);
+        return IsolatedAnswer{std::move(o.facts), std::move(o.failure)};
+      },
+      s.slot.deadline > 0 ? s.slot.deadline : kIsolatedDeadlineSeconds);
+  std::vector<Outcome> out(pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (run.answers[i]) {
+      out[i] = {run.answers[i]->facts, run.answers[i]->failure};
+    } else {
+      // The pair being evaluated when the worker ended, and those after it (not recorded).
+      out[i] = {{}, run.stop.value_or("its worker process did not answer"), true};
+    }
+  }
+  return out;
+}
+
 std::vector<Scheduler::Outcome> Scheduler::attemptAll(const State& s, const std::vector<Pair>& pairs, bool parallel,
                                                       const sdk::GeometryQueries& queries) const {
+  if (s.slot.isolation == Isolation::Process) return attemptIsolated(s, pairs, scene_, queries);
   std::vector<Outcome> out(pairs.size());
   if (parallel && pool_ && s.slot.descriptor.concurrent && !audit_) {
     pool_->forEach(pairs.size(), [&](std::size_t i) { out[i] = attempt(s, pairs[i], queries); });
@@ -330,13 +383,19 @@ void Scheduler::evaluateAll(State& s, const std::set<Pair>& pairs, double time, 
 }
 
 void Scheduler::record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out) {
+  if (!s.stopped.empty()) return;  // stopped earlier in this batch: the rest is not recorded
   if (beliefs_) s.touched.insert(pair);
   ++s.stats.evaluations;
   ++s.stats.last_step_evaluations;
   if (outcome.failure) {
     ++s.stats.failures;
-    failures_.push_back({s.slot.descriptor.name, pair.first, pair.second, *outcome.failure, time});
-    return;  // the pair keeps what it stated last
+    std::string message = *outcome.failure;
+    if (outcome.stop) {
+      s.stopped = message;
+      message += "; the relation is stopped";
+    }
+    failures_.push_back({s.slot.descriptor.name, pair.first, pair.second, message, time, outcome.stop});
+    return;  // the pair keeps what it stated last (all go, with withdraw(), when stopped)
   }
   std::vector<sdk::Fact> fresh = std::move(outcome.facts);
   auto& old = s.stated[pair];
@@ -362,11 +421,28 @@ void Scheduler::record(State& s, const Pair& pair, Outcome outcome, double time,
   }
 }
 
+void Scheduler::withdraw(State& s, std::vector<BaseChange>& out) {
+  const std::string& name = s.slot.descriptor.name;
+  // With beliefs, the models hold `held`; `stated` is the scene's, shared out to them.
+  if (s.per_agent) {
+    for (const auto& [agent, pairs] : s.held)
+      for (const auto& [pair, facts] : pairs)
+        for (const auto& f : facts) out.push_back({BaseChange::Op::Remove, f, name});
+  } else {
+    for (const auto& [pair, facts] : s.stated)
+      for (const auto& f : facts) out.push_back({BaseChange::Op::Remove, f, name});
+  }
+  s.held.clear();
+  s.stated.clear();
+  s.touched.clear();
+}
+
 std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
   std::vector<BaseChange> out;
   geometry_.sync();
   for (auto& [name, s] : states_) {
     s.stats.last_step_evaluations = 0;
+    if (!s.stopped.empty()) continue;
     // What a relation reading beliefs states on the scene is shared out to the models below.
     std::vector<BaseChange> scene_only;
     std::vector<BaseChange>& into = s.per_agent ? scene_only : out;
@@ -404,11 +480,15 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
         }
         break;
     }
+    if (!s.stopped.empty()) withdraw(s, out);
   }
   if (beliefs_) {
     const BeliefChanges changed = beliefs_->update(changes, perceptions(), time);
-    for (auto& [name, s] : states_)
-      if (s.per_agent) distribute(s, changed, changes, time, out);
+    for (auto& [name, s] : states_) {
+      if (!s.per_agent || !s.stopped.empty()) continue;
+      distribute(s, changed, changes, time, out);
+      if (!s.stopped.empty()) withdraw(s, out);
+    }
     for (auto& [name, s] : states_) s.touched.clear();
   }
   return out;
@@ -425,6 +505,7 @@ std::vector<BaseChange> Scheduler::queryMany(const std::string& relation,
   if (it == states_.end()) throw std::invalid_argument("no relation '" + relation + "' is running");
   State& s = it->second;
   const auto& d = s.slot.descriptor;
+  if (!s.stopped.empty()) return {};  // a stopped relation answers nothing
   std::vector<Pair> pairs;
   std::set<Pair> seen;
   for (const auto& [subject, object] : asked) {
@@ -445,6 +526,10 @@ std::vector<BaseChange> Scheduler::queryMany(const std::string& relation,
   auto outcomes = attemptAll(s, pairs, true, geometry_);
   for (std::size_t i = 0; i < pairs.size(); ++i)
     record(s, pairs[i], std::move(outcomes[i]), time, s.per_agent ? scene_only : out);
+  if (!s.stopped.empty()) {
+    withdraw(s, out);
+    return out;
+  }
   if (s.per_agent) {
     // Each present agent's model gets its answer for the pairs asked.
     for (const auto& agent : scene_.ids(true)) {
@@ -462,7 +547,7 @@ std::vector<sdk::Fact> Scheduler::recomputeFromScratch(bool naive) const {
   // Views traced anew, not kept: the incremental state's kept views stay as they are.
   const ModedGeometry queries = geometry_.withMode(QueryMode{naive, true});
   for (const auto& [name, s] : states_) {
-    if (s.slot.trigger == sdk::Trigger::OnDemand) continue;
+    if (s.slot.trigger == sdk::Trigger::OnDemand || !s.stopped.empty()) continue;
     // The naive baseline runs on one thread; failures are reported by the incremental path,
     // here they simply state nothing.
     if (s.per_agent) {

@@ -16,6 +16,7 @@
 #include "world/scene.hpp"
 #include "scheduling/changes.hpp"
 #include "scheduling/occlusion_culling.hpp"
+#include "scheduling/watchdog.hpp"
 #include "scheduling/worker_pool.hpp"
 #include "vantage/plugins.hpp"
 #include "vantage/sdk/relation.hpp"
@@ -29,6 +30,8 @@ struct RelationSlot {
   std::unique_ptr<sdk::Relation> relation;
   sdk::Trigger trigger = sdk::Trigger::OnChange;
   double period = 0.0;
+  Isolation isolation = Isolation::InProcess;
+  double deadline = 0.0;  // seconds per evaluation; 0: none
 };
 
 // Counters per relation, for reports and benches.
@@ -42,6 +45,10 @@ class Scheduler {
  public:
   // @p geometry is brought up to date (Geometry::sync) before each evaluation, here alone.
   Scheduler(const Scene& scene, Geometry& geometry) : scene_(scene), geometry_(geometry) {}
+
+  /// Where the watchdog reports an in-process evaluation past its deadline, from its own
+  /// thread (default: standard error). Set before the first step.
+  void setHangReport(Watchdog::Report report) { watchdog_.emplace(std::move(report)); }
 
   void add(RelationSlot slot);
   bool has(const std::string& relation) const;
@@ -90,6 +97,8 @@ class Scheduler {
   const std::vector<std::string>& auditViolations() const { return violations_; }
 
   const std::vector<RuntimeFailure>& failures() const { return failures_; }
+  /// Why @p relation was stopped (it crashed or overran its deadline); "" while it runs.
+  std::string stopped(const std::string& relation) const;
   const RelationStats& stats(const std::string& relation) const;
 
  private:
@@ -106,6 +115,7 @@ class Scheduler {
     bool per_agent = false;
     std::set<Pair> touched;  // pairs evaluated on the scene this step
     std::map<EntityId, std::map<Pair, std::vector<sdk::Fact>>> held;
+    std::string stopped;  // why it no longer runs (a crash, an overrun); "" while it does
   };
 
   std::vector<EntityId> candidates(sdk::ArgumentKind kind) const;
@@ -131,14 +141,24 @@ class Scheduler {
   struct Outcome {
     std::vector<sdk::Fact> facts;
     std::optional<std::string> failure;
+    bool stop = false;  // the failure stops the relation (a crash, an overrun)
   };
   Outcome attempt(const State& s, const Pair& pair, const sdk::GeometryQueries& queries) const {
     return attempt(s, pair, scene_, queries);
   }
+  // One pair, as the relation's isolation and deadline say.
   Outcome attempt(const State& s, const Pair& pair, const sdk::SceneView& view, const sdk::GeometryQueries& queries) const;
+  // One pair on this thread, exceptions caught.
+  Outcome attemptHere(const State& s, const Pair& pair, const sdk::SceneView& view,
+                      const sdk::GeometryQueries& queries) const;
+  // Many pairs of a relation with isolation: process, in one worker process.
+  std::vector<Outcome> attemptIsolated(const State& s, const std::vector<Pair>& pairs, const sdk::SceneView& view,
+                                       const sdk::GeometryQueries& queries) const;
   // Every pair's outcome, in order; spread over the pool when the relation is concurrent.
   std::vector<Outcome> attemptAll(const State& s, const std::vector<Pair>& pairs, bool parallel,
                                   const sdk::GeometryQueries& queries) const;
+  // Withdraws every fact of a stopped relation.
+  void withdraw(State& s, std::vector<BaseChange>& out);
   // Turns a pair's outcome into fact changes against what it stated last.
   void record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out);
   void evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out);
@@ -177,6 +197,7 @@ class Scheduler {
   std::vector<RuntimeFailure> failures_;
   std::unique_ptr<WorkerPool> pool_;
   Beliefs* beliefs_ = nullptr;
+  mutable std::optional<Watchdog> watchdog_;  // reports in-process overruns; made with the first deadline
 };
 
 }  // namespace vantage::core

@@ -144,6 +144,7 @@ void Scheduler::replaceHeld(State& s, const EntityId& agent, const Pair& pair, s
 void Scheduler::assign(State& s, const EntityId& agent, const BeliefView& view, const Pair& pair, double time,
                        std::vector<BaseChange>& out) {
   const auto& d = s.slot.descriptor;
+  if (!s.stopped.empty()) return;  // stopped earlier in this step: withdrawn after it
   std::vector<sdk::Fact> facts;
   if (validIn(d, view, pair.first, pair.second) && belongsTo(d, pair, agent)) {
     const bool shared = beliefs_->agrees(agent, pair.first) && beliefs_->agrees(agent, pair.second) &&
@@ -157,7 +158,12 @@ void Scheduler::assign(State& s, const EntityId& agent, const BeliefView& view, 
       ++s.stats.last_step_evaluations;
       if (outcome.failure) {
         ++s.stats.failures;
-        failures_.push_back({d.name, pair.first, pair.second, "on the belief of '" + agent + "': " + *outcome.failure, time});
+        std::string message = "on the belief of '" + agent + "': " + *outcome.failure;
+        if (outcome.stop) {
+          s.stopped = *outcome.failure;
+          message += "; the relation is stopped";
+        }
+        failures_.push_back({d.name, pair.first, pair.second, message, time, outcome.stop});
         return;  // the model keeps what it held
       }
       facts = std::move(outcome.facts);

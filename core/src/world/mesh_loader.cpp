@@ -24,9 +24,12 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
+#include <system_error>
 #include <vector>
 
+#include "process/child.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage::core {
@@ -134,18 +137,6 @@ RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
 constexpr char kMeshTag = 'M';
 constexpr char kErrorTag = 'E';
 
-bool writeAll(int fd, const void* data, std::size_t n) {
-  const char* p = static_cast<const char*>(data);
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= static_cast<std::size_t>(w);
-  }
-  return true;
-}
-
 void answerFromChild(int fd, const std::string& path, const MeshLimits& limits) {
   std::string error;
   try {
@@ -173,35 +164,9 @@ void answerFromChild(int fd, const std::string& path, const MeshLimits& limits) 
   if (writeAll(fd, &tag, 1) && writeAll(fd, &size, sizeof(size))) writeAll(fd, error.data(), error.size());
 }
 
-// Bytes of address space this process has mapped, from /proc/self/statm (0 if unknown).
-std::uint64_t mappedBytes() {
-  std::ifstream statm("/proc/self/statm");
-  std::uint64_t pages = 0;
-  statm >> pages;
-  return pages * static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
-}
-
-void limitChild(const MeshLimits& limits) {
-  const auto cpu = static_cast<rlim_t>(std::ceil(limits.cpu_seconds));
-  rlimit r{cpu, cpu + 1};
-  ::setrlimit(RLIMIT_CPU, &r);
-  // The budget counts from what the host (copied into this child) already maps: sanitizer
-  // builds map terabytes of shadow memory up front.
-  const std::uint64_t mapped = mappedBytes();
-  if (mapped > 0) {
-    rlimit as{static_cast<rlim_t>(mapped + limits.memory_bytes), static_cast<rlim_t>(mapped + limits.memory_bytes)};
-    ::setrlimit(RLIMIT_AS, &as);
-  }
-  rlimit no_core{0, 0};
-  ::setrlimit(RLIMIT_CORE, &no_core);
-}
-
 std::string describeEnd(int status) {
-  if (WIFSIGNALED(status)) {
-    const int sig = WTERMSIG(status);
-    if (sig == SIGXCPU) return "the import used up its CPU time (meshes.import_cpu_seconds)";
-    return std::string("the importer crashed (signal ") + std::to_string(sig) + ": " + ::strsignal(sig) + ")";
-  }
+  if (Child::ranOutOfCpu(status)) return "the import used up its CPU time (meshes.import_cpu_seconds)";
+  if (WIFSIGNALED(status)) return "the importer crashed (signal " + std::to_string(WTERMSIG(status)) + ": " + ::strsignal(WTERMSIG(status)) + ")";
   if (WIFEXITED(status)) return "the importer ended (exit " + std::to_string(WEXITSTATUS(status)) + ") without an answer";
   return "the importer ended without an answer";
 }
@@ -211,64 +176,28 @@ std::string describeEnd(int status) {
 // error. A fork, not a helper executable: the core is a library embedded in programs that
 // ship no helper, and the child has the same build (sanitizers included) as its parent.
 RawMesh importInChild(const std::string& path, const MeshLimits& limits) {
-  int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) throw InputError(path, 0, std::string("cannot start the mesh importer: ") + std::strerror(errno));
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    throw InputError(path, 0, std::string("cannot start the mesh importer: ") + std::strerror(errno));
+  ChildLimits child_limits;
+  child_limits.cpu_seconds = limits.cpu_seconds;
+  child_limits.memory_bytes = limits.memory_bytes;
+  // Quiet: a sanitizer's report of the importer's crash is the importer's, and the host
+  // reports the crash itself.
+  std::optional<Child> child;
+  try {
+    child.emplace([&](int fd) { answerFromChild(fd, path, limits); }, child_limits);
+  } catch (const std::system_error& e) {
+    throw InputError(path, 0, std::string("cannot start the mesh importer: ") + e.what());
   }
-  if (pid == 0) {
-    ::close(fds[0]);
-    // The child says nothing on the host's terminal: a sanitizer's report of the importer's
-    // crash is the importer's, and the host reports the crash itself.
-    const int null = ::open("/dev/null", O_WRONLY);
-    if (null >= 0) {
-      ::dup2(null, STDOUT_FILENO);
-      ::dup2(null, STDERR_FILENO);
-    }
-    limitChild(limits);
-    answerFromChild(fds[1], path, limits);
-    ::_exit(0);  // no atexit handlers, no flushing of the parent's buffers
-  }
-  ::close(fds[1]);
-
-  // Read everything the child says, up to the most a mesh within the limits can take, until
-  // it closes the pipe or the deadline passes.
+  // Everything the child says, up to the most a mesh within the limits can take, until it
+  // closes the pipe or the deadline passes.
   const std::uint64_t most = 1 + 24 + limits.max_vertices * 3 * sizeof(double) + limits.max_triangles * sizeof(Triangle) + (1 << 16);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(2 * limits.cpu_seconds + 5);
+  const double seconds = 2 * limits.cpu_seconds + 5;
   std::string answer;
+  const Child::Read read =
+      child->readAll(answer, Child::Clock::now() + std::chrono::duration_cast<Child::Clock::duration>(std::chrono::duration<double>(seconds)), most);
   std::string problem;
-  char buffer[1 << 16];
-  for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
-    if (left <= 0) {
-      problem = "the import did not finish in " + std::to_string(static_cast<int>(2 * limits.cpu_seconds + 5)) + " s";
-      break;
-    }
-    pollfd p{fds[0], POLLIN, 0};
-    const int ready = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready < 0) {
-      problem = std::string("cannot read the importer's answer: ") + std::strerror(errno);
-      break;
-    }
-    if (ready == 0) continue;
-    const ssize_t n = ::read(fds[0], buffer, sizeof(buffer));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    answer.append(buffer, static_cast<std::size_t>(n));
-    if (answer.size() > most) {
-      problem = "the importer's answer is larger than the mesh limits allow";
-      break;
-    }
-  }
-  ::close(fds[0]);
-  int status = 0;
-  if (!problem.empty()) ::kill(pid, SIGKILL);
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  if (read == Child::Read::Late) problem = "the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s";
+  else if (answer.size() > most) problem = "the importer's answer is larger than the mesh limits allow";
+  const int status = child->finish(!problem.empty());
   if (!problem.empty()) throw InputError(path, 0, "cannot read mesh: " + problem);
 
   auto take = [&](std::size_t& at, void* out, std::size_t n) {

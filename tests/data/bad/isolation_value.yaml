@@ -1,0 +1,5 @@
+format: vantage-scenario/1
+settings:
+  relations:
+    isOn:
+      isolation: thread
