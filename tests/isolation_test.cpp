@@ -120,7 +120,11 @@ TEST_CASE("a crash, an abort or an exit in an isolated evaluation stops the rela
   const std::pair<const char*, const char*> cases[] = {
       {"SEGV", "its worker process ended while evaluating"},
       {"ABORT", "its worker process ended while evaluating: it crashed (signal 6"},
-      {"EXIT", "its worker process ended while evaluating: it exited with status"},  // 0, or a leak checker's
+#ifdef VANTAGE_SANITIZED_BUILD
+      {"EXIT", "its worker process ended while evaluating: it "},  // the leak checker runs at exit() and may abort
+#else
+      {"EXIT", "its worker process ended while evaluating: it exited with status 0"},
+#endif
   };
   for (const auto& [culprit, reason] : cases) {
     INFO(culprit);

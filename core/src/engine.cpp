@@ -648,23 +648,30 @@ void Engine::setJoints(const EntityId& robot, const std::map<std::string, double
 
 void Engine::apply(const PerceptionUpdate& update) {
   core::Scene& scene = impl_->scene;
-  // What the scene will hold after each stage, to check later items against earlier ones.
-  std::map<EntityId, EntityKind> present;
-  std::map<EntityId, const core::RobotModel*> robots;
-  for (const auto& [id, e] : scene.all()) {
-    present[id] = e.kind;
-    robots[id] = e.robot.get();
-  }
+  // What the scene will hold after each stage, to check later items against earlier ones:
+  // the scene less what this update removes plus what it adds, an overlay (a copy of the
+  // scene per update would make loading n objects one by one quadratic).
+  std::set<EntityId> removed;
+  std::map<EntityId, std::pair<EntityKind, const core::RobotModel*>> admitted;
+  auto kindOf = [&](const EntityId& id) -> std::optional<EntityKind> {
+    if (auto it = admitted.find(id); it != admitted.end()) return it->second.first;
+    if (removed.count(id) || !scene.contains(id)) return std::nullopt;
+    return scene.kind(id);
+  };
+  auto robotOf = [&](const EntityId& id) -> const core::RobotModel* {
+    if (auto it = admitted.find(id); it != admitted.end()) return it->second.second;
+    return scene.entity(id).robot.get();
+  };
   for (std::size_t i = 0; i < update.remove.size(); ++i) {
     const auto& item = update.remove[i];
     const std::string field = itemField(item.field, "remove", i);
-    if (!present.erase(item.value)) throw UpdateError(field, "no entity '" + item.value + "' in the scene");
+    if (!kindOf(item.value)) throw UpdateError(field, "no entity '" + item.value + "' in the scene");
+    removed.insert(item.value);
   }
   std::vector<core::Entity> added;
   auto admit = [&](core::Entity e, const std::string& field) {
-    if (present.count(e.id)) throw UpdateError(field + ".id", "'" + e.id + "' is already in the scene");
-    present[e.id] = e.kind;
-    robots[e.id] = e.robot.get();
+    if (kindOf(e.id)) throw UpdateError(field + ".id", "'" + e.id + "' is already in the scene");
+    admitted[e.id] = {e.kind, e.robot.get()};
     added.push_back(std::move(e));
   };
   for (std::size_t i = 0; i < update.add_agents.size(); ++i) {
@@ -678,7 +685,7 @@ void Engine::apply(const PerceptionUpdate& update) {
   for (std::size_t i = 0; i < update.moves.size(); ++i) {
     const auto& [id, pose] = update.moves[i].value;
     const std::string field = itemField(update.moves[i].field, "move", i);
-    if (!present.count(id)) throw UpdateError(field, "no entity '" + id + "' in the scene");
+    if (!kindOf(id)) throw UpdateError(field, "no entity '" + id + "' in the scene");
     if (!pose.matrix().allFinite()) throw UpdateError(field, "the pose of '" + id + "' is not finite");
     if (const std::string p = outOfBounds(pose.translation()); !p.empty())
       throw UpdateError(field, "the position of '" + id + "' " + p);
@@ -686,24 +693,24 @@ void Engine::apply(const PerceptionUpdate& update) {
   for (std::size_t i = 0; i < update.agents.size(); ++i) {
     const AgentUpdate& a = update.agents[i].value;
     const std::string field = itemField(update.agents[i].field, "agents", i);
-    auto it = present.find(a.id);
-    if (it == present.end() || !sdk::isAgent(it->second)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
+    const std::optional<EntityKind> kind = kindOf(a.id);
+    if (!kind || !sdk::isAgent(*kind)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
     if (a.gaze_set && a.gaze)
       if (const std::string p = outOfBounds(*a.gaze); !p.empty())
         throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' " + p);
-    if (a.gaze_set && !a.gaze_entity.empty() && !present.count(a.gaze_entity))
+    if (a.gaze_set && !a.gaze_entity.empty() && !kindOf(a.gaze_entity))
       throw UpdateError(field + ".gaze.target", "no entity '" + a.gaze_entity + "' to look at");
-    if (a.pointing_set && a.pointing && !a.pointing->target_entity.empty() && !present.count(a.pointing->target_entity))
+    if (a.pointing_set && a.pointing && !a.pointing->target_entity.empty() && !kindOf(a.pointing->target_entity))
       throw UpdateError(field + ".pointing.target", "no entity '" + a.pointing->target_entity + "' to point at");
     if (a.pointing_set && a.pointing && a.pointing->target_entity.empty())
       if (const std::string p = outOfBounds(a.pointing->target); !p.empty())
         throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' " + p);
-    if (a.posture && it->second != EntityKind::Human)
+    if (a.posture && *kind != EntityKind::Human)
       throw UpdateError(field + ".posture", "'" + a.id + "' is not a human: only a human has a posture");
-    if (!a.joints.empty() && it->second != EntityKind::Robot)
+    if (!a.joints.empty() && *kind != EntityKind::Robot)
       throw UpdateError(field + ".joints", "'" + a.id + "' is not a robot: it has no joints");
     for (const auto& [name, value] : a.joints) {
-      const core::RobotModel* model = robots[a.id];
+      const core::RobotModel* model = robotOf(a.id);
       if (!model) throw UpdateError(field + ".joints." + name, "'" + a.id + "' has no URDF: it has no joints");
       if (const std::string problem = core::jointValueProblem(*model, name, value); !problem.empty())
         throw UpdateError(field + ".joints." + name, problem);

@@ -25,6 +25,7 @@
 #include "reach_bench.hpp"
 #include "scenes.hpp"
 #include "serve_bench.hpp"
+#include "scale_bench.hpp"
 #include "soak_bench.hpp"
 #include "vantage/engine.hpp"
 #include <vantage/diagnostics.hpp>
@@ -455,6 +456,9 @@ int main(int argc, char** argv) {
   app.add_option("--serve-updates", serve_updates, "updates of the 30 Hz run of --serve");
   int soak_updates = 0;
   app.add_option("--soak", soak_updates, "measure memory only: this many updates of the table scene (100000 for the report)");
+  std::vector<int> scale_sizes;
+  app.add_option("--scale", scale_sizes,
+                 "measure scene size only: load and first step for these object counts (the report: 2500 5000 10000 20000)");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
@@ -470,6 +474,15 @@ int main(int argc, char** argv) {
     if (!report.empty()) {
       std::ofstream out(report);
       out << "## The live host (`vantage-bench --serve`)\n\n" << serve_md.str();
+    }
+    return ok ? 0 : 3;
+  }
+  if (!scale_sizes.empty()) {
+    std::ostringstream scale_md;
+    const bool ok = vantage::bench::runScaleBench(scale_sizes, options, scale_md);
+    if (!report.empty()) {
+      std::ofstream out(report);
+      out << "## Scene size (`vantage-bench --scale`)\n\n" << scale_md.str();
     }
     return ok ? 0 : 3;
   }

@@ -192,6 +192,16 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     as_subject.insert(id);
     as_object.insert(id);
   }
+  // Only entities of the argument's kind can take its place: with an agent argument, pairs
+  // then number entities x agents, not entities x entities.
+  auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
+    if (kind == sdk::ArgumentKind::Entity) return true;
+    return scene_.contains(id) && (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
+  };
+  for (auto* side : {&as_subject, &as_object}) {
+    const sdk::ArgumentKind kind = side == &as_subject ? d.subject : d.object;
+    for (auto it = side->begin(); it != side->end();) it = fits(kind, *it) ? std::next(it) : side->erase(it);
+  }
   const auto subjects = candidates(d.subject);
   const auto objects = candidates(d.object);
 
@@ -210,6 +220,13 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
       if (scene_.contains(id)) movers.emplace_back(id, scene_.entity(id).world_box);
     for (const auto& id : changes.removed)
       if (auto it = changes.previous_boxes.find(id); it != changes.previous_boxes.end()) movers.emplace_back(id, it->second);
+  }
+  if (movers.size() > 64 && 4 * movers.size() > subjects.size() + objects.size()) {
+    // So many movers (a first step, a scene replaced) that most lines of sight may be
+    // crossed: every candidate pair, without testing each against each mover.
+    for (auto& p : candidatePairs(s)) out.insert(std::move(p));
+    for (const auto& [pair, facts] : s.stated) out.insert(pair);
+    return out;
   }
   if (!movers.empty()) {
     // Subjects and objects are candidates of their kinds already: only the pair's own

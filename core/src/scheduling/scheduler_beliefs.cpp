@@ -67,18 +67,32 @@ std::vector<Scheduler::Pair> Scheduler::beliefPairs(const State& s, const Belief
     if (s.locality && !nearIn(*s.locality, view, a, b)) return;
     out.emplace_back(a, b);
   };
+  // The entities that may be each argument, sorted once: pairs are formed between those
+  // alone (with an agent argument, a handful of agents), not between every two entities.
+  auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
+    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
+  };
+  std::vector<EntityId> subjects, objects;
+  for (const auto& id : ids) {
+    if (!scene_.contains(id)) continue;
+    if (fits(d.subject, id)) subjects.push_back(id);
+    if (fits(d.object, id)) objects.push_back(id);
+  }
   if (around) {
     for (const auto& x : *around) {
-      if (!view.contains(x)) continue;
-      for (const auto& y : ids) {
-        if (d.symmetric) {
-          consider(std::min(x, y), std::max(x, y));
-        } else {
-          consider(x, y);
-          consider(y, x);
-        }
+      if (!view.contains(x) || !scene_.contains(x)) continue;
+      if (d.symmetric) {
+        for (const auto& y : objects) consider(std::min(x, y), std::max(x, y));
+        continue;
       }
+      if (fits(d.subject, x))
+        for (const auto& y : objects) consider(x, y);
+      if (fits(d.object, x))
+        for (const auto& y : subjects) consider(y, x);
     }
+    // x and y both around: each such pair is considered from both ends.
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
     return out;
   }
   if (s.locality) {
@@ -89,8 +103,8 @@ std::vector<Scheduler::Pair> Scheduler::beliefPairs(const State& s, const Belief
       if (belongsTo(d, p, view.agent())) out.push_back(std::move(p));
     return out;
   }
-  for (const auto& a : ids)
-    for (const auto& b : ids) consider(a, b);
+  for (const auto& a : subjects)
+    for (const auto& b : objects) consider(a, b);
   return out;
 }
 
