@@ -40,7 +40,8 @@ async function tableFacts(page, model) {
 }
 const factsOf = (list) => list.map((f) => `${f.subject} ${f.predicate} ${f.object}`).sort();
 
-async function until(condition, what, ms = 10000) {
+// Bounded, and generous: SwiftShader draws on the CPU, which the other tests share.
+async function until(condition, what, ms = 30000) {
   return withTimeout(
     (async () => {
       for (;;) {

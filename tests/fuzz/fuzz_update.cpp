@@ -1,0 +1,50 @@
+// The live host's `update` message, as a client sends it: JSON parsed, read against the
+// scene (parseUpdate, the protocol's one reader of entities, transforms and agents), applied
+// and stepped on an engine with the shipped relations. Malformed JSON is the "bad_json"
+// answer; every other refusal must be an UpdateError naming its field (or an InputError
+// naming a file): anything else reaches the client as "internal" and is a finding.
+#include <nlohmann/json.hpp>
+
+#include "fuzz_support.hpp"
+#include "protocol.hpp"
+#include "vantage/engine.hpp"
+
+namespace {
+
+vantage::Pose at(double x, double y, double z) {
+  vantage::Pose p = vantage::Pose::Identity();
+  p.translation() = vantage::Vec3(x, y, z);
+  return p;
+}
+
+// A table scene: what the messages move, remove, look at and point at.
+void tableScene(vantage::Engine& e) {
+  vantage::AgentSpec human;
+  human.id = "ACHILE";
+  human.pose = at(0.9, 0, 0);
+  e.addAgent(human);
+  vantage::AgentSpec robot;
+  robot.id = "JIDO";
+  robot.kind = vantage::EntityKind::Robot;
+  robot.pose = at(-0.9, 0, 0);
+  e.addAgent(robot);
+  e.addObject({"TABLE", vantage::sdk::BoxShape{vantage::Vec3(1.2, 0.8, 0.05)}, at(0, 0, 0.725), false});
+  e.addObject({"CUP", vantage::sdk::BoxShape{vantage::Vec3(0.08, 0.08, 0.1)}, at(0.1, -0.2, 0.8), true});
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const auto msg = vantage::serve::Json::parse(data, data + size, nullptr, false);
+  if (msg.is_discarded()) return 0;  // answered "bad_json"
+  return vantage::fuzz::expectOnlyInputErrors([&] {
+    vantage::Engine engine;
+    tableScene(engine);
+    engine.step(0.0);
+    const vantage::serve::ParsedUpdate p =
+        vantage::serve::parseUpdate(msg, engine, vantage::serve::FrameConvention{}, vantage::fuzz::scratch().string());
+    engine.apply(p.update);
+    const double time = p.time ? *p.time : 1.0;
+    if (time >= engine.lastTime()) engine.step(time);
+  });
+}
