@@ -202,3 +202,51 @@ TEST_CASE("every YAML example in the docs loads", "[config][docs]") {
   fs::remove_all(scratch);
   CHECK(blocks >= 1);
 }
+
+TEST_CASE("settings given again override key by key, and the later place is reported", "[config]") {
+  Deployment base;
+  base.history = HistorySetting{3600.0, 1000u, std::nullopt, {"deploy.yaml", 4}};
+  base.meshes = MeshSetting{};
+  base.meshes->max_vertices = 100;
+  base.meshes->cpu_seconds = 2.0;
+  base.beliefs = BeliefSetting{};
+  base.beliefs->seen_ratio = 0.5;
+  RelationSetting sees;
+  sees.name = "sees";
+  sees.trigger = sdk::Trigger::Periodic;
+  sees.period = 0.5;
+  base.relations["sees"] = sees;
+
+  Deployment over;
+  over.history = HistorySetting{std::nullopt, std::nullopt, 50u, {"scenario.yaml", 9}};
+  over.meshes = MeshSetting{};
+  over.meshes->cpu_seconds = 5.0;
+  over.beliefs = BeliefSetting{};
+  over.beliefs->gone_after = 7;
+  RelationSetting isolated;
+  isolated.name = "sees";
+  isolated.isolation = Isolation::Process;
+  isolated.deadline = 2.0;
+  over.relations["sees"] = isolated;
+
+  base.merge(over);
+  CHECK(base.history->keep_seconds == 3600.0);
+  CHECK(base.history->keep_periods == 1000u);
+  CHECK(base.history->keep_updates == 50u);
+  CHECK(base.history->where.file == "scenario.yaml");
+  CHECK(base.history->where.line == 9);
+  CHECK(base.meshes->max_vertices == 100u);
+  CHECK(base.meshes->cpu_seconds == 5.0);
+  CHECK(base.beliefs->seen_ratio == 0.5);
+  CHECK(base.beliefs->gone_after == 7);
+  const RelationSetting& merged = base.relations.at("sees");
+  CHECK(merged.trigger == sdk::Trigger::Periodic);
+  CHECK(merged.period == 0.5);
+  CHECK(merged.isolation == Isolation::Process);
+  CHECK(merged.deadline == 2.0);
+  // A section the first did not have is taken whole.
+  Deployment empty;
+  empty.merge(over);
+  CHECK(empty.history->keep_updates == 50u);
+  CHECK_FALSE(empty.history->keep_seconds);
+}

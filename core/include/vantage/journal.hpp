@@ -91,7 +91,7 @@ class Journal {
   const JournalRecovery& recovery() const { return recovery_; }
   const std::string& path() const { return path_; }
   /// Number of the last update (0 for an empty journal).
-  std::uint64_t lastUpdate() const { return last_number_; }
+  std::uint64_t lastUpdate() const { return updates_.empty() ? 0 : updates_.back().number; }  // trimming keeps the last
   /// Sequence number of the last change (0 for none).
   std::uint64_t lastSeq() const { return last_seq_; }
 
@@ -106,7 +106,6 @@ class Journal {
   std::vector<FactUpdate> updates_;
   JournalRecovery recovery_;
   std::uint64_t last_seq_ = 0;
-  std::uint64_t last_number_ = 0;
   std::uint64_t last_change_dropped_ = 0;
   std::size_t keep_in_memory_ = 0;
   std::uint64_t delivered_ = 0;

@@ -15,6 +15,26 @@ const std::vector<std::string>& contractRelationNames() {
   return names;
 }
 
+namespace {
+
+// A section given again (a scenario's `settings:` over its deployment) overrides key by key:
+// each key the later one sets replaces the earlier's, the others stay, and the section is
+// then reported where the later one was written.
+template <class Setting, class... Keys>
+void overlay(std::optional<Setting>& mine, const std::optional<Setting>& over, Keys Setting::*... keys) {
+  if (!over) return;
+  if (!mine) {
+    mine = over;
+    return;
+  }
+  const Setting& later = *over;
+  Setting& earlier = *mine;
+  ((later.*keys ? void(earlier.*keys = later.*keys) : void()), ...);
+  earlier.where = later.where;
+}
+
+}  // namespace
+
 void Deployment::merge(const Deployment& over) {
   for (const auto& p : over.plugin_paths) plugin_paths.push_back(p);
   if (over.policy) policy = over.policy;
@@ -39,49 +59,14 @@ void Deployment::merge(const Deployment& over) {
   if (over.ontology) ontology = over.ontology;
   if (over.mirror) mirror = over.mirror;
   if (over.kept_views_mib) kept_views_mib = over.kept_views_mib;
-  if (over.meshes) {
-    if (!meshes) {
-      meshes = over.meshes;
-    } else {
-      const MeshSetting& o = *over.meshes;
-      MeshSetting& m = *meshes;
-      if (o.formats) m.formats = o.formats;
-      if (o.max_file_bytes) m.max_file_bytes = o.max_file_bytes;
-      if (o.max_vertices) m.max_vertices = o.max_vertices;
-      if (o.max_triangles) m.max_triangles = o.max_triangles;
-      if (o.max_nesting) m.max_nesting = o.max_nesting;
-      if (o.cpu_seconds) m.cpu_seconds = o.cpu_seconds;
-      if (o.memory_bytes) m.memory_bytes = o.memory_bytes;
-      if (o.isolated) m.isolated = o.isolated;
-      m.where = o.where;
-    }
-  }
-  if (over.history) {
-    if (!history) {
-      history = over.history;
-    } else {
-      if (over.history->keep_seconds) history->keep_seconds = over.history->keep_seconds;
-      if (over.history->keep_periods) history->keep_periods = over.history->keep_periods;
-      if (over.history->keep_updates) history->keep_updates = over.history->keep_updates;
-      history->where = over.history->where;
-    }
-  }
-  if (over.beliefs) {
-    if (!beliefs) {
-      beliefs = over.beliefs;
-    } else {
-      const BeliefSetting& o = *over.beliefs;
-      BeliefSetting& b = *beliefs;
-      if (o.mode) b.mode = o.mode;
-      if (o.perception) b.perception = o.perception;
-      if (o.seen_ratio) b.seen_ratio = o.seen_ratio;
-      if (o.gone_after) b.gone_after = o.gone_after;
-      if (o.absence_in_attention) b.absence_in_attention = o.absence_in_attention;
-      if (o.furniture_known) b.furniture_known = o.furniture_known;
-      if (o.perceivers) b.perceivers = o.perceivers;
-      b.where = o.where;
-    }
-  }
+  overlay(meshes, over.meshes, &MeshSetting::formats, &MeshSetting::max_file_bytes, &MeshSetting::max_vertices,
+          &MeshSetting::max_triangles, &MeshSetting::max_nesting, &MeshSetting::cpu_seconds, &MeshSetting::memory_bytes,
+          &MeshSetting::isolated);
+  overlay(history, over.history, &HistorySetting::keep_seconds, &HistorySetting::keep_periods,
+          &HistorySetting::keep_updates);
+  overlay(beliefs, over.beliefs, &BeliefSetting::mode, &BeliefSetting::perception, &BeliefSetting::seen_ratio,
+          &BeliefSetting::gone_after, &BeliefSetting::absence_in_attention, &BeliefSetting::furniture_known,
+          &BeliefSetting::perceivers);
 }
 
 MeshLimits Deployment::meshLimits() const {

@@ -384,7 +384,6 @@ void Journal::recover() {
   }
   delivered_ = written_delivered_ = recovery_.delivered;
   updates_ = std::move(found);
-  last_number_ = updates_.empty() ? 0 : updates_.back().number;
   recovery_.updates = updates_.size();
   for (const auto& u : updates_) recovery_.changes += u.changes.size();
   last_seq_ = expected_seq - 1;
@@ -429,7 +428,6 @@ void Journal::append(const FactUpdate& update) {
   last_seq_ += update.changes.size();
   for (auto& c : stored.changes) c.time = update.time;
   updates_.push_back(std::move(stored));
-  last_number_ = update.number;
   // Trimmed in batches, so that holding a window costs O(1) per update.
   if (keep_in_memory_ > 0 && updates_.size() > keep_in_memory_ + keep_in_memory_ / 4) {
     const auto drop = static_cast<std::ptrdiff_t>(updates_.size() - keep_in_memory_);
