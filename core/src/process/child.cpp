@@ -74,6 +74,9 @@ Child::Child(const std::function<void(int fd)>& work, const ChildLimits& limits)
       ::dup2(null, STDOUT_FILENO);
       if (!limits.keep_stderr) ::dup2(null, STDERR_FILENO);
     }
+    // The host's handlers of fatal signals (a test framework's, a crash reporter's) are the
+    // host's: here a crash simply ends the child, and the host reports how it ended.
+    for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGTRAP, SIGSYS}) ::signal(sig, SIG_DFL);
     limitSelf(limits);
     int code = 0;
     try {
