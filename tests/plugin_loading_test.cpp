@@ -14,16 +14,6 @@ const LoadProblem* problemFor(const LoadReport& report, const std::string& file_
   return nullptr;
 }
 
-void tabletop(Engine& e) {
-  e.addAgent(human("ACHILE", {0.9, 0, 0}, 180));
-  e.addAgent(robot("JIDO", {-0.9, 0, 0}));
-  e.addObject(box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
-  e.addObject(box("BOOK", {0.2, 0.15, 0.04}, {0.1, -0.2, 0.77}));
-  e.addObject(box("CUP", {0.08, 0.08, 0.1}, {0.1, -0.2, 0.84}));
-  e.addObject(box("CRATE", {0.3, 0.3, 0.2}, {-0.3, 0.15, 0.85}));
-  e.addObject(box("TOY", {0.05, 0.05, 0.05}, {-0.3, 0.15, 0.80}));
-  e.addObject(box("PEN", {0.14, 0.02, 0.02}, {0.1, -0.05, 0.76}));
-}
 }  // namespace
 
 TEST_CASE("the relations load from their .so files and compute facts", "[loader]") {

@@ -51,6 +51,18 @@ inline AgentSpec robot(const std::string& id, Vec3 at, double yaw_deg = 0) {
   return a;
 }
 
+// Achile and Jido across a table: a book with a cup on it, a toy in a crate, a pen by the book.
+inline void tabletop(Engine& e) {
+  e.addAgent(human("ACHILE", {0.9, 0, 0}, 180));
+  e.addAgent(robot("JIDO", {-0.9, 0, 0}));
+  e.addObject(box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
+  e.addObject(box("BOOK", {0.2, 0.15, 0.04}, {0.1, -0.2, 0.77}));
+  e.addObject(box("CUP", {0.08, 0.08, 0.1}, {0.1, -0.2, 0.84}));
+  e.addObject(box("CRATE", {0.3, 0.3, 0.2}, {-0.3, 0.15, 0.85}));
+  e.addObject(box("TOY", {0.05, 0.05, 0.05}, {-0.3, 0.15, 0.80}));
+  e.addObject(box("PEN", {0.14, 0.02, 0.02}, {0.1, -0.05, 0.76}));
+}
+
 // An engine over the real plugin libraries of this build only.
 inline EngineOptions realPlugins() {
   EngineOptions o;

@@ -7,10 +7,12 @@
 #include <string>
 
 #include "vantage/deployment.hpp"
+#include "vantage/sdk/testing/scene_builder.hpp"
 
 namespace vantage::bench {
 namespace {
 
+using sdk::testing::poseAt;
 using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -22,13 +24,6 @@ struct Size {
   double total() const { return load_s + step_s; }
 };
 
-Pose at(double x, double y, double z, double yaw_deg = 0) {
-  Pose p = Pose::Identity();
-  p.translation() = Vec3(x, y, z);
-  p.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Vec3::UnitZ()).toRotationMatrix();
-  return p;
-}
-
 // Tables 2 m apart on a square floor, nine cups on each, a human and a robot at a corner
 // looking across: every relation has work on every object.
 Size measure(int n, const EngineOptions& options) {
@@ -38,22 +33,22 @@ Size measure(int n, const EngineOptions& options) {
   const auto start = Clock::now();
   AgentSpec human;
   human.id = "ACHILE";
-  human.pose = at(-2.0, -2.0, 0.0, 45);
+  human.pose = poseAt({-2.0, -2.0, 0.0}, {0, 0, 45});
   engine.addAgent(human);
   AgentSpec robot;
   robot.id = "JIDO";
   robot.kind = EntityKind::Robot;
-  robot.pose = at(-2.0, -1.0, 0.0, 45);
+  robot.pose = poseAt({-2.0, -1.0, 0.0}, {0, 0, 45});
   engine.addAgent(robot);
   const int tables = std::max(1, n / 10);
   const int side = static_cast<int>(std::ceil(std::sqrt(tables)));
   int placed = 0;
   for (int t = 0; t < tables; ++t) {
     const double tx = (t % side) * 2.0, ty = (t / side) * 2.0;
-    engine.addObject({"T" + std::to_string(t), sdk::BoxShape{Vec3(1.2, 0.8, 0.05)}, at(tx, ty, 0.725), false});
+    engine.addObject({"T" + std::to_string(t), sdk::BoxShape{Vec3(1.2, 0.8, 0.05)}, poseAt({tx, ty, 0.725}), false});
     for (int j = 0; j < 9 && placed < n; ++j, ++placed)
       engine.addObject({"O" + std::to_string(placed), sdk::BoxShape{Vec3(0.08, 0.08, 0.1)},
-                        at(tx - 0.45 + (j % 3) * 0.45, ty - 0.25 + (j / 3) * 0.25, 0.80)});
+                        poseAt({tx - 0.45 + (j % 3) * 0.45, ty - 0.25 + (j / 3) * 0.25, 0.80})});
   }
   s.load_s = since(start);
   const auto step = Clock::now();

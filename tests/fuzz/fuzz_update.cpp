@@ -8,28 +8,25 @@
 #include "fuzz_support.hpp"
 #include "protocol.hpp"
 #include "vantage/engine.hpp"
+#include "vantage/sdk/testing/scene_builder.hpp"
 
 namespace {
 
-vantage::Pose at(double x, double y, double z) {
-  vantage::Pose p = vantage::Pose::Identity();
-  p.translation() = vantage::Vec3(x, y, z);
-  return p;
-}
+using vantage::sdk::testing::poseAt;
 
 // A table scene: what the messages move, remove, look at and point at.
 void tableScene(vantage::Engine& e) {
   vantage::AgentSpec human;
   human.id = "ACHILE";
-  human.pose = at(0.9, 0, 0);
+  human.pose = poseAt({0.9, 0, 0});
   e.addAgent(human);
   vantage::AgentSpec robot;
   robot.id = "JIDO";
   robot.kind = vantage::EntityKind::Robot;
-  robot.pose = at(-0.9, 0, 0);
+  robot.pose = poseAt({-0.9, 0, 0});
   e.addAgent(robot);
-  e.addObject({"TABLE", vantage::sdk::BoxShape{vantage::Vec3(1.2, 0.8, 0.05)}, at(0, 0, 0.725), false});
-  e.addObject({"CUP", vantage::sdk::BoxShape{vantage::Vec3(0.08, 0.08, 0.1)}, at(0.1, -0.2, 0.8), true});
+  e.addObject({"TABLE", vantage::sdk::BoxShape{vantage::Vec3(1.2, 0.8, 0.05)}, poseAt({0, 0, 0.725}), false});
+  e.addObject({"CUP", vantage::sdk::BoxShape{vantage::Vec3(0.08, 0.08, 0.1)}, poseAt({0.1, -0.2, 0.8}), true});
 }
 
 }  // namespace

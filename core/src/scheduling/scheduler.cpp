@@ -82,15 +82,15 @@ std::vector<EntityId> Scheduler::candidates(sdk::ArgumentKind kind) const {
   return {};
 }
 
+bool Scheduler::fitsArgument(sdk::ArgumentKind kind, const EntityId& id) const {
+  if (!scene_.contains(id)) return false;
+  return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
+}
+
 bool Scheduler::validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const {
   if (a == b) return false;
   if (d.symmetric && !(a < b)) return false;
-  auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
-    if (!scene_.contains(id)) return false;
-    const bool agent = sdk::isAgent(scene_.kind(id));
-    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == agent;
-  };
-  return fits(d.subject, a) && fits(d.object, b);
+  return fitsArgument(d.subject, a) && fitsArgument(d.object, b);
 }
 
 std::vector<Scheduler::Pair> Scheduler::allPairs(const sdk::RelationDescriptor& d) const {
@@ -194,13 +194,9 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
   }
   // Only entities of the argument's kind can take its place: with an agent argument, pairs
   // then number entities x agents, not entities x entities.
-  auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
-    if (kind == sdk::ArgumentKind::Entity) return true;
-    return scene_.contains(id) && (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
-  };
   for (auto* side : {&as_subject, &as_object}) {
     const sdk::ArgumentKind kind = side == &as_subject ? d.subject : d.object;
-    for (auto it = side->begin(); it != side->end();) it = fits(kind, *it) ? std::next(it) : side->erase(it);
+    for (auto it = side->begin(); it != side->end();) it = fitsArgument(kind, *it) ? std::next(it) : side->erase(it);
   }
   const auto subjects = candidates(d.subject);
   const auto objects = candidates(d.object);

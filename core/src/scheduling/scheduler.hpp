@@ -134,6 +134,8 @@ class Scheduler {
   bool near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const;
   std::set<Pair> pairsToEvaluate(const State& s, const ChangeSet& changes) const;
   bool validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const;
+  // Whether @p id, in the scene, may take an argument of @p kind.
+  bool fitsArgument(sdk::ArgumentKind kind, const EntityId& id) const;
   // Evaluates one pair; throws (with the plugin's message) on failure or contract breach.
   std::vector<sdk::Fact> evaluate(const State& s, const EntityId& subject, const EntityId& object,
                                   const sdk::SceneView& view, const sdk::GeometryQueries& queries) const;

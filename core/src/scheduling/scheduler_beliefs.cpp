@@ -69,30 +69,24 @@ std::vector<Scheduler::Pair> Scheduler::beliefPairs(const State& s, const Belief
   };
   // The entities that may be each argument, sorted once: pairs are formed between those
   // alone (with an agent argument, a handful of agents), not between every two entities.
-  auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
-    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
-  };
   std::vector<EntityId> subjects, objects;
   for (const auto& id : ids) {
-    if (!scene_.contains(id)) continue;
-    if (fits(d.subject, id)) subjects.push_back(id);
-    if (fits(d.object, id)) objects.push_back(id);
+    if (fitsArgument(d.subject, id)) subjects.push_back(id);
+    if (fitsArgument(d.object, id)) objects.push_back(id);
   }
   if (around) {
+    // A pair with both ends around comes twice; the callers gather pairs in a set.
     for (const auto& x : *around) {
-      if (!view.contains(x) || !scene_.contains(x)) continue;
+      if (!view.contains(x)) continue;
       if (d.symmetric) {
         for (const auto& y : objects) consider(std::min(x, y), std::max(x, y));
         continue;
       }
-      if (fits(d.subject, x))
+      if (fitsArgument(d.subject, x))
         for (const auto& y : objects) consider(x, y);
-      if (fits(d.object, x))
+      if (fitsArgument(d.object, x))
         for (const auto& y : subjects) consider(y, x);
     }
-    // x and y both around: each such pair is considered from both ends.
-    std::sort(out.begin(), out.end());
-    out.erase(std::unique(out.begin(), out.end()), out.end());
     return out;
   }
   if (s.locality) {
