@@ -205,7 +205,7 @@ TEST_CASE("every YAML example in the docs loads", "[config][docs]") {
 
 TEST_CASE("settings given again override key by key, and the later place is reported", "[config]") {
   Deployment base;
-  base.history = HistorySetting{3600.0, 1000u, std::nullopt, {"deploy.yaml", 4}};
+  base.history = HistorySetting{3600.0, 1000u, std::nullopt, 200u, {"deploy.yaml", 4}};
   base.meshes = MeshSetting{};
   base.meshes->max_vertices = 100;
   base.meshes->cpu_seconds = 2.0;
@@ -218,7 +218,7 @@ TEST_CASE("settings given again override key by key, and the later place is repo
   base.relations["sees"] = sees;
 
   Deployment over;
-  over.history = HistorySetting{std::nullopt, std::nullopt, 50u, {"scenario.yaml", 9}};
+  over.history = HistorySetting{std::nullopt, std::nullopt, 50u, std::nullopt, {"scenario.yaml", 9}};
   over.meshes = MeshSetting{};
   over.meshes->cpu_seconds = 5.0;
   over.beliefs = BeliefSetting{};
@@ -233,6 +233,7 @@ TEST_CASE("settings given again override key by key, and the later place is repo
   CHECK(base.history->keep_seconds == 3600.0);
   CHECK(base.history->keep_periods == 1000u);
   CHECK(base.history->keep_updates == 50u);
+  CHECK(base.history->snapshot_every == 200u);
   CHECK(base.history->where.file == "scenario.yaml");
   CHECK(base.history->where.line == 9);
   CHECK(base.meshes->max_vertices == 100u);

@@ -316,7 +316,7 @@ TEST_CASE("hardening: history is kept for a bounded time and count, older answer
     }
     past.at = 38;
     CHECK(engine.ask(parseQuery("CUP isOn TABLE"), past).size() == 1);
-    // The journal's memory holds a window; the file holds every update.
+    // The journal's memory holds a window; the file every update (fewer than snapshot_every).
     const Journal* j = engine.journal();
     REQUIRE(j);
     CHECK(j->lastUpdate() == 41);

@@ -124,6 +124,7 @@ struct Engine::Impl {
   std::uint64_t recovered_updates = 0;  // updates the journal held at start
   bool reconcile_pending = false;       // the models are restored, not yet matched to the scene
   bool redeliver_pending = false;       // recovered updates not known to have reached the subscribers
+  bool compaction_failing = false;      // the last compaction of the journal failed
   std::uint64_t update_count = 0;
   std::string tag;
   double last_time = 0.0;
@@ -135,6 +136,9 @@ struct Engine::Impl {
   // published. While replaying a recovered journal, leaves the restored models alone.
   std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time);
   void publish(const FactUpdate& update);
+  // Folds the journal file's updates into a snapshot once retention.snapshot_every of them
+  // are held after the last one.
+  void compactJournal();
   void notifyQueries(const std::vector<FactChange>& changes, double time);
   std::vector<core::BaseChange> evaluateOnDemand(const Query& query, const std::string& model, double time);
 };
@@ -179,11 +183,11 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
   }
   recovered_updates = journal->lastUpdate();
   if (recovered_updates > 0) {
-    kb->restore(journal->changes());
+    kb->restore(journal->changes(), journal->snapshot().history_kept_from);
     reconcile_pending = true;
     if (resume == EngineOptions::Resume::Continue) update_count = recovered_updates;
     redeliver_pending = journal->recovery().delivered < recovered_updates;
-    last_time = journal->updates().back().time;
+    last_time = journal->lastTime();
   }
 }
 
@@ -191,6 +195,8 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
   const std::uint64_t number = ++update_count;
   last_time = time;
   if (resume == EngineOptions::Resume::Replay && number <= recovered_updates) {
+    // Folded into the snapshot: delivered, and its tag no longer kept.
+    if (number < journal->firstInMemory()) return {};
     const FactUpdate& then = journal->updates()[number - journal->firstInMemory()];  // not trimmed before the first append
     if (then.tag != tag || then.time != time) {
       std::ostringstream msg;
@@ -240,8 +246,26 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
     u.first_seq = journal->updates().back().first_seq;
   }
   publish(u);
-  if (journal) journal->markDelivered(u.number);
+  if (journal) {
+    journal->markDelivered(u.number);
+    compactJournal();
+  }
   return std::move(u.changes);
+}
+
+void Engine::Impl::compactJournal() {
+  if (retention.snapshot_every == 0 || journal->updatesSinceSnapshot() < retention.snapshot_every) return;
+  try {
+    journal->compact(kb->state(), kb->historyKeptFrom());
+    compaction_failing = false;
+  } catch (const std::exception& e) {
+    // The updates stay in the file (the transaction rolled back): nothing is lost, the file
+    // is only larger. Tried again at the next update; said once.
+    if (!compaction_failing)
+      notices.push_back(std::string("journal ") + journal->path() + ": compaction failed (tried again at each update): " +
+                        e.what());
+    compaction_failing = true;
+  }
 }
 
 void Engine::Impl::publish(const FactUpdate& u) {

@@ -115,7 +115,11 @@ int run(const std::string& path, const std::vector<std::string>& plugin_paths, c
   printProblems(engine);
   if (const auto* journal = engine.journal()) {
     const auto& r = journal->recovery();
-    if (r.updates > 0)
+    if (r.updates > 0 && r.snapshot > 0)
+      std::cerr << "vantage: journal " << o.journal << ": recovered " << r.updates << " update(s): a snapshot of the first "
+                << r.snapshot << ", then " << r.updates - r.snapshot << " with " << r.changes
+                << " change(s); resuming after them\n";
+    else if (r.updates > 0)
       std::cerr << "vantage: journal " << o.journal << ": recovered " << r.updates << " update(s), " << r.changes
                 << " change(s); resuming after them\n";
     if (r.delivered < r.updates)
@@ -305,6 +309,12 @@ int journalInfo(const std::string& path) {
   const auto& r = journal.recovery();
   std::cout << path << ": " << r.updates << " update(s), " << r.changes << " change(s), last seq " << journal.lastSeq()
             << (r.damage.empty() ? "" : " readable") << "\n";
+  if (const vantage::JournalSnapshot& s = journal.snapshot(); s.through > 0) {
+    std::cout << "  snapshot of updates 1 to " << s.through << " (t=" << s.time << ", changes to seq " << s.last_seq
+              << "): " << s.facts << " fact period(s)";
+    if (s.history_kept_from) std::cout << ", history complete from t=" << *s.history_kept_from;
+    std::cout << "\n";
+  }
   for (const auto& u : journal.updates())
     std::cout << "  update " << u.number << " t=" << u.time << " " << u.tag << ": " << u.changes.size()
               << " change(s) from seq " << u.first_seq << (u.number > r.delivered ? " (maybe not delivered)" : "")

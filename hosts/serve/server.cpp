@@ -765,7 +765,7 @@ void Server::Impl::resume(Client& client, std::uint64_t from, const Json& reques
   } else if (from < upto) {
     if (const Journal* j = engine->journal(); j && from + 1 < j->firstInMemory()) {
       gap = "deltas after seq " + std::to_string(from) + " up to " + std::to_string(j->firstInMemory() - 1) +
-            " are no longer held in memory (history.keep_updates); the journal " + j->path() + " has them all";
+            " are no longer held in memory (history.keep_updates)";
     } else if (j) {
       std::uint64_t prev = j->lastChangeBeforeMemory();
       for (const auto& u : j->updates()) {

@@ -110,6 +110,7 @@ struct HistorySetting {
   std::optional<double> keep_seconds;
   std::optional<std::uint64_t> keep_periods;
   std::optional<std::uint64_t> keep_updates;
+  std::optional<std::uint64_t> snapshot_every;
   SourceRef where;
 };
 

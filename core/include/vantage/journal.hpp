@@ -11,9 +11,15 @@
 /// writing with the file left as it was; opened for inspection, it reports what is still
 /// readable. A file that is not a Vantage journal (another SQLite database, an empty file)
 /// is refused, never given the schema.
+///
+/// A journal does not grow without bound: compact() folds every update so far into a
+/// snapshot of the knowledge base (its facts and the history it keeps, as a stream of
+/// changes) and removes them, in one transaction. Recovery restores the snapshot, then the
+/// updates after it; numbering goes on where it was.
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,10 +39,29 @@ struct FactUpdate {
   bool replayed = false;
 };
 
+/// The state a journal's updates up to one were folded into (see Journal::compact()).
+struct JournalSnapshot {
+  std::uint64_t through = 0;      ///< number of the last update it folds in (0: no snapshot)
+  double time = 0.0;              ///< scene time of that update
+  std::uint64_t last_seq = 0;     ///< sequence number of the last change it folds in
+  std::uint64_t last_change = 0;  ///< number of the last update with changes among those (0: none)
+  /// The scene time from which the history it holds is complete (what retention had dropped
+  /// before it was taken); empty while nothing was.
+  std::optional<double> history_kept_from;
+  /// The knowledge base's models and history as changes, oldest first: each period of a
+  /// fact an addition at its start and, when it ended, a removal at its end. Restoring them,
+  /// then the updates after the snapshot, rebuilds the knowledge base.
+  std::vector<FactChange> state;
+  std::uint64_t facts = 0;  ///< number of periods in `state` (kept when `state` is released)
+};
+
 /// What opening a journal found.
 struct JournalRecovery {
-  std::uint64_t updates = 0;  ///< complete updates recovered
-  std::uint64_t changes = 0;  ///< fact changes in them
+  /// Complete updates recovered: the number of the last, those folded into the snapshot
+  /// included.
+  std::uint64_t updates = 0;
+  std::uint64_t changes = 0;   ///< fact changes in the updates after the snapshot
+  std::uint64_t snapshot = 0;  ///< the last update the file's snapshot folds in (0: none)
   /// Updates the subscribers had all been given when the last of them was appended; those
   /// after it were committed, but perhaps never delivered.
   std::uint64_t delivered = 0;
@@ -77,8 +102,21 @@ class Journal {
   /// append, in its transaction (no extra commit).
   void markDelivered(std::uint64_t number) { delivered_ = number; }
 
-  /// The updates held in memory, oldest first: every one recovered at open and appended
-  /// since, up to the last keepInMemory() after the first append. The file keeps them all.
+  /// Folds every update so far into a snapshot of @p state (the knowledge base after the
+  /// last update, as KnowledgeBase-style changes: see JournalSnapshot::state) and removes
+  /// them and the previous snapshot from the file, in one transaction: afterwards the file
+  /// holds the snapshot alone. Every update must have been delivered (markDelivered()). The
+  /// updates held in memory stay. Throws std::runtime_error when the write fails (the
+  /// journal is then unchanged).
+  void compact(std::vector<FactChange> state, std::optional<double> history_kept_from);
+  /// The file's snapshot: as read at open, then as the last compact() wrote it. Its `state`
+  /// is held only until the first append or compact() (the engine restores from it at open).
+  const JournalSnapshot& snapshot() const { return snapshot_; }
+  /// Updates appended after the snapshot (or since the start when there is none).
+  std::uint64_t updatesSinceSnapshot() const { return lastUpdate() - snapshot_.through; }
+
+  /// The updates held in memory, oldest first: every one recovered at open (those after the
+  /// snapshot) and appended since, up to the last keepInMemory() after the first append.
   const std::vector<FactUpdate>& updates() const { return updates_; }
   /// Holds at most @p count appended updates in memory (the oldest go; 0: all). Default: all.
   void keepInMemory(std::size_t count) { keep_in_memory_ = count; }
@@ -86,12 +124,17 @@ class Journal {
   std::uint64_t firstInMemory() const { return updates_.empty() ? lastUpdate() + 1 : updates_.front().number; }
   /// Number of the last update with changes among those no longer held in memory (0: none).
   std::uint64_t lastChangeBeforeMemory() const { return last_change_dropped_; }
-  /// Every change, oldest first.
+  /// The snapshot's state, then every change of the updates held in memory, oldest first:
+  /// at open, all that is needed to rebuild the knowledge base.
   std::vector<FactChange> changes() const;
   const JournalRecovery& recovery() const { return recovery_; }
   const std::string& path() const { return path_; }
   /// Number of the last update (0 for an empty journal).
-  std::uint64_t lastUpdate() const { return updates_.empty() ? 0 : updates_.back().number; }  // trimming keeps the last
+  std::uint64_t lastUpdate() const {
+    return updates_.empty() ? snapshot_.through : updates_.back().number;  // trimming keeps the last
+  }
+  /// Scene time of the last update (0 for an empty journal).
+  double lastTime() const { return updates_.empty() ? snapshot_.time : updates_.back().time; }
   /// Sequence number of the last change (0 for none).
   std::uint64_t lastSeq() const { return last_seq_; }
 
@@ -107,12 +150,16 @@ class Journal {
   JournalRecovery recovery_;
   std::uint64_t last_seq_ = 0;
   std::uint64_t last_change_dropped_ = 0;
+  std::uint64_t last_change_ = 0;  // the last update with changes, held or not
+  JournalSnapshot snapshot_;
   std::size_t keep_in_memory_ = 0;
   std::uint64_t delivered_ = 0;
   std::uint64_t written_delivered_ = 0;  // the value the file holds
   JournalAccess access_ = JournalAccess::Write;
 
   void recover();
+  // Reads the snapshot, if the file has one; "" or what is wrong with it.
+  std::string recoverSnapshot();
 };
 
 }  // namespace vantage

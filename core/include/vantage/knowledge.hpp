@@ -101,7 +101,10 @@ struct FactInterval {
 struct HistoryRetention {
   double keep_seconds = 3600.0;           ///< scene seconds of ended periods kept
   std::size_t keep_periods = 1000000;     ///< ended periods kept over every model
-  std::size_t keep_updates = 10000;       ///< journaled updates held in memory (all stay in the file)
+  std::size_t keep_updates = 10000;       ///< journaled updates held in memory
+  /// The journal file is compacted into a snapshot of the knowledge base once it holds this
+  /// many updates after its last snapshot (0: never; the file then keeps every update).
+  std::size_t snapshot_every = 100000;
 };
 
 /// A Horn rule: when every body pattern matches (with consistent variables), the head holds.

@@ -63,7 +63,7 @@ void Deployment::merge(const Deployment& over) {
           &MeshSetting::max_triangles, &MeshSetting::max_nesting, &MeshSetting::cpu_seconds, &MeshSetting::memory_bytes,
           &MeshSetting::isolated);
   overlay(history, over.history, &HistorySetting::keep_seconds, &HistorySetting::keep_periods,
-          &HistorySetting::keep_updates);
+          &HistorySetting::keep_updates, &HistorySetting::snapshot_every);
   overlay(beliefs, over.beliefs, &BeliefSetting::mode, &BeliefSetting::perception, &BeliefSetting::seen_ratio,
           &BeliefSetting::gone_after, &BeliefSetting::absence_in_attention, &BeliefSetting::furniture_known,
           &BeliefSetting::perceivers);
@@ -90,6 +90,7 @@ HistoryRetention Deployment::historyRetention() const {
   if (history->keep_seconds) h.keep_seconds = *history->keep_seconds;
   if (history->keep_periods) h.keep_periods = *history->keep_periods;
   if (history->keep_updates) h.keep_updates = *history->keep_updates;
+  if (history->snapshot_every) h.snapshot_every = *history->snapshot_every;
   return h;
 }
 
@@ -329,7 +330,7 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
   }
   if (const YAML::Node h = node["history"]) {
     r.expectMap(h, "history");
-    r.checkKeys(h, "history", {"keep_seconds", "keep_periods", "keep_updates"});
+    r.checkKeys(h, "history", {"keep_seconds", "keep_periods", "keep_updates", "snapshot_every"});
     HistorySetting history;
     history.where = r.where(h);
     auto count = [&](const YAML::Node& n, const std::string& field) {
@@ -344,6 +345,12 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
     }
     if (const YAML::Node v = h["keep_periods"]) history.keep_periods = count(v, "history.keep_periods");
     if (const YAML::Node v = h["keep_updates"]) history.keep_updates = count(v, "history.keep_updates");
+    if (const YAML::Node v = h["snapshot_every"]) {
+      const double n = r.number(v, "history.snapshot_every");
+      if (!(n >= 0 && n <= 1e12) || n != std::floor(n))
+        r.fail(v, "history.snapshot_every", "expected a whole number of updates from 0 (never) to 1000000000000");
+      history.snapshot_every = static_cast<std::uint64_t>(n);
+    }
     d.history = std::move(history);
   }
   if (const YAML::Node b = node["beliefs"]) {

@@ -18,8 +18,9 @@ namespace {
 
 constexpr const char* kFormat = "vantage-journal/1";
 // SQLite's header fields that say what a database file is: "VTJL", and the schema's version.
+// Version 2 adds the snapshot; a version 1 file becomes version 2 when first compacted.
 constexpr std::int64_t kApplicationId = 0x56544a4c;
-constexpr std::int64_t kSchemaVersion = 1;
+constexpr std::int64_t kSchemaVersion = 2;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -32,6 +33,20 @@ CREATE TABLE IF NOT EXISTS changes (
   inferred INTEGER NOT NULL, source TEXT NOT NULL, premises TEXT NOT NULL,
   measurement TEXT NOT NULL, since REAL NOT NULL, checksum INTEGER NOT NULL);
 CREATE INDEX IF NOT EXISTS changes_by_update ON changes (update_number, seq);
+)sql";
+
+// The updates folded by Journal::compact(): one row of what it covers, and the knowledge
+// base's state as changes, each record checksummed like the changes of an update.
+constexpr const char* kSnapshotSchema = R"sql(
+CREATE TABLE IF NOT EXISTS snapshot (
+  id INTEGER PRIMARY KEY CHECK (id = 1), through INTEGER NOT NULL, time REAL NOT NULL,
+  last_seq INTEGER NOT NULL, last_change INTEGER NOT NULL, kept_from REAL,
+  count INTEGER NOT NULL, checksum INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS snapshot_changes (
+  idx INTEGER PRIMARY KEY, time REAL NOT NULL, op TEXT NOT NULL,
+  model TEXT NOT NULL, subject TEXT NOT NULL, predicate TEXT NOT NULL, object TEXT NOT NULL,
+  inferred INTEGER NOT NULL, source TEXT NOT NULL, premises TEXT NOT NULL,
+  measurement TEXT NOT NULL, since REAL NOT NULL, checksum INTEGER NOT NULL);
 )sql";
 
 // The text a record's checksum covers: every field, length-prefixed so that no two
@@ -103,6 +118,20 @@ FactChange fromRow(const Row& r, double time) {
   return c;
 }
 
+// A snapshot record's checksum also covers its time (an update's changes take theirs from
+// the update).
+std::int64_t snapshotRowChecksum(const Row& r, double time) {
+  return Crc().add(static_cast<std::uint64_t>(r.checksum())).add(time).value();
+}
+
+std::int64_t snapshotChecksum(const JournalSnapshot& s, std::uint64_t count, const std::vector<std::int64_t>& rows) {
+  Crc crc;
+  crc.add(s.through).add(s.time).add(s.last_seq).add(s.last_change);
+  crc.add(std::uint64_t{s.history_kept_from ? 1u : 0u}).add(s.history_kept_from.value_or(0.0)).add(count);
+  for (auto c : rows) crc.add(static_cast<std::uint64_t>(c));
+  return crc.value();
+}
+
 std::int64_t updateChecksum(std::uint64_t number, double time, const std::string& tag, std::uint64_t first_seq,
                             std::uint64_t count, const std::vector<std::int64_t>& row_checksums) {
   Crc crc;
@@ -154,12 +183,38 @@ class Statement {
     return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i))) : std::string();
   }
   std::int64_t integer(int i) const { return sqlite3_column_int64(stmt_, i); }
+  bool isNull(int i) const { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
+  Statement& bindNull(int i) {
+    sqlite3_bind_null(stmt_, i);
+    return *this;
+  }
   double real(int i) const { return sqlite3_column_double(stmt_, i); }
 
  private:
   sqlite3* db_;
   sqlite3_stmt* stmt_ = nullptr;
 };
+
+// A change record from a row of `changes` or `snapshot_changes`, selected as: seq (idx),
+// update_number (time), op, model, subject, predicate, object, inferred, source, premises,
+// measurement, since, checksum. Its stored checksum is returned in @p stored.
+Row readRow(const Statement& q, std::uint64_t update, std::int64_t& stored) {
+  Row r;
+  r.seq = static_cast<std::uint64_t>(q.integer(0));
+  r.update = update;
+  r.op = q.text(2);
+  r.model = q.text(3);
+  r.subject = q.text(4);
+  r.predicate = q.text(5);
+  r.object = q.text(6);
+  r.inferred = static_cast<std::uint64_t>(q.integer(7));
+  r.source = q.text(8);
+  r.premises = q.text(9);
+  r.measurement = q.text(10);
+  r.since = q.real(11);
+  stored = q.integer(12);
+  return r;
+}
 
 }  // namespace
 
@@ -242,8 +297,11 @@ Journal::Journal(const std::string& path, JournalSync sync, JournalAccess access
       db_->exec(sync == JournalSync::Full ? "PRAGMA synchronous=FULL;" : "PRAGMA synchronous=NORMAL;");
       // A journal that has them is not written to before its records are checked.
       if (fresh || application != kApplicationId) {
+        // Pages a compaction frees are given back to the file system (set before any table).
+        if (fresh) db_->exec("PRAGMA auto_vacuum = INCREMENTAL;");
         db_->exec("BEGIN IMMEDIATE;");
         db_->exec(kSchema);
+        db_->exec(kSnapshotSchema);
         db_->exec("PRAGMA application_id = " + std::to_string(kApplicationId) + ";");
         db_->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion) + ";");
         if (fresh) setMeta("format", kFormat);
@@ -288,14 +346,15 @@ void Journal::setMeta(const std::string& key, const std::string& value) {
 
 void Journal::recover() {
   std::vector<FactUpdate> found;
-  std::string problem;  // what is wrong with the update being read, if anything
-  std::uint64_t expected_number = 1, expected_seq = 1;
+  // What is wrong with the snapshot or the update being read, if anything.
+  std::string problem = recoverSnapshot();
+  std::uint64_t expected_number = snapshot_.through + 1, expected_seq = snapshot_.last_seq + 1;
   try {
   Statement updates(db_->handle, "SELECT number, time, tag, first_seq, count, checksum FROM updates ORDER BY number");
   Statement rows(db_->handle,
                  "SELECT seq, update_number, op, model, subject, predicate, object, inferred, source, premises, "
                  "measurement, since, checksum FROM changes WHERE update_number = ? ORDER BY seq");
-  while (updates.step()) {
+  while (problem.empty() && updates.step()) {
     FactUpdate u;
     u.number = static_cast<std::uint64_t>(updates.integer(0));
     u.time = updates.real(1);
@@ -303,6 +362,11 @@ void Journal::recover() {
     u.first_seq = static_cast<std::uint64_t>(updates.integer(3));
     const auto count = static_cast<std::uint64_t>(updates.integer(4));
     const std::int64_t checksum = updates.integer(5);
+    if (u.number < expected_number) {
+      problem = "update " + std::to_string(u.number) + " is still in the file, but the snapshot folds in every update up to " +
+                std::to_string(snapshot_.through);
+      break;
+    }
     if (u.number != expected_number) {
       problem = "update " + std::to_string(expected_number) + " is missing (found " + std::to_string(u.number) + ")";
       break;
@@ -315,20 +379,8 @@ void Journal::recover() {
     std::vector<std::int64_t> sums;
     rows.bind(1, u.number);
     while (rows.step() && problem.empty()) {
-      Row r;
-      r.seq = static_cast<std::uint64_t>(rows.integer(0));
-      r.update = static_cast<std::uint64_t>(rows.integer(1));
-      r.op = rows.text(2);
-      r.model = rows.text(3);
-      r.subject = rows.text(4);
-      r.predicate = rows.text(5);
-      r.object = rows.text(6);
-      r.inferred = static_cast<std::uint64_t>(rows.integer(7));
-      r.source = rows.text(8);
-      r.premises = rows.text(9);
-      r.measurement = rows.text(10);
-      r.since = rows.real(11);
-      const std::int64_t stored = rows.integer(12);
+      std::int64_t stored = 0;
+      const Row r = readRow(rows, static_cast<std::uint64_t>(rows.integer(1)), stored);
       if (r.seq != u.first_seq + sums.size()) {
         problem = "change " + std::to_string(u.first_seq + sums.size()) + " of update " + std::to_string(u.number) + " is missing";
       } else if (r.checksum() != stored || (r.op != "add" && r.op != "remove")) {
@@ -371,22 +423,77 @@ void Journal::recover() {
     // Each update was one committed transaction: a record that fails is damage, never a
     // torn write (SQLite rolls those back itself). Nothing is removed.
     if (access_ == JournalAccess::Write)
-      throw InputError(path_, 0, "damaged journal: " + problem + "; the " + std::to_string(found.size()) +
+      throw InputError(path_, 0, "damaged journal: " + problem + "; the " + std::to_string(snapshot_.through + found.size()) +
                                      " update(s) before it are readable (vantage journal lists them); nothing was "
                                      "changed: keep the file, or start anew (vantage run --journal-reset)");
     recovery_.damage = problem;
   }
+  updates_ = std::move(found);
   try {
     const std::string delivered = meta("delivered");
-    recovery_.delivered = delivered.empty() ? found.size() : std::min<std::uint64_t>(std::stoull(delivered), found.size());
+    recovery_.delivered = delivered.empty() ? lastUpdate() : std::min<std::uint64_t>(std::stoull(delivered), lastUpdate());
   } catch (const std::exception&) {
     recovery_.delivered = 0;  // unknown: every update is published again
   }
+  // A snapshot is taken of delivered updates only.
+  recovery_.delivered = std::max(recovery_.delivered, snapshot_.through);
   delivered_ = written_delivered_ = recovery_.delivered;
-  updates_ = std::move(found);
-  recovery_.updates = updates_.size();
-  for (const auto& u : updates_) recovery_.changes += u.changes.size();
+  recovery_.updates = lastUpdate();
+  recovery_.snapshot = snapshot_.through;
+  last_change_dropped_ = last_change_ = snapshot_.last_change;
+  for (const auto& u : updates_) {
+    recovery_.changes += u.changes.size();
+    if (!u.changes.empty()) last_change_ = u.number;
+  }
   last_seq_ = expected_seq - 1;
+}
+
+std::string Journal::recoverSnapshot() {
+  JournalSnapshot found;
+  try {
+    Statement has(db_->handle, "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'snapshot'");
+    if (!has.step() || has.integer(0) == 0) return "";  // a journal never compacted
+    Statement head(db_->handle,
+                   "SELECT through, time, last_seq, last_change, kept_from, count, checksum FROM snapshot WHERE id = 1");
+    if (!head.step()) {
+      Statement rows(db_->handle, "SELECT COUNT(*) FROM snapshot_changes");
+      if (rows.step() && rows.integer(0) > 0) return "the snapshot's record is missing, its changes are not";
+      return "";
+    }
+    found.through = static_cast<std::uint64_t>(head.integer(0));
+    found.time = head.real(1);
+    found.last_seq = static_cast<std::uint64_t>(head.integer(2));
+    found.last_change = static_cast<std::uint64_t>(head.integer(3));
+    if (!head.isNull(4)) found.history_kept_from = head.real(4);
+    const auto count = static_cast<std::uint64_t>(head.integer(5));
+    const std::int64_t checksum = head.integer(6);
+    Statement rows(db_->handle,
+                   "SELECT idx, time, op, model, subject, predicate, object, inferred, source, premises, measurement, "
+                   "since, checksum FROM snapshot_changes ORDER BY idx");
+    std::vector<std::int64_t> sums;
+    while (rows.step()) {
+      std::int64_t stored = 0;
+      const Row record = readRow(rows, found.through, stored);
+      const double time = rows.real(1);
+      if (record.seq != sums.size() + 1) return "change " + std::to_string(sums.size() + 1) + " of the snapshot is missing";
+      if (snapshotRowChecksum(record, time) != stored || (record.op != "add" && record.op != "remove"))
+        return "change " + std::to_string(record.seq) + " of the snapshot fails its checksum";
+      try {
+        found.state.push_back(fromRow(record, time));
+      } catch (const std::exception& e) {
+        return "change " + std::to_string(record.seq) + " of the snapshot cannot be read: " + e.what();
+      }
+      if (record.op == "add") ++found.facts;
+      sums.push_back(stored);
+    }
+    if (sums.size() != count)
+      return "the snapshot has " + std::to_string(sums.size()) + " of its " + std::to_string(count) + " changes";
+    if (snapshotChecksum(found, count, sums) != checksum) return "the snapshot fails its checksum";
+  } catch (const std::exception& e) {
+    return std::string("a page of the snapshot cannot be read (") + e.what() + ")";
+  }
+  snapshot_ = std::move(found);
+  return "";
 }
 
 void Journal::append(const FactUpdate& update) {
@@ -426,6 +533,8 @@ void Journal::append(const FactUpdate& update) {
     throw;
   }
   last_seq_ += update.changes.size();
+  if (!update.changes.empty()) last_change_ = update.number;
+  snapshot_.state = {};  // restored from at open; not needed again
   for (auto& c : stored.changes) c.time = update.time;
   updates_.push_back(std::move(stored));
   // Trimmed in batches, so that holding a window costs O(1) per update.
@@ -437,8 +546,68 @@ void Journal::append(const FactUpdate& update) {
   }
 }
 
+void Journal::compact(std::vector<FactChange> state, std::optional<double> history_kept_from) {
+  if (access_ != JournalAccess::Write) throw std::runtime_error("journal " + path_ + " is open for inspection only");
+  if (delivered_ < lastUpdate())
+    throw std::runtime_error("journal " + path_ + ": update " + std::to_string(delivered_ + 1) +
+                             " is not delivered yet; a snapshot folds in delivered updates only");
+  JournalSnapshot next;
+  next.through = lastUpdate();
+  next.time = lastTime();
+  next.last_seq = last_seq_;
+  next.last_change = last_change_;
+  next.history_kept_from = history_kept_from;
+  db_->exec("BEGIN IMMEDIATE;");
+  try {
+    db_->exec(kSnapshotSchema);
+    db_->exec("DELETE FROM snapshot_changes; DELETE FROM snapshot;");
+    Statement insert(db_->handle,
+                     "INSERT INTO snapshot_changes (idx, time, op, model, subject, predicate, object, inferred, source, "
+                     "premises, measurement, since, checksum) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)");
+    std::vector<std::int64_t> sums;
+    sums.reserve(state.size());
+    std::uint64_t idx = 1;
+    for (const auto& c : state) {
+      const Row r = toRow(c, idx++, next.through);
+      sums.push_back(snapshotRowChecksum(r, c.time));
+      insert.bind(1, r.seq).bind(2, c.time).bind(3, r.op).bind(4, r.model).bind(5, r.subject).bind(6, r.predicate)
+          .bind(7, r.object).bind(8, r.inferred).bind(9, r.source).bind(10, r.premises).bind(11, r.measurement)
+          .bind(12, r.since).bind(13, sums.back());
+      insert.run();
+      if (c.op == FactChange::Op::Add) ++next.facts;
+    }
+    Statement head(db_->handle,
+                   "INSERT INTO snapshot (id, through, time, last_seq, last_change, kept_from, count, checksum) "
+                   "VALUES (1,?,?,?,?,?,?,?)");
+    head.bind(1, next.through).bind(2, next.time).bind(3, next.last_seq).bind(4, next.last_change);
+    if (next.history_kept_from) head.bind(5, *next.history_kept_from);
+    else head.bindNull(5);
+    const std::uint64_t count = state.size();
+    head.bind(6, count).bind(7, snapshotChecksum(next, count, sums));
+    head.run();
+    Statement drop_changes(db_->handle, "DELETE FROM changes WHERE seq <= ?");
+    drop_changes.bind(1, next.last_seq).run();
+    Statement drop_updates(db_->handle, "DELETE FROM updates WHERE number <= ?");
+    drop_updates.bind(1, next.through).run();
+    Statement delivered(db_->handle, "INSERT INTO meta (key, value) VALUES ('delivered', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
+    delivered.bind(1, std::to_string(delivered_)).run();
+    db_->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion) + ";");
+    db_->exec("COMMIT;");
+    written_delivered_ = delivered_;
+  } catch (...) {
+    sqlite3_exec(db_->handle, "ROLLBACK;", nullptr, nullptr, nullptr);
+    throw;
+  }
+  snapshot_ = std::move(next);
+  // The freed pages go back to the file system (journals created with incremental
+  // auto-vacuum; others reuse them), and the WAL is emptied. Neither is needed for
+  // correctness: a failure leaves the file larger, not wrong.
+  sqlite3_exec(db_->handle, "PRAGMA incremental_vacuum;", nullptr, nullptr, nullptr);
+  sqlite3_exec(db_->handle, "PRAGMA wal_checkpoint(TRUNCATE);", nullptr, nullptr, nullptr);
+}
+
 std::vector<FactChange> Journal::changes() const {
-  std::vector<FactChange> out;
+  std::vector<FactChange> out = snapshot_.state;
   for (const auto& u : updates_) out.insert(out.end(), u.changes.begin(), u.changes.end());
   return out;
 }

@@ -658,7 +658,7 @@ std::vector<FactChange> KnowledgeBase::reconcile(const std::vector<BaseChange>& 
   return recompute(all, agents, time, {}, true);
 }
 
-void KnowledgeBase::restore(const std::vector<FactChange>& journal) {
+void KnowledgeBase::restore(const std::vector<FactChange>& journal, std::optional<double> history_kept_from) {
   base_.clear();
   visible_.clear();
   rule_facts_.clear();
@@ -678,6 +678,34 @@ void KnowledgeBase::restore(const std::vector<FactChange>& journal) {
     }
   }
   record(journal);
+  if (history_kept_from) kept_from_ = std::max(kept_from_.value_or(*history_kept_from), *history_kept_from);
+}
+
+std::vector<FactChange> KnowledgeBase::state() const {
+  std::vector<FactChange> out;
+  for (const auto& [model, facts] : history_)
+    for (const auto& [triple, periods] : facts)
+      for (const auto& period : periods) {
+        FactChange add;
+        add.op = FactChange::Op::Add;
+        add.time = period.from;
+        add.fact = period.fact;
+        out.push_back(add);
+        if (period.to) {
+          FactChange remove;
+          remove.op = FactChange::Op::Remove;
+          remove.time = *period.to;
+          remove.fact = period.fact;
+          out.push_back(std::move(remove));
+        }
+      }
+  // A fact that ends at the time another period of it starts is removed first, as an
+  // update's changes are.
+  std::stable_sort(out.begin(), out.end(), [](const FactChange& a, const FactChange& b) {
+    if (a.time != b.time) return a.time < b.time;
+    return a.op == FactChange::Op::Remove && b.op == FactChange::Op::Add;
+  });
+  return out;
 }
 
 std::vector<FactChange> KnowledgeBase::assertFacts(const std::vector<FactRecord>& facts, const std::string& source,

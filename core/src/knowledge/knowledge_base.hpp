@@ -37,8 +37,14 @@ class KnowledgeBase {
   std::vector<FactChange> reconcile(const std::vector<BaseChange>& stated, const KeepRestored& keep,
                                     const std::vector<std::string>& agents, double time);
 
-  // Rebuilds the models and their history from a journal of changes, oldest first.
-  void restore(const std::vector<FactChange>& journal);
+  // Rebuilds the models and their history from a journal of changes, oldest first (a
+  // snapshot's state() then the updates after it). @p history_kept_from: from when the
+  // history they hold is complete, when retention had dropped some before the snapshot.
+  void restore(const std::vector<FactChange>& journal, std::optional<double> history_kept_from = std::nullopt);
+  // The models and the history kept, as the changes restore() rebuilds them from: each
+  // period of a fact an addition at its start and, when it ended, a removal at its end;
+  // by time, removals before additions at the same time.
+  std::vector<FactChange> state() const;
 
   // Asserts facts that no relation computes (imported knowledge), attributed to @p source.
   std::vector<FactChange> assertFacts(const std::vector<FactRecord>& facts, const std::string& source,
