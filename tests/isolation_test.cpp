@@ -101,6 +101,50 @@ TEST_CASE("every relation run in a worker process states what it states in the h
   CHECK_FALSE(reference.empty());
 }
 
+TEST_CASE("a relation in a worker process evaluates on an agent's belief what it does in the host's", "[isolation][beliefs]") {
+  Engine here({}, realPlugins());
+  std::vector<RelationSetting> all;
+  for (const auto& r : here.relations()) all.push_back(isolated(r.descriptor.name));
+  Engine isolated_engine(deploy(all), realPlugins());
+  for (Engine* e : {&here, &isolated_engine}) {
+    tableWithScreen(*e);
+    e->step(0.0);
+    // The cup onto the book, behind the screen from Carol's side: her model is evaluated on
+    // her belief (the cup still on the table), the others' on the scene.
+    e->move("CUP", sdk::testing::poseAt({0, 0.7, 0.84}));
+    e->move("PLATE", sdk::testing::poseAt({0.3, 0.7, 0.76}));
+    e->step(1.0);
+  }
+  REQUIRE(here.perAgentBeliefs());
+  auto same = [&] {
+    for (const std::string model : {"BOB", "CAROL", "JIDO"}) {
+      INFO(model);
+      auto expected = here.facts(model), got = isolated_engine.facts(model);
+      std::sort(expected.begin(), expected.end());
+      std::sort(got.begin(), got.end());
+      REQUIRE(got.size() == expected.size());
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        INFO(expected[i].subject << " " << expected[i].predicate << " " << expected[i].object);
+        CHECK(got[i].subject == expected[i].subject);
+        CHECK(got[i].predicate == expected[i].predicate);
+        CHECK(got[i].object == expected[i].object);
+      }
+    }
+  };
+  same();
+  CHECK(hasFact(isolated_engine.facts("CAROL"), "CUP", "isOn", "TABLE"));
+  CHECK(hasFact(isolated_engine.facts("BOB"), "CUP", "isOn", "BOOK"));
+  // Carol walks round the screen and sees where they are: each pair's facts, held per pair,
+  // are replaced by what she sees.
+  for (Engine* e : {&here, &isolated_engine}) {
+    e->move("CAROL", sdk::testing::poseAt({1.4, 1.2, 0}, {0, 0, -135}));
+    e->step(2.0);
+  }
+  same();
+  CHECK(hasFact(isolated_engine.facts("CAROL"), "CUP", "isOn", "BOOK"));
+  CHECK(isolated_engine.failures().empty());
+}
+
 TEST_CASE("a crash, an abort or an exit in an isolated evaluation stops the relation and the host goes on",
           "[isolation]") {
   const std::pair<const char*, const char*> cases[] = {

@@ -63,6 +63,19 @@ inline void tabletop(Engine& e) {
   e.addObject(box("PEN", {0.14, 0.02, 0.02}, {0.1, -0.05, 0.76}));
 }
 
+// A long table between Bob (south, facing north) and Carol (north, facing south), a robot
+// at the east end; a book near Carol, hidden from her by a screen she stands behind.
+inline void tableWithScreen(Engine& e) {
+  e.addAgent(human("BOB", {0, -1.5, 0}, 90));
+  e.addAgent(human("CAROL", {0, 1.5, 0}, -90));
+  e.addAgent(robot("JIDO", {1.6, 0, 0}, 180));
+  e.addObject(box("TABLE", {1.2, 2.0, 0.05}, {0, 0, 0.725}, false));
+  e.addObject(box("SCREEN", {1.2, 0.04, 0.4}, {0, 0.95, 0.95}, false));  // from 0.75 to 1.15 m
+  e.addObject(box("BOOK", {0.2, 0.15, 0.04}, {0, 0.7, 0.77}));
+  e.addObject(box("PLATE", {0.2, 0.2, 0.02}, {0, -0.6, 0.76}));
+  e.addObject(box("CUP", {0.08, 0.08, 0.1}, {0, 0, 0.8}));
+}
+
 // An engine over the real plugin libraries of this build only.
 inline EngineOptions realPlugins() {
   EngineOptions o;

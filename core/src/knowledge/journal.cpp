@@ -293,12 +293,13 @@ Journal::Journal(const std::string& path, JournalSync sync, JournalAccess access
       throw InputError(path, 0, "journal schema " + std::to_string(schema) + " is newer than this Vantage reads (" +
                                     std::to_string(kSchemaVersion) + "); nothing was changed");
     if (!inspect) {
+      // Pages a compaction frees are given back to the file system: set on a new file
+      // before anything is written to it (the WAL mode writes its header).
+      if (fresh) db_->exec("PRAGMA auto_vacuum = INCREMENTAL;");
       db_->exec("PRAGMA journal_mode=WAL;");
       db_->exec(sync == JournalSync::Full ? "PRAGMA synchronous=FULL;" : "PRAGMA synchronous=NORMAL;");
       // A journal that has them is not written to before its records are checked.
       if (fresh || application != kApplicationId) {
-        // Pages a compaction frees are given back to the file system (set before any table).
-        if (fresh) db_->exec("PRAGMA auto_vacuum = INCREMENTAL;");
         db_->exec("BEGIN IMMEDIATE;");
         db_->exec(kSchema);
         db_->exec(kSnapshotSchema);

@@ -547,7 +547,7 @@ std::vector<BaseChange> Scheduler::queryMany(const std::string& relation,
     // Each present agent's model gets its answer for the pairs asked.
     for (const auto& agent : scene_.ids(true)) {
       const BeliefView view(scene_, *beliefs_, agent);
-      for (const auto& pair : pairs) assign(s, agent, view, pair, time, out);
+      assign(s, agent, view, pairs, time, out);
     }
     s.touched.clear();
   }

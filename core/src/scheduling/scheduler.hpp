@@ -172,9 +172,10 @@ class Scheduler {
   // evaluations and belief changes.
   void distribute(State& s, const BeliefChanges& changed, const ChangeSet& changes, double time,
                   std::vector<BaseChange>& out);
-  // What agent @p agent's model holds of @p pair now: shared from the scene evaluation when
-  // the agent believes the pair's objects where they are, else evaluated on its belief.
-  void assign(State& s, const EntityId& agent, const BeliefView& view, const Pair& pair, double time,
+  // What agent @p agent's model holds of each of @p pairs now: shared from the scene
+  // evaluation when the agent believes the pair's objects where they are, else evaluated on
+  // its belief (a relation in a worker process: all of them in one worker).
+  void assign(State& s, const EntityId& agent, const BeliefView& view, const std::vector<Pair>& pairs, double time,
               std::vector<BaseChange>& out);
   // The facts of one evaluation as @p agent's model holds them.
   std::vector<sdk::Fact> asHeldBy(const State& s, const EntityId& agent, const Pair& pair,

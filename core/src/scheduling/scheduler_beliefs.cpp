@@ -2,6 +2,7 @@
 // beliefs, and the facts of relations that read beliefs, model by model.
 
 #include <algorithm>
+#include <optional>
 
 #include "scheduling/scheduler.hpp"
 
@@ -149,19 +150,42 @@ void Scheduler::replaceHeld(State& s, const EntityId& agent, const Pair& pair, s
   }
 }
 
-void Scheduler::assign(State& s, const EntityId& agent, const BeliefView& view, const Pair& pair, double time,
-                       std::vector<BaseChange>& out) {
+void Scheduler::assign(State& s, const EntityId& agent, const BeliefView& view, const std::vector<Pair>& pairs,
+                       double time, std::vector<BaseChange>& out) {
   const auto& d = s.slot.descriptor;
   if (!s.stopped.empty()) return;  // stopped earlier in this step: withdrawn after it
-  std::vector<sdk::Fact> facts;
-  if (validIn(d, view, pair.first, pair.second) && belongsTo(d, pair, agent)) {
+  // What each pair's facts are: none (not valid in the belief, or too far apart), the
+  // scene's (the agent believes its objects where they are), or an evaluation's.
+  enum class Source { None, Shared, Evaluated };
+  std::vector<Source> source(pairs.size(), Source::None);
+  std::vector<Pair> to_evaluate;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const Pair& pair = pairs[i];
+    if (!validIn(d, view, pair.first, pair.second) || !belongsTo(d, pair, agent)) continue;
     const bool shared = beliefs_->agrees(agent, pair.first) && beliefs_->agrees(agent, pair.second) &&
                         (!readsOthers(d) || beliefs_->agreesOnAll(agent));
     if (shared) {
-      if (auto it = s.stated.find(pair); it != s.stated.end()) facts = it->second;
+      source[i] = Source::Shared;
     } else if (!s.locality || nearIn(*s.locality, view, pair.first, pair.second)) {
-      const BeliefGeometry geometry(geometry_, scene_, *beliefs_, view);
-      Outcome outcome = attempt(s, pair, view, geometry);
+      source[i] = Source::Evaluated;
+      to_evaluate.push_back(pair);
+    }
+  }
+  std::optional<BeliefGeometry> geometry;
+  if (!to_evaluate.empty()) geometry.emplace(geometry_, scene_, *beliefs_, view);
+  // A worker process evaluates the batch at once; in process, each pair in turn, so that a
+  // stop (a deadline overrun) ends the batch where it happened.
+  std::vector<Outcome> isolated;
+  if (s.slot.isolation == Isolation::Process && !to_evaluate.empty())
+    isolated = attemptIsolated(s, to_evaluate, view, *geometry);
+  std::size_t next = 0;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (!s.stopped.empty()) return;
+    const Pair& pair = pairs[i];
+    std::vector<sdk::Fact> facts;
+    if (source[i] == Source::Evaluated) {
+      Outcome outcome = isolated.empty() ? attempt(s, pair, view, *geometry) : std::move(isolated[next]);
+      ++next;
       ++s.stats.evaluations;
       ++s.stats.last_step_evaluations;
       if (outcome.failure) {
@@ -172,12 +196,14 @@ void Scheduler::assign(State& s, const EntityId& agent, const BeliefView& view, 
           message += "; the relation is stopped";
         }
         failures_.push_back({d.name, pair.first, pair.second, message, time, outcome.stop});
-        return;  // the model keeps what it held
+        continue;  // the model keeps what it held
       }
       facts = std::move(outcome.facts);
+    } else if (source[i] == Source::Shared) {
+      if (auto it = s.stated.find(pair); it != s.stated.end()) facts = it->second;
     }
+    replaceHeld(s, agent, pair, asHeldBy(s, agent, pair, std::move(facts)), out);
   }
-  replaceHeld(s, agent, pair, asHeldBy(s, agent, pair, std::move(facts)), out);
 }
 
 void Scheduler::distribute(State& s, const BeliefChanges& changed, const ChangeSet& changes, double time,
@@ -225,10 +251,10 @@ void Scheduler::distribute(State& s, const BeliefChanges& changed, const ChangeS
           for (auto& p : beliefPairs(s, view, &around)) refresh.insert(std::move(p));
       }
     }
-    for (const auto& pair : refresh) {
-      if (on_demand && !held.count(pair) && !s.touched.count(pair)) continue;
-      assign(s, agent, view, pair, time, out);
-    }
+    std::vector<Pair> pairs;
+    for (const auto& pair : refresh)
+      if (!on_demand || held.count(pair) || s.touched.count(pair)) pairs.push_back(pair);
+    assign(s, agent, view, pairs, time, out);
   }
 }
 
