@@ -344,5 +344,14 @@ TEST_CASE("hardening: history is kept for a bounded time and count, older answer
   CHECK_THROWS_WITH(loadDeployment(write("history:\n  keep_periods: 2.5\n")),
                     Catch::Contains("deploy.yaml:2") && Catch::Contains("history.keep_periods"));
   CHECK_THROWS_WITH(loadDeployment(write("history:\n  keep: 3\n")), Catch::Contains("deploy.yaml:2"));
+  // The journal's compaction: every N updates, or never.
+  CHECK(loadDeployment(write("history:\n  snapshot_every: 0\n")).historyRetention().snapshot_every == 0);
+  CHECK(loadDeployment(write("history:\n  snapshot_every: 250\n")).historyRetention().snapshot_every == 250);
+  CHECK(r.snapshot_every == HistoryRetention{}.snapshot_every);
+  CHECK_THROWS_WITH(loadDeployment(write("history:\n  snapshot_every: -3\n")),
+                    Catch::Contains("deploy.yaml:2") && Catch::Contains("history.snapshot_every") &&
+                        Catch::Contains("0 (never)"));
+  CHECK_THROWS_WITH(loadDeployment(write("history:\n  snapshot_every: often\n")),
+                    Catch::Contains("deploy.yaml:2") && Catch::Contains("history.snapshot_every"));
   std::filesystem::remove_all(dir);
 }

@@ -9,4 +9,4 @@ asserted_predicates: [belongsTo]
 visibility: {kept_views_mib: 64}
 beliefs: {mode: per_agent, gone_after: 3}
 meshes: {formats: [stl, obj], max_vertices: 100000, import_in: child_process}
-history: {keep_seconds: 60, keep_periods: 1000, keep_updates: 100}
+history: {keep_seconds: 60, keep_periods: 1000, keep_updates: 100, snapshot_every: 500}
