@@ -23,6 +23,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "vantage/journal.hpp"
 
@@ -36,10 +37,12 @@ namespace {
 
 // A long scenario: objects moved between a table, a shelf and each other, with a
 // reachability question now and then.
-std::string longScenario(int steps, unsigned seed) {
+std::string longScenario(int steps, unsigned seed, std::uint64_t snapshot_every) {
   std::mt19937 rng(seed);
   std::ostringstream y;
-  y << "format: vantage-scenario/1\nname: crash-test\n"
+  y << "format: vantage-scenario/1\nname: crash-test\n";
+  if (snapshot_every > 0) y << "settings:\n  history:\n    snapshot_every: " << snapshot_every << "\n";
+  y
     << "agents:\n"
     << "  - {id: ACHILE, kind: human, pose: {xyz: [1.2, 0, 0], rpy: [0, 0, 180]}}\n"
     << "  - {id: JIDO, kind: robot, pose: {xyz: [-1.2, 0, 0]}, camera: {pose: {xyz: [0, 0, 1.4], rpy: [0, 25, 0]}}}\n"
@@ -150,10 +153,34 @@ std::string key(const nlohmann::json& j) {
   return out.str();
 }
 
+// Every period in which each fact held, from a stream of changes: (model subject predicate
+// object, from, to or -1 while it holds).
+std::set<std::tuple<std::string, double, double>> periodsOf(const std::vector<FactChange>& changes) {
+  std::map<std::string, double> open;
+  std::set<std::tuple<std::string, double, double>> out;
+  for (const auto& c : changes) {
+    const auto& f = c.fact;
+    const std::string fact = f.model + " " + f.subject + " " + f.predicate + " " + f.object;
+    if (c.op == FactChange::Op::Add) {
+      open[fact] = c.time;
+    } else if (auto it = open.find(fact); it != open.end()) {
+      if (it->second != c.time) out.insert({fact, it->second, c.time});
+      open.erase(it);
+    }
+  }
+  for (const auto& [fact, from] : open) out.insert({fact, from, -1.0});
+  return out;
+}
+
 }  // namespace
 
-TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledged change", "[journal][crash]") {
-  const fs::path dir = fs::temp_directory_path() / ("vantage-crash-" + std::to_string(::getpid()));
+namespace {
+
+// Runs the kills and restarts on a scenario whose journal is compacted every
+// @p snapshot_every updates (0: never), and checks what the file holds after each restart.
+void killAndRestart(std::uint64_t snapshot_every) {
+  const fs::path dir = fs::temp_directory_path() / ("vantage-crash-" + std::to_string(::getpid()) + "-" +
+                                                    std::to_string(snapshot_every));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const unsigned seed = 20261214;
@@ -165,7 +192,7 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
 #else
   const int steps = 160, most_updates_between_kills = 8;
 #endif
-  std::ofstream(scenario) << longScenario(steps, seed);
+  std::ofstream(scenario) << longScenario(steps, seed, snapshot_every);
 
   // The reference: one run to the end, never interrupted.
   const std::string clean = (dir / "clean.db").string();
@@ -223,13 +250,18 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
       REQUIRE(WEXITSTATUS(status) == 0);
       finished = true;
     }
-    // Between restarts, what was acknowledged is in the journal, exactly.
+    // Between restarts, what was acknowledged is in the journal, exactly: in its updates, or
+    // folded into its snapshot.
     const Journal now(journal);
-    const auto changes = now.changes();
-    REQUIRE(now.lastSeq() == changes.size());  // seq 1..N, no gap
+    std::map<std::uint64_t, std::string> held;  // seq -> change, of the updates after the snapshot
+    for (const auto& u : now.updates())
+      for (std::size_t i = 0; i < u.changes.size(); ++i) held[u.first_seq + i] = key(u.changes[i]);
+    const std::uint64_t folded = now.snapshot().last_seq;
+    REQUIRE(held.size() == now.lastSeq() - folded);  // seq folded+1..N, no gap
+    if (!held.empty()) CHECK(held.begin()->first == folded + 1);
     for (const auto& [seq, text] : acknowledged) {
-      REQUIRE(seq <= changes.size());
-      CHECK(key(changes[seq - 1]) == text);
+      REQUIRE(seq <= now.lastSeq());
+      if (seq > folded) CHECK(held.at(seq) == text);
     }
     // At most the update in flight at the kill was committed without being acknowledged (an
     // update that changed nothing prints no line, so it is never acknowledged).
@@ -247,10 +279,38 @@ TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledge
   CHECK(acknowledged.size() == reference.lastSeq());
 
   const Journal crashed(journal);
-  const auto got = crashed.changes(), want = reference.changes();
-  REQUIRE(got.size() == want.size());
-  for (std::size_t i = 0; i < got.size(); ++i) CHECK(key(got[i]) == key(want[i]));
-  REQUIRE(crashed.updates().size() == reference.updates().size());
-  for (std::size_t i = 0; i < crashed.updates().size(); ++i) CHECK(crashed.updates()[i].tag == reference.updates()[i].tag);
+  CHECK(crashed.lastUpdate() == reference.lastUpdate());
+  CHECK(crashed.lastSeq() == reference.lastSeq());
+  if (snapshot_every == 0) {
+    // The same file as the uninterrupted run's.
+    const auto got = crashed.changes(), want = reference.changes();
+    REQUIRE(got.size() == want.size());
+    for (std::size_t i = 0; i < got.size(); ++i) CHECK(key(got[i]) == key(want[i]));
+    REQUIRE(crashed.updates().size() == reference.updates().size());
+    for (std::size_t i = 0; i < crashed.updates().size(); ++i)
+      CHECK(crashed.updates()[i].tag == reference.updates()[i].tag);
+  } else {
+    // A run killed between an update and its compaction compacts at the next update, so the
+    // files may fold different updates; what they hold is the same: every period of every
+    // fact, and the same updates where both still have them.
+    CHECK(reference.snapshot().through > 0);
+    CHECK(crashed.snapshot().through > 0);
+    CHECK(periodsOf(crashed.changes()) == periodsOf(reference.changes()));
+    std::map<std::uint64_t, std::string> tags;
+    for (const auto& u : reference.updates()) tags[u.number] = u.tag;
+    for (const auto& u : crashed.updates())
+      if (tags.count(u.number)) CHECK(u.tag == tags.at(u.number));
+  }
   fs::remove_all(dir);
+}
+
+}  // namespace
+
+TEST_CASE("crash recovery: kill -9 at seeded random moments loses no acknowledged change", "[journal][crash]") {
+  killAndRestart(0);
+}
+
+TEST_CASE("crash recovery: kill -9 around journal compactions loses no acknowledged change", "[journal][crash][snapshot]") {
+  // Compacted every 4 updates: kills land before, inside and after compactions.
+  killAndRestart(4);
 }
