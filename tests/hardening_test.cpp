@@ -89,6 +89,53 @@ TEST_CASE("hardening: URDF geometry and axes are checked, naming the file, link 
   }
 }
 
+TEST_CASE("hardening: a URDF that is not UTF-8 text is refused at its line before the XML reader sees it", "[hardening]") {
+  // Found by fuzz_urdf: the XML reader skips a character by its lead byte, so a lead byte at
+  // the end of the text made it read past the end (a heap overflow in TinyXML).
+  try {
+    AgentSpec robot = testing::robot("R", {0, 0, 0});
+    robot.urdf = kData + "cut_utf8.urdf";
+    Engine({}, testing::realPlugins()).addAgent(robot);
+    FAIL("accepted");
+  } catch (const InputError& e) {
+    CHECK(e.line() == 3);
+    CHECK_THAT(e.what(), Catch::Contains("cut_utf8.urdf") && Catch::Contains("not UTF-8 text") &&
+                             Catch::Contains("byte 0x98 at column 2") && Catch::Contains("cannot start a character"));
+  }
+  const auto dir = std::filesystem::temp_directory_path() / ("vantage_utf8_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string head = "<?xml version=\"1.0\"?>\n<robot name=\"r\">\n  <link name=\"";
+  const std::string tail = "\"/>\n</robot>\n";
+  auto refusal = [&](const std::string& name) {
+    std::ofstream((dir / "r.urdf").string(), std::ios::binary) << head << name << tail;
+    AgentSpec robot = testing::robot("R", {0, 0, 0});
+    robot.urdf = (dir / "r.urdf").string();
+    try {
+      Engine({}, testing::realPlugins()).addAgent(robot);
+    } catch (const InputError& e) {
+      CHECK(e.line() == 3);
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK_THAT(refusal("caf\xE9"), Catch::Contains("a character cut short") && Catch::Contains("0xE9 at column 18"));
+  CHECK_THAT(refusal(std::string("a\0b", 3)), Catch::Contains("a NUL byte"));
+  CHECK_THAT(refusal("\xC0\xAF"), Catch::Contains("an invalid character"));  // "/" written in two bytes
+  CHECK_THAT(refusal("\xED\xA0\x80"), Catch::Contains("an invalid character"));  // a UTF-16 surrogate
+  CHECK_THAT(refusal("\xBF"), Catch::Contains("cannot start a character"));
+  // Characters beyond ASCII, well formed, are read (the link's name here).
+  std::ofstream((dir / "ok.urdf").string(), std::ios::binary)
+      << head << "bras_\xC3\xA9paule_\xE2\x9C\x8B" << "\"/>\n</robot>\n";
+  AgentSpec robot = testing::robot("R", {0, 0, 0});
+  robot.urdf = (dir / "ok.urdf").string();
+  try {
+    Engine({}, testing::realPlugins()).addAgent(robot);
+  } catch (const InputError& e) {
+    CHECK_THAT(e.what(), !Catch::Contains("UTF-8"));  // refused for what it lacks, not its text
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST_CASE("hardening: errors that once had no place name the file and line", "[hardening]") {
   try {
     loadScenario(kData + "deployment_directory.yaml");

@@ -6,8 +6,9 @@
 /// An update is *acknowledged* once append() has returned: it survives a crash of the
 /// process (kill -9) and, with `synchronous = FULL`, of the machine. A crash in the middle of
 /// append() leaves an incomplete transaction, which SQLite itself rolls back at the next open;
-/// nothing else is ever removed. Opening a journal checks every record: a record that fails
-/// its checksum, or a page SQLite cannot read, is damage, and the journal is refused for
+/// nothing else is ever removed, but by compact(), which folds updates into a snapshot.
+/// Opening a journal checks every record: a record that fails its checksum, or a page
+/// SQLite cannot read, is damage, and the journal is refused for
 /// writing with the file left as it was; opened for inspection, it reports what is still
 /// readable. A file that is not a Vantage journal (another SQLite database, an empty file)
 /// is refused, never given the schema.

@@ -11,6 +11,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 
 #include "world/mesh_loader.hpp"
@@ -214,13 +216,65 @@ std::shared_ptr<const RobotModel> RobotModel::load(const std::string& urdf_path,
   return model;
 }
 
+namespace {
+
+// The URDF's text, checked to be UTF-8 without NUL bytes before the XML reader sees it: the
+// reader (TinyXML) skips a multi-byte character by its lead byte alone, so a lead byte whose
+// continuation bytes are missing makes it read past the end of the text.
+std::string urdfText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "URDF file cannot be read");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw InputError(path, 0, "URDF file cannot be read");
+  std::size_t line = 1, line_start = 0;
+  auto fail = [&](std::size_t at, const std::string& what) {
+    std::ostringstream msg;
+    msg << "not UTF-8 text: " << what << " (byte 0x" << std::hex << std::uppercase << std::setw(2) << std::setfill('0')
+        << static_cast<unsigned>(static_cast<unsigned char>(text[at])) << std::dec << " at column " << at - line_start + 1
+        << "); a URDF is XML, read as UTF-8";
+    throw InputError(path, line, msg.str());
+  };
+  for (std::size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c == '\n') {
+      ++line;
+      line_start = i + 1;
+    }
+    if (c == 0) fail(i, "a NUL byte");
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    // The length of the character its lead byte announces, and the smallest code point of
+    // that length (shorter encodings of it are refused).
+    std::size_t length = 0;
+    std::uint32_t code = 0, least = 0;
+    if ((c & 0xE0) == 0xC0) length = 2, code = c & 0x1F, least = 0x80;
+    else if ((c & 0xF0) == 0xE0) length = 3, code = c & 0x0F, least = 0x800;
+    else if ((c & 0xF8) == 0xF0) length = 4, code = c & 0x07, least = 0x10000;
+    else fail(i, "a byte that cannot start a character");
+    if (i + length > text.size()) fail(i, "a character cut short by the end of the file");
+    for (std::size_t k = 1; k < length; ++k) {
+      const auto next = static_cast<unsigned char>(text[i + k]);
+      if ((next & 0xC0) != 0x80) fail(i, "a character cut short");
+      code = (code << 6) | (next & 0x3F);
+    }
+    if (code < least || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) fail(i, "an invalid character");
+    i += length;
+  }
+  return text;
+}
+
+}  // namespace
+
 std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path, const MeshLimits& limits) {
   namespace fs = std::filesystem;
+  const std::string text = urdfText(urdf_path);
   urdf::ModelInterfaceSharedPtr urdf;
   std::string parser_says;
   {
     ParserMessages messages;
-    urdf = urdf::parseURDFFile(urdf_path);
+    urdf = urdf::parseURDF(text);
     parser_says = messages.text();
   }
   if (!urdf) throw InputError(urdf_path, 0, "not a valid URDF: " + (parser_says.empty() ? "the parser gave no reason" : parser_says));
