@@ -267,6 +267,27 @@ TEST_CASE("hardening: a mesh's content is imported once, and a changed file is r
   std::filesystem::remove_all(dir);
 }
 
+TEST_CASE("hardening: the mesh cache holds a bounded number of meshes, however small", "[hardening][meshes]") {
+  const auto dir = std::filesystem::temp_directory_path() / ("vantage_hardening_many_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  MeshLimits limits;
+  limits.isolated = false;  // ten thousand forks would only make the test slow
+  const std::string path = (dir / "t.obj").string();
+  // One triangle each, each at its own place: 10,001 distinct contents of 84 bytes.
+  auto load = [&](int i) {
+    std::ofstream(path, std::ios::trunc) << "v " << i << " 0 0\nv " << i << " 1 0\nv " << i << " 0 1\nf 1 2 3\n";
+    return core::loadMesh(path, 1.0, limits);
+  };
+  constexpr int kMeshes = 10001;
+  for (int i = 0; i < kMeshes; ++i) REQUIRE(load(i).triangles.size() == 1);
+  const std::uint64_t before = core::meshImports();
+  CHECK(load(kMeshes - 1).vertices[0].x() == kMeshes - 1);
+  CHECK(core::meshImports() == before);  // the newest is held
+  CHECK(load(0).vertices[0].x() == 0);
+  CHECK(core::meshImports() == before + 1);  // the oldest went
+  std::filesystem::remove_all(dir);
+}
+
 namespace {
 std::vector<FactRecord> chainFacts(int n) {
   std::vector<FactRecord> facts;

@@ -604,6 +604,59 @@ TEST_CASE("a client that comes back with resume_from gets every delta it missed,
   std::filesystem::remove(journal.string() + "-shm");
 }
 
+TEST_CASE("after a restart on a compacted journal, a client is told of a gap only if it missed changes", "[serve][journal]") {
+  const auto dir = std::filesystem::temp_directory_path() / ("vantage-serve-snapshot-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "deploy.yaml") << "format: vantage-deployment/1\nhistory:\n  snapshot_every: 3\n";
+  serve::ServeOptions o = loopback();
+  o.journal = (dir / "j.db").string();
+  o.deployment = (dir / "deploy.yaml").string();
+  std::vector<std::uint64_t> changed;
+  std::uint64_t last = 0;
+  {
+    Live first(o);
+    WsClient c(first.port());
+    c.until("welcome");
+    c.request(tableScene(0.0), "scene");
+    double time = 0.0;
+    changed = bounce(c, 5, time);  // the cup up and down: each update changes facts
+    for (int i = 0; i < 3; ++i) {  // then where it was: updates without a change
+      time += 1.0;
+      const Json r = c.request({{"op", "update"}, {"time", time}, {"transforms", Json::array({stamped("CUP", 0.1, 0.1, 1.6)})}},
+                               "still" + std::to_string(i));
+      REQUIRE(r["changes"] == 0);
+      last = r["seq"];
+    }
+  }
+  REQUIRE(changed.size() == 5);
+  {
+    const Journal file(o.journal, JournalSync::Full, JournalAccess::Inspect);
+    REQUIRE(file.snapshot().through == last);  // every update folded
+    REQUIRE(file.lastChangeBeforeMemory() == changed.back());
+  }
+  Live second(o);
+  // It had every change: the updates folded after it changed nothing, so nothing is missed.
+  {
+    WsClient::Options back;
+    back.target = "/?resume_from=" + std::to_string(changed.back());
+    WsClient c(second.port(), back);
+    c.until("welcome");
+    CHECK(c.until("resumed")["gap"] == false);
+  }
+  // It missed changes folded into the snapshot: a gap, then a snapshot of the models.
+  {
+    WsClient::Options back;
+    back.target = "/?resume_from=" + std::to_string(changed[1]);
+    WsClient c(second.port(), back);
+    c.until("welcome");
+    CHECK_THAT(c.until("gap")["message"].get<std::string>(), Catch::Contains("no longer held"));
+    CHECK(c.until("snapshot")["models"].contains("ACHILE"));
+    CHECK(c.until("resumed")["gap"] == true);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST_CASE("when the ring no longer holds what a client missed it says so and sends a snapshot", "[serve]") {
   serve::ServeOptions o = loopback();
   o.ring_size = 2;

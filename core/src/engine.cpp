@@ -145,9 +145,11 @@ struct Engine::Impl {
 
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
   setVisibilitySampling(options.visibility);
-  impl_->scheduler.setThreads(options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency()));
   if (options.on_hang) impl_->scheduler.setHangReport(options.on_hang);
+  // Plugins are probed in forked children: forked before the engine starts threads of its
+  // own, so that none holds a lock (the allocator's, under a sanitizer) the child needs.
   impl_->configure(deployment, options);
+  impl_->scheduler.setThreads(options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency()));
   const double kept_mib = deployment.kept_views_mib.value_or(Deployment::kDefaultKeptViewsMiB);
   impl_->geometry.keptViews().setLimit(static_cast<std::size_t>(kept_mib * 1024 * 1024));
   impl_->openJournal(options);

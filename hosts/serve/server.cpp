@@ -763,7 +763,9 @@ void Server::Impl::resume(Client& client, std::uint64_t from, const Json& reques
     gap = "seq " + std::to_string(from) + " is ahead of this server (at " + std::to_string(engine->updateCount()) +
           "): it restarted without a journal";
   } else if (from < upto) {
-    if (const Journal* j = engine->journal(); j && from + 1 < j->firstInMemory()) {
+    // Updates no longer held (trimmed from memory, or folded into the journal's snapshot)
+    // are missed only if one of them after `from` had changes.
+    if (const Journal* j = engine->journal(); j && from + 1 < j->firstInMemory() && from < j->lastChangeBeforeMemory()) {
       gap = "deltas after seq " + std::to_string(from) + " up to " + std::to_string(j->firstInMemory() - 1) +
             " are no longer held in memory (history.keep_updates)";
     } else if (j) {

@@ -236,7 +236,8 @@ RawMesh importInChild(const std::string& path, const MeshLimits& limits) {
 }
 
 // Meshes already read, by their content's SHA-1 (with the format that read them): a file is
-// imported once however many links or objects use it. Bounded: the oldest go first.
+// imported once however many links or objects use it. Bounded in bytes and in entries (empty
+// meshes weigh nothing): the oldest go first.
 class MeshCache {
  public:
   std::shared_ptr<const RawMesh> find(const std::string& key) {
@@ -250,7 +251,7 @@ class MeshCache {
     bytes_ += size(*mesh);
     meshes_.emplace(key, std::move(mesh));
     order_.push_back(key);
-    while (bytes_ > kMaxBytes && order_.size() > 1) {
+    while ((bytes_ > kMaxBytes || order_.size() > kMaxEntries) && order_.size() > 1) {
       auto oldest = meshes_.find(order_.front());
       bytes_ -= size(*oldest->second);
       meshes_.erase(oldest);
@@ -261,6 +262,7 @@ class MeshCache {
  private:
   static std::size_t size(const RawMesh& m) { return m.vertices.size() * sizeof(Vec3) + m.triangles.size() * sizeof(Triangle); }
   static constexpr std::size_t kMaxBytes = 512u << 20;
+  static constexpr std::size_t kMaxEntries = 10000;
   std::mutex mutex_;
   std::map<std::string, std::shared_ptr<const RawMesh>> meshes_;
   std::deque<std::string> order_;
