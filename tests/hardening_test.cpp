@@ -273,18 +273,20 @@ TEST_CASE("hardening: the mesh cache holds a bounded number of meshes, however s
   MeshLimits limits;
   limits.isolated = false;  // ten thousand forks would only make the test slow
   const std::string path = (dir / "t.obj").string();
-  // One triangle each, each at its own place: 10,001 distinct contents of 84 bytes.
+  core::setMeshCacheEntries(50);  // the default is 10,000: the same rule, fewer imports
+  // One triangle each, each at its own place: 51 distinct contents of 84 bytes.
   auto load = [&](int i) {
     std::ofstream(path, std::ios::trunc) << "v " << i << " 0 0\nv " << i << " 1 0\nv " << i << " 0 1\nf 1 2 3\n";
     return core::loadMesh(path, 1.0, limits);
   };
-  constexpr int kMeshes = 10001;
+  constexpr int kMeshes = 51;
   for (int i = 0; i < kMeshes; ++i) REQUIRE(load(i).triangles.size() == 1);
   const std::uint64_t before = core::meshImports();
   CHECK(load(kMeshes - 1).vertices[0].x() == kMeshes - 1);
   CHECK(core::meshImports() == before);  // the newest is held
   CHECK(load(0).vertices[0].x() == 0);
   CHECK(core::meshImports() == before + 1);  // the oldest went
+  core::setMeshCacheEntries(10000);
   std::filesystem::remove_all(dir);
 }
 

@@ -245,13 +245,17 @@ class MeshCache {
     auto it = meshes_.find(key);
     return it == meshes_.end() ? nullptr : it->second;
   }
+  void setMaxEntries(std::size_t entries) {
+    std::lock_guard lock(mutex_);
+    max_entries_ = std::max<std::size_t>(1, entries);
+  }
   void add(const std::string& key, std::shared_ptr<const RawMesh> mesh) {
     std::lock_guard lock(mutex_);
     if (meshes_.count(key)) return;
     bytes_ += size(*mesh);
     meshes_.emplace(key, std::move(mesh));
     order_.push_back(key);
-    while ((bytes_ > kMaxBytes || order_.size() > kMaxEntries) && order_.size() > 1) {
+    while ((bytes_ > kMaxBytes || order_.size() > max_entries_) && order_.size() > 1) {
       auto oldest = meshes_.find(order_.front());
       bytes_ -= size(*oldest->second);
       meshes_.erase(oldest);
@@ -262,7 +266,7 @@ class MeshCache {
  private:
   static std::size_t size(const RawMesh& m) { return m.vertices.size() * sizeof(Vec3) + m.triangles.size() * sizeof(Triangle); }
   static constexpr std::size_t kMaxBytes = 512u << 20;
-  static constexpr std::size_t kMaxEntries = 10000;
+  std::size_t max_entries_ = 10000;
   std::mutex mutex_;
   std::map<std::string, std::shared_ptr<const RawMesh>> meshes_;
   std::deque<std::string> order_;
@@ -290,6 +294,8 @@ std::string digest(const std::string& bytes) {
 }  // namespace
 
 std::uint64_t meshImports() { return imports.load(); }
+
+void setMeshCacheEntries(std::size_t entries) { cache().setMaxEntries(entries); }
 
 sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits& limits) {
   namespace fs = std::filesystem;

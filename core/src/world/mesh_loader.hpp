@@ -17,5 +17,7 @@ sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits&
 
 // How many imports this process has run (cache misses), for tests and the bench.
 std::uint64_t meshImports();
+// The most meshes the import cache holds (10,000 unless set; tests set fewer).
+void setMeshCacheEntries(std::size_t entries);
 
 }  // namespace vantage::core
