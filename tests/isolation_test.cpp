@@ -36,9 +36,9 @@ Deployment deploy(std::vector<RelationSetting> settings) {
   return d;
 }
 
-std::vector<FactRecord> everyModel(const Engine& e) {
+std::vector<FactRecord> everyModel(const Engine& e, std::vector<std::string> models = {"JIDO", "ACHILE"}) {
   std::vector<FactRecord> all;
-  for (const auto& model : {"JIDO", "ACHILE"}) {
+  for (const auto& model : models) {
     auto facts = e.facts(model);
     all.insert(all.end(), facts.begin(), facts.end());
   }
@@ -116,21 +116,8 @@ TEST_CASE("a relation in a worker process evaluates on an agent's belief what it
     e->step(1.0);
   }
   REQUIRE(here.perAgentBeliefs());
-  auto same = [&] {
-    for (const std::string model : {"BOB", "CAROL", "JIDO"}) {
-      INFO(model);
-      auto expected = here.facts(model), got = isolated_engine.facts(model);
-      std::sort(expected.begin(), expected.end());
-      std::sort(got.begin(), got.end());
-      REQUIRE(got.size() == expected.size());
-      for (std::size_t i = 0; i < got.size(); ++i) {
-        INFO(expected[i].subject << " " << expected[i].predicate << " " << expected[i].object);
-        CHECK(got[i].subject == expected[i].subject);
-        CHECK(got[i].predicate == expected[i].predicate);
-        CHECK(got[i].object == expected[i].object);
-      }
-    }
-  };
+  const std::vector<std::string> models = {"BOB", "CAROL", "JIDO"};
+  auto same = [&] { compare(everyModel(here, models), everyModel(isolated_engine, models), false); };
   same();
   CHECK(hasFact(isolated_engine.facts("CAROL"), "CUP", "isOn", "TABLE"));
   CHECK(hasFact(isolated_engine.facts("BOB"), "CUP", "isOn", "BOOK"));
