@@ -216,6 +216,16 @@ Row readRow(const Statement& q, std::uint64_t update, std::int64_t& stored) {
   return r;
 }
 
+// Writes @p r as a row of `changes` (@p second: its update's number) or of
+// `snapshot_changes` (@p second: its time), in readRow()'s column order.
+template <class Second>
+void insertRow(Statement& insert, const Row& r, Second second, std::int64_t checksum) {
+  insert.bind(1, r.seq).bind(2, second).bind(3, r.op).bind(4, r.model).bind(5, r.subject).bind(6, r.predicate)
+      .bind(7, r.object).bind(8, r.inferred).bind(9, r.source).bind(10, r.premises).bind(11, r.measurement)
+      .bind(12, r.since).bind(13, checksum);
+  insert.run();
+}
+
 }  // namespace
 
 struct Journal::Db {
@@ -514,10 +524,7 @@ void Journal::append(const FactUpdate& update) {
     for (const auto& c : update.changes) {
       const Row r = toRow(c, seq++, update.number);
       sums.push_back(r.checksum());
-      insert.bind(1, r.seq).bind(2, r.update).bind(3, r.op).bind(4, r.model).bind(5, r.subject).bind(6, r.predicate)
-          .bind(7, r.object).bind(8, r.inferred).bind(9, r.source).bind(10, r.premises).bind(11, r.measurement)
-          .bind(12, r.since).bind(13, sums.back());
-      insert.run();
+      insertRow(insert, r, r.update, sums.back());
     }
     Statement record(db_->handle,
                      "INSERT INTO updates (number, time, tag, first_seq, count, checksum) VALUES (?,?,?,?,?,?)");
@@ -571,10 +578,7 @@ void Journal::compact(std::vector<FactChange> state, std::optional<double> histo
     for (const auto& c : state) {
       const Row r = toRow(c, idx++, next.through);
       sums.push_back(snapshotRowChecksum(r, c.time));
-      insert.bind(1, r.seq).bind(2, c.time).bind(3, r.op).bind(4, r.model).bind(5, r.subject).bind(6, r.predicate)
-          .bind(7, r.object).bind(8, r.inferred).bind(9, r.source).bind(10, r.premises).bind(11, r.measurement)
-          .bind(12, r.since).bind(13, sums.back());
-      insert.run();
+      insertRow(insert, r, c.time, sums.back());
       if (c.op == FactChange::Op::Add) ++next.facts;
     }
     Statement head(db_->handle,
