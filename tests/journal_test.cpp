@@ -92,6 +92,18 @@ void sql(const std::string& db, const std::string& statement) {
   REQUIRE(rc == SQLITE_OK);
 }
 
+// The integer a one-value statement returns.
+std::int64_t pragma(const std::string& db, const std::string& statement) {
+  sqlite3* h = nullptr;
+  REQUIRE(sqlite3_open(db.c_str(), &h) == SQLITE_OK);
+  sqlite3_stmt* q = nullptr;
+  REQUIRE(sqlite3_prepare_v2(h, statement.c_str(), -1, &q, nullptr) == SQLITE_OK);
+  const std::int64_t value = sqlite3_step(q) == SQLITE_ROW ? sqlite3_column_int64(q, 0) : -1;
+  sqlite3_finalize(q);
+  sqlite3_close(h);
+  return value;
+}
+
 std::vector<std::string> describe(const std::vector<FactRecord>& facts) {
   std::vector<std::string> out;
   for (const auto& f : facts)
@@ -455,6 +467,8 @@ TEST_CASE("journal: a compacted journal holds its snapshot and the updates after
     j.append(update(12, 0));
     j.append(update(13, 1));
   }
+  // A new journal gives the pages a compaction frees back to the file system.
+  CHECK(pragma(path, "PRAGMA auto_vacuum") == 2);  // incremental
   Journal j(path);
   const JournalRecovery& r = j.recovery();
   CHECK(r.damage.empty());
