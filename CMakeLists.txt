@@ -14,6 +14,9 @@ option(VANTAGE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(VANTAGE_TSAN "Build with ThreadSanitizer (for the threaded tests)" OFF)
 option(VANTAGE_BUILD_BENCH "Build vantage-bench (and its smoke test)" ON)
 option(VANTAGE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the whole build instrumented)" OFF)
+# AddressSanitizer's allocator maps every large block afresh, which makes some imports slow
+# (docs/reliability.md): long mesh campaigns may use "undefined" alone.
+set(VANTAGE_FUZZ_SANITIZERS "address" CACHE STRING "Sanitizers of the fuzz build, besides libFuzzer's coverage: address or undefined")
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake ${CMAKE_CURRENT_SOURCE_DIR}/sdk/cmake)
@@ -31,8 +34,14 @@ if(VANTAGE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "VANTAGE_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++): libFuzzer is part of clang")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link,address -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address)
+  if(NOT VANTAGE_FUZZ_SANITIZERS MATCHES "^(address|undefined)$")
+    message(FATAL_ERROR "VANTAGE_FUZZ_SANITIZERS is '${VANTAGE_FUZZ_SANITIZERS}': expected address or undefined")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,${VANTAGE_FUZZ_SANITIZERS} -fno-omit-frame-pointer)
+  if(VANTAGE_FUZZ_SANITIZERS STREQUAL "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  add_link_options(-fsanitize=${VANTAGE_FUZZ_SANITIZERS})
 endif()
 if(VANTAGE_TSAN)
   # -Wno-tsan: Boost.Asio fences, which ThreadSanitizer does not model, warn in every file using it.

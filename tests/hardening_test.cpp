@@ -12,6 +12,9 @@
 #include <cmath>
 #include <limits>
 #include <filesystem>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 #include <fstream>
 
@@ -287,6 +290,78 @@ TEST_CASE("hardening: the mesh cache holds a bounded number of meshes, however s
   CHECK(load(0).vertices[0].x() == 0);
   CHECK(core::meshImports() == before + 1);  // the oldest went
   core::setMeshCacheEntries(10000);
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+// A one-triangle OBJ of content no other case imports (the cache would answer it).
+std::string freshMesh(const std::filesystem::path& dir, int i) {
+  static int made = 0;
+  const auto path = dir / ("m" + std::to_string(i) + ".obj");
+  std::ofstream(path) << "# " << ::getpid() << " " << ++made << "\nv 0 0 0\nv 1 0 0\nv 0 " << i + 1 << " 0\nf 1 2 3\n";
+  return path.string();
+}
+
+// A TCP port listened on at 127.0.0.1, chosen by the system; -1 when binding failed.
+int listenOn(int port, int& fd) {
+  fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t length = sizeof(address);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0 || ::listen(fd, 1) != 0 ||
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return ntohs(address.sin_port);
+}
+}  // namespace
+
+TEST_CASE("hardening: one importer process serves imports until one of them ends it", "[hardening][meshes]") {
+  const auto dir = std::filesystem::temp_directory_path() / ("vantage_hardening_importer_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  MeshLimits limits = with({"ply"});
+  limits.cpu_seconds = 1;
+  limits.memory_bytes = (1ull << 30) + 1;  // a budget of its own: the first import here starts a process
+  const std::uint64_t before = core::meshImporterStarts();
+  for (int i = 0; i < 3; ++i) CHECK(core::loadMesh(freshMesh(dir, i), 1.0, limits).vertices[2].y() == i + 1);
+  CHECK(core::meshImporterStarts() == before + 1);
+
+  // An import that overruns its CPU time ends the process; the next import starts another.
+  CHECK_THAT(meshError("short_header.ply", limits), Catch::Contains("used up its CPU time (meshes.import_cpu_seconds)"));
+  CHECK(core::loadMesh(freshMesh(dir, 3), 1.0, limits).triangles.size() == 1);
+  CHECK(core::meshImporterStarts() == before + 2);
+  // So does one that crashes it (20,000 nested nodes overflow the reader's stack).
+  const std::string crashed = meshError("nested_nodes.dae", limits);
+  CHECK_THAT(crashed, Catch::Contains("cannot read mesh"));
+  CHECK(core::loadMesh(freshMesh(dir, 4), 1.0, limits).triangles.size() == 1);
+  const std::uint64_t after_crash = before + 2 + (crashed.find("crashed") != std::string::npos ? 1 : 0);
+  CHECK(core::meshImporterStarts() == after_crash);
+  // Another memory budget is another process's (the budget is that process's address space).
+  limits.memory_bytes += 1;
+  CHECK(core::loadMesh(freshMesh(dir, 5), 1.0, limits).triangles.size() == 1);
+  CHECK(core::meshImporterStarts() == after_crash + 1);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("hardening: the importer process keeps none of the host's files or sockets open", "[hardening][meshes]") {
+  const auto dir = std::filesystem::temp_directory_path() / ("vantage_hardening_fds_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  int listener = -1;
+  const int port = listenOn(0, listener);
+  REQUIRE(port > 0);
+  MeshLimits limits;
+  limits.memory_bytes = (1ull << 30) + 3;  // a process started now, while the host listens
+  const std::uint64_t before = core::meshImporterStarts();
+  CHECK(core::loadMesh(freshMesh(dir, 0), 1.0, limits).triangles.size() == 1);
+  CHECK(core::meshImporterStarts() == before + 1);
+  // The host closes its port: it is free at once, as if no importer had been forked.
+  ::close(listener);
+  int again = -1;
+  CHECK(listenOn(port, again) == port);
+  if (again >= 0) ::close(again);
   std::filesystem::remove_all(dir);
 }
 

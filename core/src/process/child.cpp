@@ -124,6 +124,17 @@ Child::Read Child::readAll(std::string& into, Clock::time_point deadline, std::s
   }
 }
 
+bool Child::running() {
+  if (reaped_) return false;
+  if (::waitpid(pid_, &status_, WNOHANG) != pid_) return true;
+  reaped_ = true;
+  if (fd_ >= 0) {
+    ::close(fd_);
+    fd_ = -1;
+  }
+  return false;
+}
+
 int Child::finish(bool kill) {
   if (reaped_) return status_;
   if (fd_ >= 0) {

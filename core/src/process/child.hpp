@@ -44,6 +44,9 @@ class Child {
   /// bytes came (returns Data with the bytes read so far).
   Read readAll(std::string& into, Clock::time_point deadline, std::size_t most);
 
+  /// Whether the child has not ended yet (one that has is reaped: finish() returns its status).
+  bool running();
+
   /// Ends the child: killed first (SIGKILL) when @p kill, then reaped. Returns its wait
   /// status; a second call returns the same.
   int finish(bool kill);

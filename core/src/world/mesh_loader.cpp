@@ -7,6 +7,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -133,35 +134,114 @@ RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
   return mesh;
 }
 
-// The child's answer on the pipe: a tag, then the mesh or the error's text.
+// The importer process and the host speak in frames over a socket pair. A request: the
+// path's length and bytes, then the limits one import checks. An answer: a tag, then the
+// mesh (counts, coordinates, triangles) or the error's length and text.
 constexpr char kMeshTag = 'M';
 constexpr char kErrorTag = 'E';
+constexpr char kLastErrorTag = 'F';  // an error after which the importer process ends
+constexpr std::size_t kMostErrorBytes = 1 << 16;
+constexpr std::size_t kMostPathBytes = 1 << 16;
 
-void answerFromChild(int fd, const std::string& path, const MeshLimits& limits) {
+struct ImportRequest {
+  std::string path;
+  MeshLimits limits;
+};
+
+bool readExactly(int fd, void* data, std::size_t size) {
+  char* p = static_cast<char*>(data);
+  while (size > 0) {
+    const ssize_t n = ::read(fd, p, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+std::string encodeRequest(const std::string& path, const MeshLimits& limits) {
+  const std::uint64_t numbers[4] = {path.size(), limits.max_vertices, limits.max_triangles, limits.max_nesting};
+  std::string out(reinterpret_cast<const char*>(numbers), sizeof(numbers));
+  out.append(reinterpret_cast<const char*>(&limits.cpu_seconds), sizeof(double));
+  return out + path;
+}
+
+std::optional<ImportRequest> readRequest(int fd) {
+  std::uint64_t numbers[4];
+  double cpu = 0;
+  if (!readExactly(fd, numbers, sizeof(numbers)) || !readExactly(fd, &cpu, sizeof(cpu)) || numbers[0] > kMostPathBytes)
+    return std::nullopt;
+  ImportRequest r;
+  r.path.resize(numbers[0]);
+  if (!readExactly(fd, r.path.data(), r.path.size())) return std::nullopt;
+  r.limits.max_vertices = numbers[1];
+  r.limits.max_triangles = numbers[2];
+  r.limits.max_nesting = static_cast<unsigned>(numbers[3]);
+  r.limits.cpu_seconds = cpu;
+  return r;
+}
+
+// Gives the next import @p seconds of CPU time from now: the soft limit moves with the
+// process's use, and SIGXCPU ends the process past it.
+void allowCpuSeconds(double seconds) {
+  if (!(seconds > 0)) return;
+  rusage used{};
+  ::getrusage(RUSAGE_SELF, &used);
+  const double spent = static_cast<double>(used.ru_utime.tv_sec + used.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(used.ru_utime.tv_usec + used.ru_stime.tv_usec);
+  rlimit cpu{};
+  ::getrlimit(RLIMIT_CPU, &cpu);
+  cpu.rlim_cur = static_cast<rlim_t>(std::ceil(spent + std::max(1.0, seconds)));
+  if (cpu.rlim_max != RLIM_INFINITY) cpu.rlim_cur = std::min(cpu.rlim_cur, cpu.rlim_max);
+  ::setrlimit(RLIMIT_CPU, &cpu);
+}
+
+// Imports one file and writes the answer. Returns false when the process should end after
+// it (an allocation failed: what is left of its memory is not worth trusting).
+bool answerRequest(int fd, const ImportRequest& request) {
   std::string error;
+  bool last = false;
   try {
-    const RawMesh mesh = importWithAssimp(path, limits);
+    const RawMesh mesh = importWithAssimp(request.path, request.limits);
     const std::uint64_t counts[3] = {mesh.vertices.size(), mesh.triangles.size(), mesh.depth};
     std::vector<double> coordinates;
     coordinates.reserve(3 * mesh.vertices.size());
     for (const auto& v : mesh.vertices) coordinates.insert(coordinates.end(), {v.x(), v.y(), v.z()});
     const char tag = kMeshTag;
-    if (writeAll(fd, &tag, 1) && writeAll(fd, counts, sizeof(counts)) &&
-        writeAll(fd, coordinates.data(), coordinates.size() * sizeof(double)))
-      writeAll(fd, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle));
-    return;
+    return writeAll(fd, &tag, 1) && writeAll(fd, counts, sizeof(counts)) &&
+           writeAll(fd, coordinates.data(), coordinates.size() * sizeof(double)) &&
+           writeAll(fd, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle));
   } catch (const InputError& e) {
     error = e.what();
-    const std::string prefix = path + ": ";
+    const std::string prefix = request.path + ": ";
     if (error.rfind(prefix, 0) == 0) error.erase(0, prefix.size());
   } catch (const std::bad_alloc&) {
     error = "the import ran out of its memory limit (meshes.import_memory_mib)";
+    last = true;
   } catch (const std::exception& e) {
     error = std::string("cannot read mesh: ") + e.what();
   }
-  const char tag = kErrorTag;
+  error.resize(std::min(error.size(), kMostErrorBytes));
+  const char tag = last ? kLastErrorTag : kErrorTag;
   const std::uint64_t size = error.size();
-  if (writeAll(fd, &tag, 1) && writeAll(fd, &size, sizeof(size))) writeAll(fd, error.data(), error.size());
+  return writeAll(fd, &tag, 1) && writeAll(fd, &size, sizeof(size)) && writeAll(fd, error.data(), error.size()) && !last;
+}
+
+// The importer process's life: requests until the host closes its end.
+void serveImports(int requests, int answers) {
+  // Only its two channels: the host's sockets, journal and other children's pipes stay the
+  // host's (a listening port must close when the host closes it).
+  const int low = std::min(requests, answers), high = std::max(requests, answers);
+  if (low > 3) ::close_range(3, static_cast<unsigned>(low - 1), 0);
+  if (high > low + 1) ::close_range(static_cast<unsigned>(low + 1), static_cast<unsigned>(high - 1), 0);
+  ::close_range(static_cast<unsigned>(high + 1), ~0u, 0);
+  ::signal(SIGXCPU, SIG_DFL);
+  ::signal(SIGPIPE, SIG_DFL);
+  while (const auto request = readRequest(requests)) {
+    allowCpuSeconds(request->limits.cpu_seconds);
+    if (!answerRequest(answers, *request)) return;
+  }
 }
 
 std::string describeEnd(int status) {
@@ -171,68 +251,147 @@ std::string describeEnd(int status) {
   return "the importer ended without an answer";
 }
 
-// Imports in a child process forked from this one, which answers over a pipe. Whatever the
-// importer does (crash, loop, allocate without end) ends the child; the host reads a clean
-// error. A fork, not a helper executable: the core is a library embedded in programs that
-// ship no helper, and the child has the same build (sanitizers included) as its parent.
-RawMesh importInChild(const std::string& path, const MeshLimits& limits) {
-  ChildLimits child_limits;
-  child_limits.cpu_seconds = limits.cpu_seconds;
-  child_limits.memory_bytes = limits.memory_bytes;
-  // Quiet: a sanitizer's report of the importer's crash is the importer's, and the host
-  // reports the crash itself.
-  std::optional<Child> child;
-  try {
-    child.emplace([&](int fd) { answerFromChild(fd, path, limits); }, child_limits);
-  } catch (const std::system_error& e) {
-    throw InputError(path, 0, std::string("cannot start the mesh importer: ") + e.what());
-  }
-  // Everything the child says, up to the most a mesh within the limits can take, until it
-  // closes the pipe or the deadline passes.
-  const std::uint64_t most = 1 + 24 + limits.max_vertices * 3 * sizeof(double) + limits.max_triangles * sizeof(Triangle) + (1 << 16);
-  const double seconds = 2 * limits.cpu_seconds + 5;
-  std::string answer;
-  const Child::Read read =
-      child->readAll(answer, Child::Clock::now() + std::chrono::duration_cast<Child::Clock::duration>(std::chrono::duration<double>(seconds)), most);
-  std::string problem;
-  if (read == Child::Read::Late) problem = "the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s";
-  else if (answer.size() > most) problem = "the importer's answer is larger than the mesh limits allow";
-  const int status = child->finish(!problem.empty());
-  if (!problem.empty()) throw InputError(path, 0, "cannot read mesh: " + problem);
-
-  auto take = [&](std::size_t& at, void* out, std::size_t n) {
-    if (n > answer.size() - at) return false;
-    std::memcpy(out, answer.data() + at, n);
-    at += n;
-    return true;
-  };
-  std::size_t at = 0;
-  char tag = 0;
-  if (!take(at, &tag, 1)) throw InputError(path, 0, "cannot read mesh: " + describeEnd(status));
-  if (tag == kErrorTag) {
+// How many bytes the answer in @p answer takes once complete: 0 while its header is not all
+// there. Throws InputError when the header already breaks the protocol or the limits.
+std::size_t answerSize(const std::string& path, const MeshLimits& limits, const std::string& answer) {
+  if (answer.empty()) return 0;
+  const char tag = answer[0];
+  if (tag == kErrorTag || tag == kLastErrorTag) {
     std::uint64_t size = 0;
-    if (!take(at, &size, sizeof(size)) || size > answer.size() - at) throw InputError(path, 0, "cannot read mesh: " + describeEnd(status));
-    throw InputError(path, 0, answer.substr(at, size));
+    if (answer.size() < 1 + sizeof(size)) return 0;
+    std::memcpy(&size, answer.data() + 1, sizeof(size));
+    if (size > kMostErrorBytes) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+    return 1 + sizeof(size) + size;
   }
-  std::uint64_t counts[3] = {0, 0, 0};
-  if (tag != kMeshTag || !take(at, counts, sizeof(counts)) || counts[0] > limits.max_vertices ||
-      counts[1] > limits.max_triangles || counts[2] > limits.max_nesting ||
-      answer.size() - at != counts[0] * 3 * sizeof(double) + counts[1] * sizeof(Triangle))
-    throw InputError(path, 0, "cannot read mesh: " + describeEnd(status));
+  if (tag != kMeshTag) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  std::uint64_t counts[3];
+  if (answer.size() < 1 + sizeof(counts)) return 0;
+  std::memcpy(counts, answer.data() + 1, sizeof(counts));
+  if (counts[0] > limits.max_vertices || counts[1] > limits.max_triangles || counts[2] > limits.max_nesting)
+    throw InputError(path, 0, "cannot read mesh: the importer's answer is larger than the mesh limits allow");
+  return 1 + sizeof(counts) + counts[0] * 3 * sizeof(double) + counts[1] * sizeof(Triangle);
+}
+
+// The mesh or the error in a complete answer of answerSize() bytes.
+RawMesh decodeAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer) {
+  if (answer.empty()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  if (answer[0] != kMeshTag) throw InputError(path, 0, answer.substr(1 + sizeof(std::uint64_t)));
+  std::uint64_t counts[3];
+  std::memcpy(counts, answer.data() + 1, sizeof(counts));
+  std::size_t at = 1 + sizeof(counts);
   RawMesh mesh;
   mesh.depth = static_cast<unsigned>(counts[2]);
   mesh.vertices.resize(counts[0]);
   for (auto& v : mesh.vertices) {
     double xyz[3];
-    take(at, xyz, sizeof(xyz));
+    std::memcpy(xyz, answer.data() + at, sizeof(xyz));
+    at += sizeof(xyz);
     v = Vec3(xyz[0], xyz[1], xyz[2]);
   }
   mesh.triangles.resize(counts[1]);
-  take(at, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle));
+  if (!mesh.triangles.empty()) std::memcpy(mesh.triangles.data(), answer.data() + at, mesh.triangles.size() * sizeof(Triangle));
   for (const auto& t : mesh.triangles)
     for (auto i : t)
       if (i >= mesh.vertices.size()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  for (const auto& v : mesh.vertices)
+    if (!v.allFinite()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  (void)limits;
   return mesh;
+}
+
+std::atomic<std::uint64_t> importer_starts{0};
+
+// One importer process, forked at the first import and kept for the next ones: a fork and a
+// fresh heap per file cost more than most imports (assimp's OBJ reader fills a 16 MiB line
+// buffer, which a new process must fault in page by page). Whatever the importer does
+// (crash, loop, allocate without end) ends that process; the host reads a clean error and
+// starts another at the next import. A fork, not a helper executable: the core is a library
+// embedded in programs that ship no helper, and the process has its host's build
+// (sanitizers included). Imports are taken one at a time.
+class ImportProcess {
+ public:
+  ~ImportProcess() { stop(); }
+
+  RawMesh import(const std::string& path, const MeshLimits& limits) {
+    std::lock_guard lock(mutex_);
+    if (child_ && (memory_bytes_ != limits.memory_bytes || !child_->running())) stop();
+    const std::string request = encodeRequest(path, limits);
+    if (!child_ || !send(request)) {
+      stop();
+      start(path, limits);
+      if (!send(request)) {
+        stop();
+        throw InputError(path, 0, "cannot start the mesh importer: it ended before reading the request");
+      }
+    }
+    const double seconds = 2 * limits.cpu_seconds + 5;
+    const auto deadline = Child::Clock::now() + std::chrono::duration_cast<Child::Clock::duration>(std::chrono::duration<double>(seconds));
+    std::string answer;
+    std::size_t size = 0;
+    try {
+      while (size == 0 || answer.size() < size) {
+        const Child::Read read = child_->readSome(answer, deadline);
+        if (read == Child::Read::Late) throw InputError(path, 0, "cannot read mesh: the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s");
+        if (read == Child::Read::Closed) throw InputError(path, 0, "cannot read mesh: " + describeEnd(child_->finish(false)));
+        size = answerSize(path, limits, answer);
+      }
+      if (answer.size() > size) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+    } catch (const InputError&) {
+      stop();  // a process that broke off, overran or broke the protocol is not asked again
+      throw;
+    }
+    if (answer[0] == kLastErrorTag) stop();
+    return decodeAnswer(path, limits, answer);
+  }
+
+ private:
+  void start(const std::string& path, const MeshLimits& limits) {
+    int channel[2];
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, channel) != 0)
+      throw InputError(path, 0, std::string("cannot start the mesh importer: ") + std::strerror(errno));
+    ChildLimits child_limits;  // CPU time is given per import
+    child_limits.memory_bytes = limits.memory_bytes;
+    try {
+      const int requests = channel[1];
+      child_.emplace([requests](int answers) { serveImports(requests, answers); }, child_limits);
+    } catch (const std::system_error& e) {
+      ::close(channel[0]);
+      ::close(channel[1]);
+      throw InputError(path, 0, std::string("cannot start the mesh importer: ") + e.what());
+    }
+    ::close(channel[1]);
+    requests_ = channel[0];
+    memory_bytes_ = limits.memory_bytes;
+    ++importer_starts;
+  }
+
+  void stop() {
+    if (requests_ >= 0) ::close(requests_);
+    requests_ = -1;
+    child_.reset();  // kills and reaps a process still running
+  }
+
+  // Writes a request; false when the process is gone (no SIGPIPE: a socket, MSG_NOSIGNAL).
+  bool send(const std::string& request) {
+    std::size_t done = 0;
+    while (done < request.size()) {
+      const ssize_t n = ::send(requests_, request.data() + done, request.size() - done, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      done += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+
+  std::mutex mutex_;
+  std::optional<Child> child_;
+  int requests_ = -1;
+  std::uint64_t memory_bytes_ = 0;  // the budget the running process was given
+};
+
+ImportProcess& importProcess() {
+  static ImportProcess instance;
+  return instance;
 }
 
 // Meshes already read, by their content's SHA-1 (with the format that read them): a file is
@@ -295,6 +454,8 @@ std::string digest(const std::string& bytes) {
 
 std::uint64_t meshImports() { return imports.load(); }
 
+std::uint64_t meshImporterStarts() { return importer_starts.load(); }
+
 void setMeshCacheEntries(std::size_t entries) { cache().setMaxEntries(entries); }
 
 sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits& limits) {
@@ -323,7 +484,7 @@ sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits&
   std::shared_ptr<const RawMesh> raw = cache().find(key);
   if (!raw) {
     ++imports;
-    raw = std::make_shared<const RawMesh>(limits.isolated ? importInChild(path, limits) : importWithAssimp(path, limits));
+    raw = std::make_shared<const RawMesh>(limits.isolated ? importProcess().import(path, limits) : importWithAssimp(path, limits));
     cache().add(key, raw);
   } else {
     checkLimits(path, *raw, limits);

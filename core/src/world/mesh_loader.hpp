@@ -1,5 +1,5 @@
 #pragma once
-// Loads triangle meshes through assimp, in a child process with limits (vantage/mesh_import.hpp).
+// Loads triangle meshes through assimp, in an importer process with limits (vantage/mesh_import.hpp).
 
 #include <cstdint>
 #include <string>
@@ -17,6 +17,9 @@ sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits&
 
 // How many imports this process has run (cache misses), for tests and the bench.
 std::uint64_t meshImports();
+// How many importer processes this process has started: one serves every import until it
+// crashes, overruns a limit or is given another memory budget.
+std::uint64_t meshImporterStarts();
 // The most meshes the import cache holds (10,000 unless set; tests set fewer).
 void setMeshCacheEntries(std::size_t entries);
 
