@@ -106,6 +106,9 @@ vantage_add_test(sparql_store_test sparql_store_test.cpp)
 if(VANTAGE_BUILD_BENCH)
   add_test(NAME "bench: smoke, the engine's facts equal the naive baseline's"
            COMMAND vantage-bench --smoke --panda ${PROJECT_SOURCE_DIR}/examples/robots/panda/panda_arm.urdf)
+  # Every import of the mesh bench must succeed, in each of its three ways (exit 3 otherwise).
+  add_test(NAME "bench: mesh import, in the host, the kept importer and a process per file"
+           COMMAND vantage-bench --meshes 3 --mesh-dir ${PROJECT_SOURCE_DIR}/tests/data/meshes)
 endif()
 
 # The live host through the npm clients (FoxgloveClient, ws), when Node and the project's npm

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 #include <fstream>
@@ -302,6 +303,14 @@ std::string freshMesh(const std::filesystem::path& dir, int i) {
   return path.string();
 }
 
+// CPU time of this process's children that have ended and been reaped, seconds.
+double childrenCpuSeconds() {
+  rusage used{};
+  ::getrusage(RUSAGE_CHILDREN, &used);
+  return static_cast<double>(used.ru_utime.tv_sec + used.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(used.ru_utime.tv_usec + used.ru_stime.tv_usec);
+}
+
 // A TCP port listened on at 127.0.0.1, chosen by the system; -1 when binding failed.
 int listenOn(int port, int& fd) {
   fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -333,16 +342,33 @@ TEST_CASE("hardening: one importer process serves imports until one of them ends
   CHECK_THAT(meshError("short_header.ply", limits), Catch::Contains("used up its CPU time (meshes.import_cpu_seconds)"));
   CHECK(core::loadMesh(freshMesh(dir, 3), 1.0, limits).triangles.size() == 1);
   CHECK(core::meshImporterStarts() == before + 2);
+  // The limit is kept to a fraction of a second (a CPU-clock timer, not RLIMIT_CPU's whole
+  // seconds): the reaped process used 0.3 s and some, not 1 s.
+  MeshLimits brief = limits;
+  brief.cpu_seconds = 0.3;
+  const double children_before = childrenCpuSeconds();
+  CHECK_THAT(meshError("short_header.ply", brief), Catch::Contains("used up its CPU time"));
+  const double used = childrenCpuSeconds() - children_before;
+  CHECK(used >= 0.3);
+  CHECK(used < 0.9);
+  CHECK(core::loadMesh(freshMesh(dir, 7), 1.0, limits).triangles.size() == 1);
+  CHECK(core::meshImporterStarts() == before + 3);
   // So does one that crashes it (20,000 nested nodes overflow the reader's stack).
   const std::string crashed = meshError("nested_nodes.dae", limits);
   CHECK_THAT(crashed, Catch::Contains("cannot read mesh"));
   CHECK(core::loadMesh(freshMesh(dir, 4), 1.0, limits).triangles.size() == 1);
-  const std::uint64_t after_crash = before + 2 + (crashed.find("crashed") != std::string::npos ? 1 : 0);
+  const std::uint64_t after_crash = before + 3 + (crashed.find("crashed") != std::string::npos ? 1 : 0);
   CHECK(core::meshImporterStarts() == after_crash);
+  // An allocation that fails ends it after its answer (4e9 floats claimed), and the next starts another.
+  MeshLimits small = limits;
+  small.memory_bytes = 256ull << 20;
+  CHECK_THAT(meshError("huge_count.dae", small), Catch::Contains("ran out of its memory limit"));
+  CHECK(core::loadMesh(freshMesh(dir, 6), 1.0, small).triangles.size() == 1);
+  CHECK(core::meshImporterStarts() == after_crash + 2);
   // Another memory budget is another process's (the budget is that process's address space).
   limits.memory_bytes += 1;
   CHECK(core::loadMesh(freshMesh(dir, 5), 1.0, limits).triangles.size() == 1);
-  CHECK(core::meshImporterStarts() == after_crash + 1);
+  CHECK(core::meshImporterStarts() == after_crash + 3);
   std::filesystem::remove_all(dir);
 }
 

@@ -1,6 +1,6 @@
 # vantage-bench: the real engine against a naive baseline, the paper's visibility method and
 # the ray ceiling.
-add_executable(vantage-bench main.cpp scenes.cpp plot.cpp serve_bench.cpp reach_bench.cpp soak_bench.cpp scale_bench.cpp)
+add_executable(vantage-bench main.cpp scenes.cpp plot.cpp serve_bench.cpp reach_bench.cpp soak_bench.cpp scale_bench.cpp mesh_bench.cpp)
 # The reachability search's known-answer scenes and the diagnostics live in the core.
 target_link_libraries(vantage-bench PRIVATE vantage::core_internal vantage::serve Boost::boost CLI11::CLI11)
 vantage_set_warnings(vantage-bench)

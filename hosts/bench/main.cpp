@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "plot.hpp"
+#include "mesh_bench.hpp"
 #include "reach_bench.hpp"
 #include "scenes.hpp"
 #include "serve_bench.hpp"
@@ -459,6 +460,10 @@ int main(int argc, char** argv) {
   std::vector<int> scale_sizes;
   app.add_option("--scale", scale_sizes,
                  "measure scene size only: load and first step for these object counts (the report: 2500 5000 10000 20000)");
+  int mesh_files = 0;
+  std::string mesh_dir;
+  app.add_option("--meshes", mesh_files, "measure mesh import only: this many distinct files of each format (100 for the report)");
+  app.add_option("--mesh-dir", mesh_dir, "the seed meshes of --meshes: cube.stl, cube.obj, cube.dae, cube.gltf (tests/data/meshes)");
   CLI11_PARSE(app, argc, argv);
 
   vantage::EngineOptions options;
@@ -483,6 +488,19 @@ int main(int argc, char** argv) {
     if (!report.empty()) {
       std::ofstream out(report);
       out << "## Scene size (`vantage-bench --scale`)\n\n" << scale_md.str();
+    }
+    return ok ? 0 : 3;
+  }
+  if (mesh_files > 0) {
+    if (mesh_dir.empty()) {
+      std::cerr << "vantage-bench: --meshes needs --mesh-dir DIR\n";
+      return 2;
+    }
+    std::ostringstream mesh_md;
+    const bool ok = vantage::bench::runMeshBench(mesh_dir, mesh_files, mesh_md);
+    if (!report.empty()) {
+      std::ofstream out(report);
+      out << "## Mesh import (`vantage-bench --meshes " << mesh_files << "`)\n\n" << mesh_md.str();
     }
     return ok ? 0 : 3;
   }

@@ -16,7 +16,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string name = std::string("mesh.") + kFormats[data[0] % kFormats.size()];
   const std::string path = vantage::fuzz::inputFile(name, data + 1, size - 1);
   vantage::MeshLimits limits;
-  limits.cpu_seconds = 2;
+  // A quarter of a second: assimp's COLLADA reader takes minutes on some mutated files, and
+  // those would otherwise be most of a campaign's time.
+  limits.cpu_seconds = 0.25;
   limits.memory_bytes = 512ull << 20;
   return vantage::fuzz::expectOnlyInputErrors([&] {
     (void)vantage::core::loadMesh(path, 1.0, limits);

@@ -5,10 +5,12 @@
 #include <assimp/scene.h>
 #include <fcntl.h>
 #include <poll.h>
+#include <pthread.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -69,6 +71,12 @@ std::string formatList(const std::set<std::string>& formats) {
   return out;
 }
 
+// An import that ran out of memory (assimp caught the allocation failure and gave up): the
+// importer process ends after it, as it would had the failure reached it.
+struct ImportOutOfMemory : InputError {
+  using InputError::InputError;
+};
+
 // The import itself: assimp with validation, the node tree walked without recursion, every
 // limit checked. Throws InputError naming the file.
 RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
@@ -85,7 +93,7 @@ RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
     if (why.find("contains no faces") != std::string::npos || why.find("no vertices") != std::string::npos)
       throw InputError(path, 0, "mesh has no triangles (" + why + ")");
     if (why.find("bad_alloc") != std::string::npos)
-      throw InputError(path, 0, "cannot read mesh: the import ran out of its memory limit (meshes.import_memory_mib)");
+      throw ImportOutOfMemory(path, 0, "cannot read mesh: the import ran out of its memory limit (meshes.import_memory_mib)");
     throw InputError(path, 0, "cannot read mesh: " + why);
   }
 
@@ -135,11 +143,12 @@ RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
 }
 
 // The importer process and the host speak in frames over a socket pair. A request: the
-// path's length and bytes, then the limits one import checks. An answer: a tag, then the
-// mesh (counts, coordinates, triangles) or the error's length and text.
+// path's length and bytes, then the limits one import checks. An answer: a tag, whether the
+// process ends after it, then the mesh (counts, coordinates, triangles) or the error's
+// length and text.
 constexpr char kMeshTag = 'M';
 constexpr char kErrorTag = 'E';
-constexpr char kLastErrorTag = 'F';  // an error after which the importer process ends
+constexpr std::size_t kAnswerHeader = 2;  // the tag, then 1 when the process ends after this answer
 constexpr std::size_t kMostErrorBytes = 1 << 16;
 constexpr std::size_t kMostPathBytes = 1 << 16;
 
@@ -182,10 +191,18 @@ std::optional<ImportRequest> readRequest(int fd) {
   return r;
 }
 
-// Gives the next import @p seconds of CPU time from now: the soft limit moves with the
-// process's use, and SIGXCPU ends the process past it.
-void allowCpuSeconds(double seconds) {
+// Gives the next import @p seconds of CPU time from now: a timer on the process's CPU clock
+// (to the microsecond) raises SIGXCPU past it, which ends the process; the soft RLIMIT_CPU,
+// moved with the process's use, is the backstop in whole seconds.
+void allowCpuSeconds(double seconds, timer_t* cpu_timer) {
   if (!(seconds > 0)) return;
+  if (cpu_timer != nullptr) {
+    itimerspec when{};
+    const double whole = std::floor(seconds);
+    when.it_value.tv_sec = static_cast<time_t>(whole);
+    when.it_value.tv_nsec = std::max(1L, static_cast<long>((seconds - whole) * 1e9));
+    ::timer_settime(*cpu_timer, 0, &when, nullptr);
+  }
   rusage used{};
   ::getrusage(RUSAGE_SELF, &used);
   const double spent = static_cast<double>(used.ru_utime.tv_sec + used.ru_stime.tv_sec) +
@@ -197,9 +214,12 @@ void allowCpuSeconds(double seconds) {
   ::setrlimit(RLIMIT_CPU, &cpu);
 }
 
-// Imports one file and writes the answer. Returns false when the process should end after
-// it (an allocation failed: what is left of its memory is not worth trusting).
-bool answerRequest(int fd, const ImportRequest& request) {
+// Imports one file and writes the answer. Returns false when the process ends after it: an
+// allocation failed, or what it maps has grown by more than @p most_growth since @p
+// mapped_at_start (assimp leaks on some malformed files, and a long-lived process must not
+// carry that into every later import).
+bool answerRequest(int fd, const ImportRequest& request, std::uint64_t mapped_at_start, std::uint64_t most_growth) {
+  auto grown = [&] { return mappedBytes() > mapped_at_start + most_growth; };
   std::string error;
   bool last = false;
   try {
@@ -208,11 +228,13 @@ bool answerRequest(int fd, const ImportRequest& request) {
     std::vector<double> coordinates;
     coordinates.reserve(3 * mesh.vertices.size());
     for (const auto& v : mesh.vertices) coordinates.insert(coordinates.end(), {v.x(), v.y(), v.z()});
-    const char tag = kMeshTag;
-    return writeAll(fd, &tag, 1) && writeAll(fd, counts, sizeof(counts)) &&
+    last = grown();
+    const char header[kAnswerHeader] = {kMeshTag, last ? '\1' : '\0'};
+    return writeAll(fd, header, sizeof(header)) && writeAll(fd, counts, sizeof(counts)) &&
            writeAll(fd, coordinates.data(), coordinates.size() * sizeof(double)) &&
-           writeAll(fd, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle));
+           writeAll(fd, mesh.triangles.data(), mesh.triangles.size() * sizeof(Triangle)) && !last;
   } catch (const InputError& e) {
+    last = dynamic_cast<const ImportOutOfMemory*>(&e) != nullptr;
     error = e.what();
     const std::string prefix = request.path + ": ";
     if (error.rfind(prefix, 0) == 0) error.erase(0, prefix.size());
@@ -223,13 +245,16 @@ bool answerRequest(int fd, const ImportRequest& request) {
     error = std::string("cannot read mesh: ") + e.what();
   }
   error.resize(std::min(error.size(), kMostErrorBytes));
-  const char tag = last ? kLastErrorTag : kErrorTag;
+  last = last || grown();
+  const char header[kAnswerHeader] = {kErrorTag, last ? '\1' : '\0'};
   const std::uint64_t size = error.size();
-  return writeAll(fd, &tag, 1) && writeAll(fd, &size, sizeof(size)) && writeAll(fd, error.data(), error.size()) && !last;
+  return writeAll(fd, header, sizeof(header)) && writeAll(fd, &size, sizeof(size)) &&
+         writeAll(fd, error.data(), error.size()) && !last;
 }
 
-// The importer process's life: requests until the host closes its end.
-void serveImports(int requests, int answers) {
+// The importer process's life: requests until the host closes its end, or until one leaves
+// the process larger by a quarter of its memory budget.
+void serveImports(int requests, int answers, std::uint64_t memory_bytes) {
   // Only its two channels: the host's sockets, journal and other children's pipes stay the
   // host's (a listening port must close when the host closes it).
   const int low = std::min(requests, answers), high = std::max(requests, answers);
@@ -238,9 +263,25 @@ void serveImports(int requests, int answers) {
   ::close_range(static_cast<unsigned>(high + 1), ~0u, 0);
   ::signal(SIGXCPU, SIG_DFL);
   ::signal(SIGPIPE, SIG_DFL);
+  sigset_t cpu_signal;
+  sigemptyset(&cpu_signal);
+  sigaddset(&cpu_signal, SIGXCPU);
+  ::pthread_sigmask(SIG_UNBLOCK, &cpu_signal, nullptr);  // the forking thread may have blocked it
+  sigevent on_expiry{};
+  on_expiry.sigev_notify = SIGEV_SIGNAL;
+  on_expiry.sigev_signo = SIGXCPU;
+  timer_t cpu_timer{};
+  const bool timed = ::timer_create(CLOCK_PROCESS_CPUTIME_ID, &on_expiry, &cpu_timer) == 0;
+  const std::uint64_t mapped_at_start = mappedBytes();
+  const std::uint64_t most_growth = memory_bytes > 0 ? memory_bytes / 4 : std::uint64_t{512} << 20;
   while (const auto request = readRequest(requests)) {
-    allowCpuSeconds(request->limits.cpu_seconds);
-    if (!answerRequest(answers, *request)) return;
+    allowCpuSeconds(request->limits.cpu_seconds, timed ? &cpu_timer : nullptr);
+    const bool more = answerRequest(answers, *request, mapped_at_start, most_growth);
+    if (timed) {
+      const itimerspec disarmed{};
+      ::timer_settime(cpu_timer, 0, &disarmed, nullptr);
+    }
+    if (!more) return;
   }
 }
 
@@ -254,31 +295,31 @@ std::string describeEnd(int status) {
 // How many bytes the answer in @p answer takes once complete: 0 while its header is not all
 // there. Throws InputError when the header already breaks the protocol or the limits.
 std::size_t answerSize(const std::string& path, const MeshLimits& limits, const std::string& answer) {
-  if (answer.empty()) return 0;
+  if (answer.size() < kAnswerHeader) return 0;
   const char tag = answer[0];
-  if (tag == kErrorTag || tag == kLastErrorTag) {
+  if ((tag != kErrorTag && tag != kMeshTag) || (answer[1] != 0 && answer[1] != 1))
+    throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  if (tag == kErrorTag) {
     std::uint64_t size = 0;
-    if (answer.size() < 1 + sizeof(size)) return 0;
-    std::memcpy(&size, answer.data() + 1, sizeof(size));
+    if (answer.size() < kAnswerHeader + sizeof(size)) return 0;
+    std::memcpy(&size, answer.data() + kAnswerHeader, sizeof(size));
     if (size > kMostErrorBytes) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
-    return 1 + sizeof(size) + size;
+    return kAnswerHeader + sizeof(size) + size;
   }
-  if (tag != kMeshTag) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
   std::uint64_t counts[3];
-  if (answer.size() < 1 + sizeof(counts)) return 0;
-  std::memcpy(counts, answer.data() + 1, sizeof(counts));
+  if (answer.size() < kAnswerHeader + sizeof(counts)) return 0;
+  std::memcpy(counts, answer.data() + kAnswerHeader, sizeof(counts));
   if (counts[0] > limits.max_vertices || counts[1] > limits.max_triangles || counts[2] > limits.max_nesting)
     throw InputError(path, 0, "cannot read mesh: the importer's answer is larger than the mesh limits allow");
-  return 1 + sizeof(counts) + counts[0] * 3 * sizeof(double) + counts[1] * sizeof(Triangle);
+  return kAnswerHeader + sizeof(counts) + counts[0] * 3 * sizeof(double) + counts[1] * sizeof(Triangle);
 }
 
 // The mesh or the error in a complete answer of answerSize() bytes.
 RawMesh decodeAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer) {
-  if (answer.empty()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
-  if (answer[0] != kMeshTag) throw InputError(path, 0, answer.substr(1 + sizeof(std::uint64_t)));
+  if (answer[0] != kMeshTag) throw InputError(path, 0, answer.substr(kAnswerHeader + sizeof(std::uint64_t)));
   std::uint64_t counts[3];
-  std::memcpy(counts, answer.data() + 1, sizeof(counts));
-  std::size_t at = 1 + sizeof(counts);
+  std::memcpy(counts, answer.data() + kAnswerHeader, sizeof(counts));
+  std::size_t at = kAnswerHeader + sizeof(counts);
   RawMesh mesh;
   mesh.depth = static_cast<unsigned>(counts[2]);
   mesh.vertices.resize(counts[0]);
@@ -340,7 +381,7 @@ class ImportProcess {
       stop();  // a process that broke off, overran or broke the protocol is not asked again
       throw;
     }
-    if (answer[0] == kLastErrorTag) stop();
+    if (answer[1] == 1) stop();  // it ends after this answer: reaped now, not mistaken later for a crash
     return decodeAnswer(path, limits, answer);
   }
 
@@ -353,7 +394,8 @@ class ImportProcess {
     child_limits.memory_bytes = limits.memory_bytes;
     try {
       const int requests = channel[1];
-      child_.emplace([requests](int answers) { serveImports(requests, answers); }, child_limits);
+      const std::uint64_t budget = limits.memory_bytes;
+      child_.emplace([requests, budget](int answers) { serveImports(requests, answers, budget); }, child_limits);
     } catch (const std::system_error& e) {
       ::close(channel[0]);
       ::close(channel[1]);
