@@ -359,10 +359,12 @@ TEST_CASE("hardening: one importer process serves imports until one of them ends
   CHECK(core::loadMesh(freshMesh(dir, 4), 1.0, limits).triangles.size() == 1);
   const std::uint64_t after_crash = before + 3 + (crashed.find("crashed") != std::string::npos ? 1 : 0);
   CHECK(core::meshImporterStarts() == after_crash);
-  // An allocation that fails ends it after its answer (4e9 floats claimed), and the next starts another.
+  // An allocation that fails ends it after its answer (4e9 floats claimed), and the next
+  // starts another. (AddressSanitizer's allocator aborts the process instead: the same end.)
   MeshLimits small = limits;
   small.memory_bytes = 256ull << 20;
-  CHECK_THAT(meshError("huge_count.dae", small), Catch::Contains("ran out of its memory limit"));
+  CHECK_THAT(meshError("huge_count.dae", small),
+             Catch::Contains("ran out of its memory limit") || Catch::Contains("importer crashed (signal 6"));
   CHECK(core::loadMesh(freshMesh(dir, 6), 1.0, small).triangles.size() == 1);
   CHECK(core::meshImporterStarts() == after_crash + 2);
   // Another memory budget is another process's (the budget is that process's address space).

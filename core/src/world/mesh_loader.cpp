@@ -315,7 +315,7 @@ std::size_t answerSize(const std::string& path, const MeshLimits& limits, const 
 }
 
 // The mesh or the error in a complete answer of answerSize() bytes.
-RawMesh decodeAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer) {
+RawMesh decodeAnswer(const std::string& path, const std::string& answer) {
   if (answer[0] != kMeshTag) throw InputError(path, 0, answer.substr(kAnswerHeader + sizeof(std::uint64_t)));
   std::uint64_t counts[3];
   std::memcpy(counts, answer.data() + kAnswerHeader, sizeof(counts));
@@ -336,7 +336,6 @@ RawMesh decodeAnswer(const std::string& path, const MeshLimits& limits, const st
       if (i >= mesh.vertices.size()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
   for (const auto& v : mesh.vertices)
     if (!v.allFinite()) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
-  (void)limits;
   return mesh;
 }
 
@@ -382,7 +381,7 @@ class ImportProcess {
       throw;
     }
     if (answer[1] == 1) stop();  // it ends after this answer: reaped now, not mistaken later for a crash
-    return decodeAnswer(path, limits, answer);
+    return decodeAnswer(path, answer);
   }
 
  private:
