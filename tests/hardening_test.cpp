@@ -9,6 +9,7 @@
 #include "vantage/replay.hpp"
 #include "world/mesh_loader.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <filesystem>
@@ -372,6 +373,79 @@ TEST_CASE("hardening: one importer process serves imports until one of them ends
   CHECK(core::loadMesh(freshMesh(dir, 5), 1.0, limits).triangles.size() == 1);
   CHECK(core::meshImporterStarts() == after_crash + 3);
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+// An importer answer as the process writes it: tag, end flag, then the body.
+template <class T>
+void append(std::string& out, const T& value) {
+  out.append(reinterpret_cast<const char*>(&value), sizeof(value));
+}
+std::string meshAnswer(const std::vector<std::array<double, 3>>& vertices, const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                       std::uint64_t depth = 1) {
+  std::string out{'M', '\0'};
+  append(out, std::uint64_t{vertices.size()});
+  append(out, std::uint64_t{triangles.size()});
+  append(out, depth);
+  for (const auto& v : vertices) append(out, v);
+  for (const auto& t : triangles) append(out, t);
+  return out;
+}
+std::string errorAnswer(const std::string& text, std::uint64_t claimed) {
+  std::string out{'E', '\0'};
+  append(out, claimed);
+  return out + text;
+}
+// What the host says of @p answer: "" when it reads a mesh.
+std::string answerError(const std::string& answer, const MeshLimits& limits = {}) {
+  try {
+    core::decodeImporterAnswer("m.obj", limits, answer);
+    return "";
+  } catch (const InputError& e) {
+    CHECK(e.file() == "m.obj");
+    return e.what();
+  }
+}
+}  // namespace
+
+TEST_CASE("hardening: the host trusts nothing of the importer's answer it has not checked", "[hardening][meshes]") {
+  const std::vector<std::array<double, 3>> three{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  const std::string good = meshAnswer(three, {{0, 1, 2}});
+  const auto mesh = core::decodeImporterAnswer("m.obj", {}, good);
+  CHECK(mesh.triangles.size() == 1);
+  CHECK(mesh.vertices[1].x() == 1.0);
+  CHECK(answerError(errorAnswer("mesh has no triangles", 21)) == "m.obj: mesh has no triangles");
+
+  const std::string inconsistent = "the importer's answer is inconsistent";
+  CHECK_THAT(answerError(""), Catch::Contains(inconsistent));
+  CHECK_THAT(answerError(good.substr(0, good.size() - 1)), Catch::Contains(inconsistent));  // cut short
+  CHECK_THAT(answerError(good + "x"), Catch::Contains(inconsistent));                       // more than one answer
+  CHECK_THAT(answerError(good.substr(0, 1)), Catch::Contains(inconsistent));                // a header cut short
+  std::string tagged = good;
+  tagged[0] = 'X';
+  CHECK_THAT(answerError(tagged), Catch::Contains(inconsistent));
+  std::string flagged = good;
+  flagged[1] = 7;
+  CHECK_THAT(answerError(flagged), Catch::Contains(inconsistent));
+  CHECK_THAT(answerError(meshAnswer(three, {{0, 1, 3}})), Catch::Contains(inconsistent));  // a vertex it does not have
+  CHECK_THAT(answerError(meshAnswer({{0, 0, 0}, {1, 0, 0}, {0, std::nan(""), 0}}, {{0, 1, 2}})), Catch::Contains(inconsistent));
+  CHECK_THAT(answerError(errorAnswer("short", 6)), Catch::Contains(inconsistent));           // claims more text than sent
+  CHECK_THAT(answerError(errorAnswer("", std::uint64_t{1} << 40)), Catch::Contains(inconsistent));
+  // Counts beyond the limits are refused before any of the body is read.
+  MeshLimits few;
+  few.max_vertices = 2;
+  CHECK_THAT(answerError(good, few), Catch::Contains("larger than the mesh limits allow"));
+  MeshLimits shallow;
+  shallow.max_nesting = 1;
+  CHECK_THAT(answerError(meshAnswer(three, {{0, 1, 2}}, 2), shallow), Catch::Contains("larger than the mesh limits allow"));
+  // Limits raised through the API as far as they go: sizes that would overflow are refused.
+  MeshLimits unbounded;
+  unbounded.max_vertices = unbounded.max_triangles = ~std::uint64_t{0};
+  std::string huge{'M', '\0'};
+  append(huge, std::uint64_t{1} << 61);  // 24 bytes each: 3 * 2^64, which wraps to 0
+  append(huge, std::uint64_t{0});
+  append(huge, std::uint64_t{1});
+  CHECK_THAT(answerError(huge, unbounded), Catch::Contains(inconsistent));
 }
 
 TEST_CASE("hardening: the importer process keeps none of the host's files or sockets open", "[hardening][meshes]") {

@@ -151,6 +151,7 @@ constexpr char kErrorTag = 'E';
 constexpr std::size_t kAnswerHeader = 2;  // the tag, then 1 when the process ends after this answer
 constexpr std::size_t kMostErrorBytes = 1 << 16;
 constexpr std::size_t kMostPathBytes = 1 << 16;
+constexpr std::uint64_t kMostCount = std::uint64_t{1} << 40;  // of vertices or triangles: sizes stay far from overflow
 
 struct ImportRequest {
   std::string path;
@@ -311,6 +312,8 @@ std::size_t answerSize(const std::string& path, const MeshLimits& limits, const 
   std::memcpy(counts, answer.data() + kAnswerHeader, sizeof(counts));
   if (counts[0] > limits.max_vertices || counts[1] > limits.max_triangles || counts[2] > limits.max_nesting)
     throw InputError(path, 0, "cannot read mesh: the importer's answer is larger than the mesh limits allow");
+  if (counts[0] > kMostCount || counts[1] > kMostCount)  // limits set that high through the API
+    throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
   return kAnswerHeader + sizeof(counts) + counts[0] * 3 * sizeof(double) + counts[1] * sizeof(Triangle);
 }
 
@@ -496,6 +499,18 @@ std::string digest(const std::string& bytes) {
 std::uint64_t meshImports() { return imports.load(); }
 
 std::uint64_t meshImporterStarts() { return importer_starts.load(); }
+
+sdk::MeshShape decodeImporterAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer) {
+  const std::size_t size = answerSize(path, limits, answer);
+  if (size == 0 || answer.size() != size) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  const RawMesh raw = decodeAnswer(path, answer);
+  sdk::MeshShape mesh;
+  mesh.path = path;
+  mesh.scale = 1.0;
+  mesh.vertices = raw.vertices;
+  mesh.triangles = raw.triangles;
+  return mesh;
+}
 
 void setMeshCacheEntries(std::size_t entries) { cache().setMaxEntries(entries); }
 

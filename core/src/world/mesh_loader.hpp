@@ -20,6 +20,11 @@ std::uint64_t meshImports();
 // How many importer processes this process has started: one serves every import until it
 // crashes, overruns a limit or is given another memory budget.
 std::uint64_t meshImporterStarts();
+// Reads one complete answer of the importer process, as the host does: the mesh, or an
+// InputError naming @p path (the importer's own error, or "the importer's answer is
+// inconsistent" / "larger than the mesh limits allow" for bytes that break the protocol).
+// For tests and the fuzzer: what the host trusts of whatever the process sends.
+sdk::MeshShape decodeImporterAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer);
 // The most meshes the import cache holds (10,000 unless set; tests set fewer).
 void setMeshCacheEntries(std::size_t entries);
 
