@@ -4,6 +4,11 @@ namespace vantage::core {
 
 WorkerPool::WorkerPool(unsigned threads) {
   for (unsigned k = 1; k < threads; ++k) workers_.emplace_back([this] { work(); });
+  // Ready when constructed: every worker waits for work, holding no lock of the runtime's. A
+  // process forked next (the mesh importer, a plugin probe) copies no thread mid-start, whose
+  // allocator or thread-registry lock the child would wait on forever.
+  std::unique_lock lock(mutex_);
+  finished_.wait(lock, [this] { return started_ == workers_.size(); });
 }
 
 WorkerPool::~WorkerPool() {
@@ -41,6 +46,11 @@ void WorkerPool::forEach(std::size_t count, const std::function<void(std::size_t
 
 void WorkerPool::work() {
   std::uint64_t seen = 0;
+  {
+    std::lock_guard lock(mutex_);
+    ++started_;
+  }
+  finished_.notify_all();
   while (true) {
     {
       std::unique_lock lock(mutex_);

@@ -38,6 +38,7 @@ class WorkerPool {
   std::size_t count_ = 0;
   std::atomic<std::size_t> next_{0};
   std::size_t running_ = 0;      // workers still on the current loop
+  std::size_t started_ = 0;      // workers that have begun to run
   std::uint64_t generation_ = 0;  // one per loop
   bool stop_ = false;
 };
