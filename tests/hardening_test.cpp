@@ -354,11 +354,16 @@ TEST_CASE("hardening: one importer process serves imports until one of them ends
   CHECK(used < 0.9);
   CHECK(core::loadMesh(freshMesh(dir, 7), 1.0, limits).triangles.size() == 1);
   CHECK(core::meshImporterStarts() == before + 3);
+  // A mutated COLLADA file (from the mesh fuzz campaign) that assimp reads for minutes is
+  // stopped by the same limit.
+  CHECK_THAT(meshError("slow_triangles.dae", brief), Catch::Contains("used up its CPU time"));
+  CHECK(core::loadMesh(freshMesh(dir, 8), 1.0, limits).triangles.size() == 1);
+  CHECK(core::meshImporterStarts() == before + 4);
   // So does one that crashes it (20,000 nested nodes overflow the reader's stack).
   const std::string crashed = meshError("nested_nodes.dae", limits);
   CHECK_THAT(crashed, Catch::Contains("cannot read mesh"));
   CHECK(core::loadMesh(freshMesh(dir, 4), 1.0, limits).triangles.size() == 1);
-  const std::uint64_t after_crash = before + 3 + (crashed.find("crashed") != std::string::npos ? 1 : 0);
+  const std::uint64_t after_crash = before + 4 + (crashed.find("crashed") != std::string::npos ? 1 : 0);
   CHECK(core::meshImporterStarts() == after_crash);
   // An allocation that fails ends it after its answer (4e9 floats claimed), and the next
   // starts another. (AddressSanitizer's allocator aborts the process instead: the same end.)

@@ -67,6 +67,10 @@ class Child {
 /// Bytes of address space this process maps now, from /proc/self/statm (0 if unknown).
 std::uint64_t mappedBytes();
 
+/// Reads exactly @p size bytes from @p fd into @p data (retrying short reads and EINTR);
+/// false on an error or when the other end closes first.
+bool readExactly(int fd, void* data, std::size_t size);
+
 /// Writes all of @p data to @p fd (retrying short writes and EINTR); false on an error.
 bool writeAll(int fd, const void* data, std::size_t size);
 

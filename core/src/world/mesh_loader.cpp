@@ -158,18 +158,6 @@ struct ImportRequest {
   MeshLimits limits;
 };
 
-bool readExactly(int fd, void* data, std::size_t size) {
-  char* p = static_cast<char*>(data);
-  while (size > 0) {
-    const ssize_t n = ::read(fd, p, size);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
-    p += n;
-    size -= static_cast<std::size_t>(n);
-  }
-  return true;
-}
-
 std::string encodeRequest(const std::string& path, const MeshLimits& limits) {
   const std::uint64_t numbers[4] = {path.size(), limits.max_vertices, limits.max_triangles, limits.max_nesting};
   std::string out(reinterpret_cast<const char*>(numbers), sizeof(numbers));
@@ -503,12 +491,12 @@ std::uint64_t meshImporterStarts() { return importer_starts.load(); }
 sdk::MeshShape decodeImporterAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer) {
   const std::size_t size = answerSize(path, limits, answer);
   if (size == 0 || answer.size() != size) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
-  const RawMesh raw = decodeAnswer(path, answer);
+  RawMesh raw = decodeAnswer(path, answer);
   sdk::MeshShape mesh;
   mesh.path = path;
   mesh.scale = 1.0;
-  mesh.vertices = raw.vertices;
-  mesh.triangles = raw.triangles;
+  mesh.vertices = std::move(raw.vertices);
+  mesh.triangles = std::move(raw.triangles);
   return mesh;
 }
 
