@@ -74,9 +74,9 @@ TEST_CASE("robot specs must name what the URDF has", "[bodies]") {
 
 TEST_CASE("malformed or unsupported URDF gives a clear error naming the file and element", "[bodies]") {
   const std::pair<const char*, const char*> cases[] = {
-      {"urdf/malformed.urdf", "not a valid URDF"},
+      {"urdf/malformed.urdf", "does not match the element it closes"},
       {"urdf/missing_link.urdf", "upper_arm"},
-      {"urdf/loop.urdf", "not a valid URDF"},
+      {"urdf/loop.urdf", "closes a cycle of joints"},
       {"urdf/unknown_joint_type.urdf", "helical"},
       {"urdf/floating_joint.urdf", "joint 'free': type not supported"},
       {"urdf/missing_mesh.urdf", "link 'base' visual"},

@@ -46,7 +46,7 @@ TEST_CASE("each bad input names its file and line and says what is wrong", "[con
       {"bad/malformed.yaml", 5, "malformed YAML"},
       {"bad/wrong_format.yaml", 1, "expected 'vantage-scenario/1', got 'vantage-scenario/2'"},
       {"bad/duplicate_id.yaml", 6, "'CUP' is already used"},
-      {"bad/negative_size.yaml", 4, "sizes must be greater than 0"},
+      {"bad/negative_size.yaml", 4, "must be a positive size"},
       {"bad/unknown_relation.yaml", 5, "unknown relation 'isOnTop' (available: isIn, isLocatedAt, isNextTo, isOn, looksAt, pointsAt, reachable, sees)"},
       {"bad/unknown_parameter.yaml", 6, "relation 'isOn' has no parameter 'tolerence' (it has: enabled, trigger, period, isolation, deadline, contact_tolerance)"},
       {"bad/parameter_type.yaml", 5, "relations.isLocatedAt.sectors: expected one of 4 | 8, got 'four'"},

@@ -1,6 +1,7 @@
 #include "vantage/engine.hpp"
 
 #include "vantage/diagnostics.hpp"
+#include "vantage/bounds.hpp"
 
 #include <algorithm>
 #include <functional>
@@ -59,39 +60,6 @@ double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& se
     throw InputError(setting.where.file, setting.where.line, msg.str());
   }
   return value;
-}
-
-// Where the scene may be: beyond it, float rounding in the ray scene (Embree works in
-// single precision) turns geometry into nonsense, and extreme values abort inside Embree.
-constexpr double kSceneBound = kSceneBoundMetres;
-
-std::string outOfBounds(const Vec3& p) {
-  if (!p.allFinite()) return "is not finite";
-  if (p.cwiseAbs().maxCoeff() <= kSceneBound) return "";
-  std::ostringstream out;
-  out << "is outside the scene (" << p.x() << ", " << p.y() << ", " << p.z() << "): every coordinate must be within +-"
-      << kSceneBound << " m";
-  return out.str();
-}
-
-// A shape's sizes: finite, not negative, at most the scene's width.
-std::string shapeProblem(const Shape& shape) {
-  auto size = [](double v) { return std::isfinite(v) && v >= 0.0 && v <= 2 * kSceneBound; };
-  if (const auto* b = std::get_if<sdk::BoxShape>(&shape); b && !(size(b->size.x()) && size(b->size.y()) && size(b->size.z())))
-    return "box sizes must be finite numbers from 0 to 20000 m";
-  if (const auto* c = std::get_if<sdk::CylinderShape>(&shape); c && !(size(c->radius) && size(c->height)))
-    return "a cylinder's radius and height must be finite numbers from 0 to 20000 m";
-  if (const auto* s = std::get_if<sdk::SphereShape>(&shape); s && !size(s->radius))
-    return "a sphere's radius must be a finite number from 0 to 20000 m";
-  if (const auto* m = std::get_if<sdk::MeshShape>(&shape); m && !(std::isfinite(m->scale) && m->scale > 0.0))
-    return "a mesh's scale must be a positive finite number";
-  return "";
-}
-
-bool isId(const std::string& s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
-  });
 }
 
 }  // namespace
@@ -561,11 +529,10 @@ namespace {
 // An entity built from a spec and checked, ready to enter the scene: meshes loaded, a
 // robot's model read and matched against what the spec names.
 core::Entity prepareObject(const ObjectSpec& object, const std::string& field, const MeshLimits& limits) {
-  if (!isId(object.id)) throw UpdateError(field + ".id", "object id '" + object.id + "' is not an id (letters, digits and _)");
-  if (!object.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "object '" + object.id + "': the pose is not finite");
-  if (const std::string p = outOfBounds(object.pose.translation()); !p.empty())
-    throw UpdateError(field + ".pose", "object '" + object.id + "': the position " + p);
-  if (const std::string p = shapeProblem(object.shape); !p.empty())
+  if (const std::string p = bounds::id(object.id); !p.empty()) throw UpdateError(field + ".id", p);
+  if (const std::string p = bounds::pose(object.pose); !p.empty())
+    throw UpdateError(field + ".pose", "object '" + object.id + "': the pose " + p);
+  if (const std::string p = bounds::shape(object.shape); !p.empty())
     throw UpdateError(field + ".shape", "object '" + object.id + "': " + p);
   core::Entity e;
   e.id = object.id;
@@ -580,13 +547,30 @@ core::Entity prepareObject(const ObjectSpec& object, const std::string& field, c
 }
 
 core::Entity prepareAgent(const AgentSpec& agent, const std::string& field, const MeshLimits& limits) {
-  if (!isId(agent.id)) throw UpdateError(field + ".id", "agent id '" + agent.id + "' is not an id (letters, digits and _)");
+  if (const std::string p = bounds::id(agent.id); !p.empty()) throw UpdateError(field + ".id", p);
   if (!sdk::isAgent(agent.kind)) throw UpdateError(field + ".kind", "agent '" + agent.id + "' must be a human or a robot");
-  if (!agent.pose.matrix().allFinite()) throw UpdateError(field + ".pose", "agent '" + agent.id + "': the pose is not finite");
-  if (const std::string p = outOfBounds(agent.pose.translation()); !p.empty())
-    throw UpdateError(field + ".pose", "agent '" + agent.id + "': the position " + p);
-  if (!std::isfinite(agent.state.height) || agent.state.height <= 0.0)
-    throw UpdateError(field + ".height", "agent '" + agent.id + "': the height must be a positive number of metres");
+  if (const std::string p = bounds::pose(agent.pose); !p.empty())
+    throw UpdateError(field + ".pose", "agent '" + agent.id + "': the pose " + p);
+  const bool human = agent.kind == EntityKind::Human;
+  if (human)
+    if (const std::string p = bounds::humanHeight(agent.state.height); !p.empty())
+      throw UpdateError(field + ".height", "agent '" + agent.id + "': " + p);
+  if (agent.state.gaze_target)
+    if (const std::string p = bounds::position(*agent.state.gaze_target); !p.empty())
+      throw UpdateError(field + ".gaze.target", "the gaze target of '" + agent.id + "' " + p);
+  if (const auto& pointing = agent.state.pointing) {
+    if (human)
+      if (const std::string p = bounds::humanHand(pointing->hand); !p.empty()) throw UpdateError(field + ".pointing.hand", p);
+    if (pointing->target_entity.empty())
+      if (const std::string p = bounds::position(pointing->target); !p.empty())
+        throw UpdateError(field + ".pointing.target", "the pointing target of '" + agent.id + "' " + p);
+  }
+  if (!human && !agent.urdf.empty())
+    if (const std::string p = bounds::path(agent.urdf); !p.empty()) throw UpdateError(field + ".urdf", "the URDF path " + p);
+  if (agent.camera)
+    if (const std::string p = bounds::camera(*agent.camera); !p.empty()) throw UpdateError(field + ".camera", "the camera's " + p);
+  if (human && (agent.camera || !agent.urdf.empty() || !agent.joints.empty() || !agent.end_effectors.empty()))
+    throw UpdateError(field, "agent '" + agent.id + "' is a human: only a robot has a URDF, joints, a camera or end effectors");
   core::Entity e;
   e.id = agent.id;
   e.kind = agent.kind;
@@ -712,9 +696,7 @@ void Engine::apply(const PerceptionUpdate& update) {
     const auto& [id, pose] = update.moves[i].value;
     const std::string field = itemField(update.moves[i].field, "move", i);
     if (!kindOf(id)) throw UpdateError(field, "no entity '" + id + "' in the scene");
-    if (!pose.matrix().allFinite()) throw UpdateError(field, "the pose of '" + id + "' is not finite");
-    if (const std::string p = outOfBounds(pose.translation()); !p.empty())
-      throw UpdateError(field, "the position of '" + id + "' " + p);
+    if (const std::string p = bounds::pose(pose); !p.empty()) throw UpdateError(field, "the pose of '" + id + "' " + p);
   }
   for (std::size_t i = 0; i < update.agents.size(); ++i) {
     const AgentUpdate& a = update.agents[i].value;
@@ -722,15 +704,17 @@ void Engine::apply(const PerceptionUpdate& update) {
     const std::optional<EntityKind> kind = kindOf(a.id);
     if (!kind || !sdk::isAgent(*kind)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
     if (a.gaze_set && a.gaze)
-      if (const std::string p = outOfBounds(*a.gaze); !p.empty())
+      if (const std::string p = bounds::position(*a.gaze); !p.empty())
         throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' " + p);
     if (a.gaze_set && !a.gaze_entity.empty() && !kindOf(a.gaze_entity))
       throw UpdateError(field + ".gaze.target", "no entity '" + a.gaze_entity + "' to look at");
     if (a.pointing_set && a.pointing && !a.pointing->target_entity.empty() && !kindOf(a.pointing->target_entity))
       throw UpdateError(field + ".pointing.target", "no entity '" + a.pointing->target_entity + "' to point at");
     if (a.pointing_set && a.pointing && a.pointing->target_entity.empty())
-      if (const std::string p = outOfBounds(a.pointing->target); !p.empty())
+      if (const std::string p = bounds::position(a.pointing->target); !p.empty())
         throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' " + p);
+    if (a.pointing_set && a.pointing && *kind == EntityKind::Human)
+      if (const std::string p = bounds::humanHand(a.pointing->hand); !p.empty()) throw UpdateError(field + ".pointing.hand", p);
     if (a.posture && *kind != EntityKind::Human)
       throw UpdateError(field + ".posture", "'" + a.id + "' is not a human: only a human has a posture");
     if (!a.joints.empty() && *kind != EntityKind::Robot)
@@ -819,6 +803,18 @@ std::string Divergence::text() const {
     out << " (" << agent << " last perceived " << subject << " at t=" << *subject_last_perceived << ")";
   return out.str();
 }
+
+std::optional<EntityKind> Engine::kindOf(const EntityId& id) const {
+  if (!impl_->scene.contains(id)) return std::nullopt;
+  return impl_->scene.kind(id);
+}
+
+std::optional<Pose> Engine::poseOf(const EntityId& id) const {
+  if (!impl_->scene.contains(id)) return std::nullopt;
+  return impl_->scene.pose(id);
+}
+
+std::size_t Engine::entityCount() const { return impl_->scene.all().size(); }
 
 std::vector<EntityState> Engine::sceneState() const {
   std::vector<EntityState> out;

@@ -332,9 +332,11 @@ int check(const std::string& path, const std::vector<std::string>& plugin_paths)
   vantage::EngineOptions options;
   options.plugin_paths = plugin_paths;
   // Everything run reads before its first step: imports, the plugins and their settings,
-  // every agent and object added to the scene (URDFs and meshes were read by the parser).
+  // every agent and object added to the scene (URDFs and meshes were read by the parser),
+  // and every step's perception applied as run applies it, without evaluating relations.
   vantage::ScenarioReplay replay(scenario, options);
   vantage::Engine& engine = replay.engine();
+  for (std::size_t i = 0; i < replay.size(); ++i) replay.check(i);
   printProblems(engine);
   std::size_t objects = scenario.objects.size(), agents = scenario.agents.size();
   std::cout << path << ": ok (" << agents << " agents, " << objects << " objects, " << scenario.steps.size()

@@ -1,7 +1,11 @@
 #include "protocol.hpp"
 
+#include "vantage/bounds.hpp"
+
 #include <cmath>
 #include <filesystem>
+#include <set>
+#include <vector>
 
 namespace vantage::serve {
 namespace {
@@ -56,9 +60,15 @@ double stampSeconds(const Json& stamp, const std::string& field) {
 Shape parseShape(const Json& v, const std::string& field, const std::string& base_dir) {
   if (!v.is_object() || v.size() == 0)
     throw UpdateError(field, "expected one of {box: [x, y, z]}, {cylinder: [radius, height]}, {sphere: r}, {mesh: ...}");
+  for (const auto& [key, value] : v.items())
+    if (key != "box" && key != "cylinder" && key != "sphere" && key != "mesh" && key != "scale")
+      throw UpdateError(join(field, key), "unknown field of a shape (it has: box, cylinder, sphere, mesh, scale)");
+  const int kinds = int(v.contains("box")) + int(v.contains("cylinder")) + int(v.contains("sphere")) + int(v.contains("mesh"));
+  if (kinds != 1) throw UpdateError(field, "give exactly one of box, cylinder, sphere or mesh");
+  if (v.contains("scale") && !v.contains("mesh")) throw UpdateError(join(field, "scale"), "only a mesh takes a scale");
   auto positive = [&](const Json& n, const std::string& f) {
     const double d = finiteNumber(n, f);
-    if (d <= 0) throw UpdateError(f, "a size must be positive");
+    if (const std::string problem = bounds::size(d); !problem.empty()) throw UpdateError(f, problem);
     return d;
   };
   if (v.contains("box")) {
@@ -79,6 +89,8 @@ Shape parseShape(const Json& v, const std::string& field, const std::string& bas
     sdk::MeshShape mesh;
     if (v.contains("scale")) mesh.scale = positive(v["scale"], join(field, "scale"));
     if (m.is_string()) {  // a file on the server's side
+      if (const std::string problem = bounds::path(m.get<std::string>()); !problem.empty())
+        throw UpdateError(f, "the path " + problem);
       std::filesystem::path p(m.get<std::string>());
       if (p.is_relative()) p = std::filesystem::path(base_dir) / p;
       mesh.path = p.lexically_normal().string();
@@ -88,8 +100,12 @@ Shape parseShape(const Json& v, const std::string& field, const std::string& bas
     const Json& vertices = member(m, "vertices", f, Json::value_t::array);
     const Json& triangles = member(m, "triangles", f, Json::value_t::array);
     if (vertices.empty() || triangles.empty()) throw UpdateError(f, "a mesh needs vertices and triangles");
-    for (std::size_t i = 0; i < vertices.size(); ++i)
+    for (std::size_t i = 0; i < vertices.size(); ++i) {
       mesh.vertices.push_back(mesh.scale * parseVector(vertices[i], index(join(f, "vertices"), i)));
+      if (mesh.vertices.back().cwiseAbs().maxCoeff() > bounds::kMaxSize)
+        throw UpdateError(index(join(f, "vertices"), i), "a vertex lies within +-" + std::to_string(int(bounds::kMaxSize)) +
+                                                             " m of its entity (after scale)");
+    }
     for (std::size_t i = 0; i < triangles.size(); ++i) {
       const Json& t = triangles[i];
       const std::string tf = index(join(f, "triangles"), i);
@@ -138,10 +154,28 @@ std::map<std::string, double> parseJoints(const Json& v, const std::string& fiel
   return out;
 }
 
+// The poses a frame_id may name while an update is read: the engine's scene, with what the
+// update has removed, added and moved so far.
+struct KnownPoses {
+  const Engine& engine;
+  std::map<EntityId, Pose> changed;
+  std::set<EntityId> removed;
+  std::optional<Pose> find(const EntityId& id) const {
+    if (auto it = changed.find(id); it != changed.end()) return it->second;
+    if (removed.count(id)) return std::nullopt;
+    return engine.poseOf(id);
+  }
+  void set(const EntityId& id, const Pose& pose) { changed[id] = pose; }
+  void erase(const EntityId& id) {
+    changed.erase(id);
+    removed.insert(id);
+  }
+};
+
 // A pose given as a TransformStamped-like object: `transform` with an optional `header`
 // whose frame may be the world or an entity.
 Pose parseStampedPose(const Json& v, const std::string& field, const FrameConvention& frames,
-                      const std::map<EntityId, Pose>& known, std::optional<double>& stamp) {
+                      const KnownPoses& known, std::optional<double>& stamp) {
   Pose base = Pose::Identity();
   if (v.contains("header")) {
     const Json& header = v["header"];
@@ -153,17 +187,68 @@ Pose parseStampedPose(const Json& v, const std::string& field, const FrameConven
     }
     const std::string frame = optionalString(header, "frame_id", hf).value_or("");
     if (!frame.empty() && frame != frames.world) {
-      auto it = known.find(frame);
-      if (it == known.end())
+      const std::optional<Pose> frame_pose = known.find(frame);
+      if (!frame_pose)
         throw UpdateError(join(hf, "frame_id"), "unknown frame '" + frame + "' (the world frame is '" + frames.world +
                                                     "'; an entity's id gives a pose relative to it)");
-      base = it->second;
+      base = *frame_pose;
     }
   }
   return base * parseTransform(member(v, "transform", field, Json::value_t::object), join(field, "transform"), frames);
 }
 
 }  // namespace
+
+Json parseMessage(const std::string& text) {
+  // The keys seen in each open object, and the path to it, for the error's field.
+  struct Open {
+    std::set<std::string> keys;
+    std::string path;
+    bool object = false;
+    std::size_t items = 0;
+  };
+  std::vector<Open> open;
+  std::string last_key;
+  auto child = [&]() {
+    if (open.empty()) return std::string();
+    const Open& o = open.back();
+    return o.object ? join(o.path, last_key) : index(o.path, o.items - 1);
+  };
+  auto note_value = [&]() {
+    if (!open.empty() && !open.back().object) ++open.back().items;
+  };
+  const Json::parser_callback_t check = [&](int depth, Json::parse_event_t event, Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start:
+      case Json::parse_event_t::array_start: {
+        if (depth >= kMaxJsonDepth)
+          throw UpdateError(child(), "the message nests deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+        note_value();
+        const std::string path = child();
+        open.push_back({{}, path, event == Json::parse_event_t::object_start, 0});
+        break;
+      }
+      case Json::parse_event_t::key: {
+        const std::string key = parsed.get<std::string>();
+        if (!open.empty() && !open.back().keys.insert(key).second)
+          throw UpdateError(join(open.back().path, key), "the key '" + key + "' is given twice in one object");
+        last_key = key;
+        break;
+      }
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end:
+        if (!open.empty()) open.pop_back();
+        break;
+      case Json::parse_event_t::value: note_value(); break;
+    }
+    return true;
+  };
+  try {
+    return Json::parse(text, check);
+  } catch (const Json::parse_error& e) {
+    throw std::invalid_argument(std::string("malformed JSON: ") + e.what());
+  }
+}
 
 const Json& member(const Json& object, const std::string& key, const std::string& field, Json::value_t type) {
   if (!object.is_object()) throw UpdateError(field, "expected an object");
@@ -236,10 +321,9 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
     if (*out.time < 0) throw UpdateError("time", "scene time must not be negative");
   }
   out.tag = optionalString(msg, "tag", "").value_or("");
-  // Poses of the entities a frame_id may name: the scene's, then those this update adds.
-  std::map<EntityId, Pose> known;
-  for (const auto& e : engine.sceneState()) known[e.id] = e.pose;
-  std::set<EntityId> removed;
+  // Poses of the entities a frame_id may name: the scene's (looked up, not copied), less
+  // those this update removes, with those it adds and moves.
+  KnownPoses known{engine, {}, {}};
   if (msg.contains("remove")) {
     const Json& r = msg["remove"];
     if (!r.is_array()) throw UpdateError("remove", "expected an array of entity ids");
@@ -320,7 +404,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
       } else {
         throw UpdateError(join(f, "kind"), "expected object, human or robot, got '" + kind + "'");
       }
-      known[id] = pose;
+      known.set(id, pose);
     }
   }
   if (msg.contains("transforms")) {
@@ -333,7 +417,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
       const std::string& id = member(t, "child_frame_id", f, Json::value_t::string).get_ref<const std::string&>();
       const Pose pose = parseStampedPose(t, f, frames, known, out.stamp);
       out.update.moves.push_back({{id, pose}, join(f, "child_frame_id")});
-      if (known.count(id)) known[id] = pose;
+      if (known.find(id)) known.set(id, pose);
     }
   }
   if (msg.contains("agents")) {

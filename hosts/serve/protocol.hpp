@@ -49,6 +49,14 @@ Json answerJson(const QueryAnswer& answer);
 /// The `facts` delta of one update; @p prev is the seq of the delta before it (0: none).
 Json deltaJson(const FactUpdate& update, std::uint64_t prev);
 
+/// The most nesting levels of arrays and objects a message may have.
+inline constexpr int kMaxJsonDepth = 64;
+
+/// Parses one message as strict JSON: a key repeated in one object (`{"op":"ping","op":"update"}`)
+/// is an error naming the key, as is nesting deeper than kMaxJsonDepth. Throws UpdateError
+/// with the key's path as its field, or std::invalid_argument for malformed JSON.
+Json parseMessage(const std::string& text);
+
 /// A required member of @p object of the given JSON type, else UpdateError naming it.
 const Json& member(const Json& object, const std::string& key, const std::string& field, Json::value_t type);
 /// A number that must be finite.

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <future>
 #include <random>
 #include <condition_variable>
@@ -132,6 +133,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   std::atomic<std::uint16_t> bound_port{0};
   std::atomic<std::size_t> live_clients{0};
   std::atomic<bool> stopping{false};
+  std::atomic<std::size_t> inbound_total{0};  // bytes read from every client, not yet handled
   std::thread net_thread;
 
   // The engine's own thread: everything below is touched there only.
@@ -216,6 +218,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Json channelList() const;
   std::string health() const;
   double sceneClock() const;
+  void onSignal(boost::system::error_code ec, int signal);
 
   std::atomic<std::uint64_t> session_ids{1};
   std::uint64_t next_session_id() { return session_ids++; }
@@ -291,12 +294,7 @@ class Session : public std::enable_shared_from_this<Session> {
     res->body() = std::move(body);
     res->prepare_payload();
     http::async_write(stream_, *res, [self = shared_from_this(), res, keep_alive](beast::error_code ec, std::size_t) {
-      if (ec || !keep_alive) {
-        beast::error_code ignored;
-        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
-        return;
-      }
-      self->readRequest();
+      self->afterResponse(ec, keep_alive);
     });
   }
 
@@ -326,14 +324,56 @@ class Session : public std::enable_shared_from_this<Session> {
       const fs::path root = fs::weakly_canonical(server.options.web_root, ec);
       const fs::path file = ec ? fs::path() : fs::weakly_canonical(root / rel, ec);
       const auto [r, f] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
-      if (!ec && !file.empty() && r == root.end() && fs::is_regular_file(file, ec)) {
-        std::ifstream in(file, std::ios::binary);
-        std::ostringstream body;
-        body << in.rdbuf();
-        return respond(http::status::ok, body.str(), contentType(file), req.keep_alive());
-      }
+      if (!ec && !file.empty() && r == root.end() && fs::is_regular_file(file, ec)) return sendFile(file, req);
     }
     respond(http::status::not_found, "not found: " + path + "\n", "text/plain", req.keep_alive());
+  }
+
+  // A static file, read in chunks as the client takes them (Beast's file body): a large file
+  // never holds the network thread, and one over the limit is refused.
+  void sendFile(const std::filesystem::path& file, const http::request<http::string_body>& req) {
+    const bool keep = req.keep_alive();
+    http::file_body::value_type body;
+    beast::error_code ec;
+    body.open(file.c_str(), beast::file_mode::scan, ec);
+    if (ec) return respond(http::status::not_found, "not found\n", "text/plain", keep);
+    if (body.size() > server_->options.max_static_file_bytes)
+      return respond(http::status::payload_too_large,
+                     "this file is larger than the server sends (" +
+                         std::to_string(server_->options.max_static_file_bytes >> 20) + " MiB)\n",
+                     "text/plain", keep);
+    auto headers = [&](auto& res) {
+      res.set(http::field::server, "vantage/" VANTAGE_VERSION_STRING);
+      res.set(http::field::content_type, contentType(file));
+      res.set(http::field::cache_control, "no-store");
+      res.keep_alive(keep);
+    };
+    if (req.method() == http::verb::head) {
+      auto head = std::make_shared<http::response<http::empty_body>>(http::status::ok, 11);
+      headers(*head);
+      head->content_length(body.size());
+      return http::async_write(stream_, *head, [self = shared_from_this(), head, keep](beast::error_code e, std::size_t) {
+        self->afterResponse(e, keep);
+      });
+    }
+    auto res = std::make_shared<http::response<http::file_body>>(http::status::ok, 11);
+    headers(*res);
+    res->body() = std::move(body);
+    res->prepare_payload();
+    // A slow reader gets the file's time to read it, not forever.
+    stream_.expires_after(std::chrono::seconds(300));
+    http::async_write(stream_, *res, [self = shared_from_this(), res, keep](beast::error_code e, std::size_t) {
+      self->afterResponse(e, keep);
+    });
+  }
+
+  void afterResponse(beast::error_code ec, bool keep_alive) {
+    if (ec || !keep_alive) {
+      beast::error_code ignored;
+      stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+      return;
+    }
+    readRequest();
   }
 
   void refuse(http::status status, const std::string& why) {
@@ -439,11 +479,66 @@ class Session : public std::enable_shared_from_this<Session> {
         self->close(websocket::close_code::unknown_data, "vantage.v1 takes JSON text frames only");
         return self->read();
       }
-      net::post(self->server_->engine_context, [self, data = std::move(data), binary] {
+      const std::size_t bytes = data.size() + kMessageOverhead;
+      self->inbound_bytes_ += bytes;
+      ++self->inbound_messages_;
+      self->server_->inbound_total += bytes;
+      net::post(self->server_->engine_context, [self, data = std::move(data), binary, bytes] {
         self->server_->onMessage(self->id_, data, binary);
+        self->server_->inbound_total -= bytes;
+        net::post(self->ws_->get_executor(), [self, bytes] { self->handled(bytes); });
       });
+      if (self->inboundFull()) return self->pause();
       self->read();
     });
+  }
+
+  // What one queued message costs beyond its bytes (its handler, its copy): an empty
+  // message still counts.
+  static constexpr std::size_t kMessageOverhead = 256;
+  static constexpr std::size_t kMaxInboundMessages = 1024;
+
+  bool inboundFull() const {
+    return inbound_bytes_ > server_->options.inbound_queue_bytes || inbound_messages_ > kMaxInboundMessages ||
+           server_->inbound_total > server_->options.inbound_total_bytes;
+  }
+
+  // Stops reading from this client until the engine has handled what it sent: TCP's own flow
+  // control then holds the client back.
+  void pause() {
+    paused_ = true;
+    server_->count(&ServerStats::throttled);
+    if (throttle_told_) return;
+    throttle_told_ = true;
+    const std::string why = "the server reads no more from this client until it has handled the " +
+                            std::to_string(inbound_messages_) + " message(s) it sent (" + std::to_string(inbound_bytes_) +
+                            " bytes) waiting for the engine";
+    Json w = protocol_ == Protocol::Foxglove ? Json{{"op", "status"}, {"level", 1}, {"message", why}, {"id", "throttled"}}
+                                             : Json{{"op", "status"}, {"level", "warning"}, {"code", "throttled"}, {"message", why}};
+    enqueue(text(w.dump()));
+  }
+
+  // On the session's strand, after the engine handled a message of @p bytes.
+  void handled(std::size_t bytes) {
+    inbound_bytes_ -= bytes;
+    --inbound_messages_;
+    resumeIfRoom();
+  }
+
+  void resumeIfRoom() {
+    if (!paused_ || ended_) return;
+    if (!inboundFull()) {
+      paused_ = false;
+      return read();
+    }
+    if (inbound_messages_ == 0) {
+      // Held back by the other clients' queued messages alone: look again shortly.
+      retry_.emplace(ws_->get_executor());
+      retry_->expires_after(std::chrono::milliseconds(20));
+      retry_->async_wait([self = shared_from_this()](beast::error_code ec) {
+        if (!ec) self->resumeIfRoom();
+      });
+    }
   }
 
   void ended(beast::error_code ec) {
@@ -537,6 +632,9 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t queued_bytes_ = 0;
   bool writing_ = false, warned_ = false, closing_ = false, close_sent_ = false, ended_ = false;
   bool accepted_ = false, counted_ = false;
+  std::size_t inbound_bytes_ = 0, inbound_messages_ = 0;  // read, not yet handled by the engine
+  bool paused_ = false, throttle_told_ = false;
+  std::optional<net::steady_timer> retry_;
   std::string peer_;
   websocket::close_reason close_reason_;
 
@@ -910,9 +1008,9 @@ void Server::Impl::onFoxglove(std::uint64_t, Client& c, const std::string& data)
   };
   Json msg;
   try {
-    msg = Json::parse(data);
+    msg = parseMessage(data);
   } catch (const std::exception& e) {
-    return status(2, std::string("malformed JSON: ") + e.what());
+    return status(2, e.what());
   }
   if (!msg.is_object() || !msg.contains("op") || !msg["op"].is_string())
     return status(2, "a message is a JSON object with an 'op'");
@@ -974,9 +1072,11 @@ void Server::Impl::onFoxglove(std::uint64_t, Client& c, const std::string& data)
 void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::string& data) {
   Json msg;
   try {
-    msg = Json::parse(data);
+    msg = parseMessage(data);
+  } catch (const UpdateError& e) {
+    return sendError(c, nullptr, "bad_json", e.message(), e.field());
   } catch (const std::exception& e) {
-    return sendError(c, nullptr, "bad_json", std::string("malformed JSON: ") + e.what());
+    return sendError(c, nullptr, "bad_json", e.what());
   }
   if (!msg.is_object()) return sendError(c, nullptr, "bad_request", "a message is a JSON object with an 'op'");
   Json rid = nullptr;
@@ -1220,13 +1320,33 @@ std::uint16_t Server::port() const { return impl_->bound_port; }
 void Server::stopOnSignals() {
   Impl& s = *impl_;
   s.signals.emplace(s.net_context, SIGINT, SIGTERM);
-  s.signals->async_wait([impl = impl_.get()](beast::error_code ec, int signal) {
-    if (ec) return;
-    impl->log(std::string("received ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": stopping");
-    std::lock_guard<std::mutex> lock(impl->stop_mutex);
-    impl->stop_requested = true;
-    impl->stopped_cv.notify_all();
-  });
+  s.signals->async_wait([impl = impl_](beast::error_code ec, int signal) { impl->onSignal(ec, signal); });
+}
+
+void Server::Impl::onSignal(beast::error_code ec, int signal) {
+  if (ec) return;
+  const char* name = signal == SIGINT ? "SIGINT" : "SIGTERM";
+  {
+    std::lock_guard<std::mutex> lock(stop_mutex);
+    if (stop_requested) {
+      log(std::string("received ") + name + " again: exiting now, abandoning the engine's work in progress");
+      std::_Exit(3);
+    }
+    stop_requested = true;
+    stopped_cv.notify_all();
+  }
+  log(std::string("received ") + name + ": stopping");
+  // The engine may be inside a long evaluation: it gets stop_grace_seconds to finish, then the
+  // process exits without it. Every committed update is in the journal already.
+  std::thread([self = shared_from_this()] {
+    std::unique_lock<std::mutex> lock(self->stop_mutex);
+    const auto grace = std::chrono::duration<double>(self->options.stop_grace_seconds);
+    if (self->stopped_cv.wait_for(lock, grace, [&] { return self->stopped; })) return;
+    self->log("the engine did not finish its work within " + std::to_string(self->options.stop_grace_seconds) +
+              " s of the signal: exiting without it");
+    std::_Exit(3);
+  }).detach();
+  signals->async_wait([self = shared_from_this()](beast::error_code e, int again) { self->onSignal(e, again); });
 }
 
 void Server::wait() {

@@ -35,6 +35,19 @@ struct ServeOptions {
   /// SO_SNDBUF of each connection (0: the system's, which grows to a few MiB): what the
   /// kernel holds for a client beyond the send queue.
   std::size_t socket_send_buffer = 0;
+  /// Messages read from one client and not yet handled by the engine: past this many bytes
+  /// (or 1024 messages) the server stops reading from that client until the engine catches
+  /// up, and tells it once with a `throttled` status. `inbound_total_bytes` bounds all
+  /// clients' together the same way.
+  std::size_t inbound_queue_bytes = 64u << 20;
+  std::size_t inbound_total_bytes = 256u << 20;
+  /// Static files larger than this are refused (413); smaller ones are sent in chunks as
+  /// the client reads them, never read whole.
+  std::uint64_t max_static_file_bytes = 64u << 20;
+  /// After SIGINT or SIGTERM, how long the engine may take to finish the work in progress;
+  /// past it the process exits at once (status 3), abandoning that work (the journal keeps
+  /// every update committed before it).
+  double stop_grace_seconds = 10.0;
   /// Deltas kept in memory for clients that resume (without a journal).
   std::size_t ring_size = 4096;
   FrameConvention frames;
@@ -64,6 +77,7 @@ struct ServerStats {
   std::uint64_t slow_warnings = 0;     ///< warnings sent to clients whose queue passed half
   std::uint64_t slow_disconnects = 0;  ///< clients dropped for a full send queue
   std::uint64_t rejected = 0;          ///< refused upgrades (token, protocol, too many clients)
+  std::uint64_t throttled = 0;         ///< times a client's reading was paused for a full inbound queue
 };
 
 class Session;

@@ -1,4 +1,4 @@
-// The live host's `update` message, as a client sends it: JSON parsed, read against the
+// The live host's `update` message, as a client sends it: JSON parsed strictly, read against the
 // scene (parseUpdate, the protocol's one reader of entities, transforms and agents), applied
 // and stepped on an engine with the shipped relations. Malformed JSON is the "bad_json"
 // answer; every other refusal must be an UpdateError naming its field (or an InputError
@@ -32,8 +32,12 @@ void tableScene(vantage::Engine& e) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto msg = vantage::serve::Json::parse(data, data + size, nullptr, false);
-  if (msg.is_discarded()) return 0;  // answered "bad_json"
+  vantage::serve::Json msg;
+  try {
+    msg = vantage::serve::parseMessage(std::string(reinterpret_cast<const char*>(data), size));
+  } catch (const std::invalid_argument&) {
+    return 0;  // answered "bad_json": malformed, a key given twice, or nested too deep
+  }
   return vantage::fuzz::expectOnlyInputErrors([&] {
     vantage::Engine engine;
     tableScene(engine);

@@ -178,6 +178,12 @@ class Engine {
 
   /// Every entity as the engine holds it now, sorted by id: what a host draws or streams.
   std::vector<EntityState> sceneState() const;
+  /// The kind of entity @p id, or nothing when it is not in the scene: a lookup, not a copy.
+  std::optional<EntityKind> kindOf(const EntityId& id) const;
+  /// The pose of entity @p id, or nothing when it is not in the scene.
+  std::optional<Pose> poseOf(const EntityId& id) const;
+  /// How many entities the scene holds.
+  std::size_t entityCount() const;
   /// Scene time of the last update (0 before any).
   double lastTime() const;
 

@@ -48,8 +48,16 @@ using Query = std::vector<TriplePattern>;
 /// True for `?name`.
 bool isVariable(const std::string& term);
 
+/// The largest query parseQuery() reads: its text, its patterns and its distinct variables.
+/// A question a dialogue or a planner asks joins a handful of patterns; these bound the work
+/// one message can ask for.
+inline constexpr std::size_t kMaxQueryBytes = 64 * 1024;
+inline constexpr std::size_t kMaxQueryPatterns = 64;
+inline constexpr std::size_t kMaxQueryVariables = 64;
+
 /// Parses `?o isOn TABLE, ?o isVisible true` (patterns separated by commas); the predicate
-/// may be a variable. Throws std::invalid_argument saying which pattern is wrong.
+/// may be a variable. Throws std::invalid_argument saying which pattern is wrong, or that the
+/// query is larger than kMaxQueryBytes, kMaxQueryPatterns or kMaxQueryVariables allow.
 Query parseQuery(const std::string& text);
 
 /// Variable name (with its `?`) to value.

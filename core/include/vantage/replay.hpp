@@ -33,6 +33,10 @@ class ScenarioReplay {
   /// engine update it makes is tagged `step N 'label'` (and `... query K`), so that a
   /// journal written by a replay can be resumed by the same replay (EngineOptions::Resume).
   StepOutcome run(std::size_t index);
+  /// Applies the perception of step @p index (in order, as run() does) without evaluating
+  /// anything: what `vantage check` does, so that it refuses what run() would. Throws
+  /// InputError naming the step's file and line.
+  void check(std::size_t index);
   /// Runs every remaining step.
   std::vector<StepOutcome> runAll();
 
@@ -40,6 +44,8 @@ class ScenarioReplay {
   const Scenario& scenario() const { return scenario_; }
 
  private:
+  void admit(const ScenarioStep& step);
+
   Scenario scenario_;
   std::vector<ScenarioStep> steps_;
   std::vector<std::vector<FactRecord>> imported_;  // per scenario import, asserted before step 1

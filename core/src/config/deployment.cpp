@@ -114,8 +114,7 @@ namespace {
 Deployment parseDeploymentFile(const std::string& path) {
   core::YamlReader reader(path);
   const YAML::Node root = reader.load();
-  if (!root.IsMap()) reader.fail(root, "", "a deployment file is a mapping");
-  reader.checkKeys(root, "", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
+  reader.checkTopLevel(root, "deployment file", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
                                   "asserted_predicates", "visibility", "beliefs", "meshes", "history"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");

@@ -22,8 +22,7 @@ class ScenarioParser {
 
   Scenario parse() {
     const YAML::Node root = r_.load();
-    if (!root.IsMap()) r_.fail(root, "", "a scenario is a mapping");
-    r_.checkKeys(root, "", {"format", "name", "self", "deployment", "settings", "agents", "objects", "steps",
+    r_.checkTopLevel(root, "scenario", {"format", "name", "self", "deployment", "settings", "agents", "objects", "steps",
                         "import"});
     if (!root["format"]) r_.fail(root, "format", "missing (expected 'format: vantage-scenario/1')");
     if (r_.str(root["format"], "format") != "vantage-scenario/1")
@@ -134,18 +133,20 @@ class ScenarioParser {
     if (kinds != 1) r_.fail(n, field, "give exactly one of box, cylinder, sphere or mesh");
     if (n["scale"] && !n["mesh"]) r_.fail(n["scale"], field + ".scale", "only a mesh takes a scale");
     if (n["box"]) {
-      const Vec3 size = r_.vec3(n["box"], field + ".box");
-      if ((size.array() <= 0).any()) r_.fail(n["box"], field + ".box", "sizes must be greater than 0");
-      return sdk::BoxShape{size};
+      const YAML::Node b = n["box"];
+      if (!b.IsSequence() || b.size() != 3) r_.fail(b, field + ".box", "expected a list of 3 numbers");
+      return sdk::BoxShape{{r_.size(b[0], field + ".box[0]"), r_.size(b[1], field + ".box[1]"), r_.size(b[2], field + ".box[2]")}};
     }
     if (n["cylinder"]) {
       const YAML::Node c = n["cylinder"];
       if (!c.IsSequence() || c.size() != 2) r_.fail(c, field + ".cylinder", "expected [radius, height]");
-      return sdk::CylinderShape{r_.positive(c[0], field + ".cylinder[0]"), r_.positive(c[1], field + ".cylinder[1]")};
+      return sdk::CylinderShape{r_.size(c[0], field + ".cylinder[0]"), r_.size(c[1], field + ".cylinder[1]")};
     }
-    if (n["sphere"]) return sdk::SphereShape{r_.positive(n["sphere"], field + ".sphere")};
-    const std::string file = resolve(r_.str(n["mesh"], field + ".mesh"));
-    const double scale = n["scale"] ? r_.positive(n["scale"], field + ".scale") : 1.0;
+    if (n["sphere"]) return sdk::SphereShape{r_.size(n["sphere"], field + ".sphere")};
+    const std::string given = r_.str(n["mesh"], field + ".mesh");
+    if (const std::string problem = bounds::path(given); !problem.empty()) r_.fail(n["mesh"], field + ".mesh", "the path " + problem);
+    const std::string file = resolve(given);
+    const double scale = n["scale"] ? r_.size(n["scale"], field + ".scale") : 1.0;
     try {
       return core::loadMesh(file, scale, mesh_limits_);
     } catch (const InputError& e) {
@@ -188,8 +189,8 @@ class ScenarioParser {
     sdk::Pointing p;
     p.hand = kind == EntityKind::Human ? "right" : "";
     if (n["hand"]) p.hand = r_.str(n["hand"], field + ".hand");
-    if (kind == EntityKind::Human && p.hand != "left" && p.hand != "right")
-      r_.fail(n["hand"], field + ".hand", "a human points with 'left' or 'right', got '" + p.hand + "'");
+    if (kind == EntityKind::Human)
+      if (const std::string problem = bounds::humanHand(p.hand); !problem.empty()) r_.fail(n["hand"], field + ".hand", problem);
     if (!n["target"]) r_.fail(n, field, "missing 'target'");
     if (n["target"].IsScalar()) p.target_entity = targetEntity(n, field);
     else p.target = r_.vec3(n["target"], field + ".target");
@@ -225,8 +226,8 @@ class ScenarioParser {
 
     if (n["height"]) {
       a.state.height = r_.number(n["height"], field + ".height");
-      if (a.state.height < 0.5 || a.state.height > 2.5)
-        r_.fail(n["height"], field + ".height", "a human height is between 0.5 and 2.5 m");
+      if (const std::string problem = bounds::humanHeight(a.state.height); !problem.empty())
+        r_.fail(n["height"], field + ".height", problem);
     }
     if (n["posture"]) {
       const std::string p = r_.str(n["posture"], field + ".posture");

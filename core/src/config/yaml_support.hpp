@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "vantage/bounds.hpp"
 #include "vantage/deployment.hpp"
 #include "vantage/entities.hpp"
 #include "vantage/error.hpp"
@@ -24,8 +25,16 @@ class YamlReader {
 
   // Parses the whole file; a syntax error names its line.
   YAML::Node load() const {
+    namespace fs = std::filesystem;
     std::error_code ec;
-    if (std::filesystem::is_directory(file_, ec)) throw InputError(file_, 0, "is a directory, not a YAML file");
+    const auto status = fs::status(file_, ec);
+    if (status.type() == fs::file_type::not_found) throw InputError(file_, 0, "cannot open file: not found");
+    if (fs::is_directory(status)) throw InputError(file_, 0, "is a directory, not a YAML file");
+    // A FIFO or a device would block the reader or never end.
+    if (!ec && !fs::is_regular_file(status)) throw InputError(file_, 0, "is not a regular file");
+    if (const auto bytes = fs::file_size(file_, ec); !ec && bytes > kMaxFileBytes)
+      throw InputError(file_, 0, "is " + std::to_string(bytes >> 20) + " MiB: a Vantage file is at most " +
+                                     std::to_string(kMaxFileBytes >> 20) + " MiB");
     try {
       return YAML::LoadFile(file_);
     } catch (const YAML::BadFile&) {
@@ -64,6 +73,21 @@ class YamlReader {
     if (ec) return "file '" + path + "' cannot be opened: " + ec.message();
     if (std::filesystem::is_directory(st)) return "'" + path + "' is a directory, not a " + kind;
     return "";
+  }
+
+  // The largest scenario or deployment file read.
+  static constexpr std::uintmax_t kMaxFileBytes = std::uintmax_t{64} << 20;
+
+  // The top level of a Vantage file of @p kind: a mapping, at least one of whose keys is one
+  // of @p allowed, before any of its content is quoted in an error (a file that is not a
+  // Vantage file, named by mistake, may hold secrets); then every key must be allowed.
+  void checkTopLevel(const YAML::Node& root, const std::string& kind, const std::vector<std::string>& allowed) const {
+    if (!root.IsMap()) fail(root, "", "is not a " + kind + " (its top level is not a mapping of Vantage keys)");
+    bool known = false;
+    for (const auto& kv : root)
+      for (const auto& a : allowed) known = known || (kv.first.IsScalar() && kv.first.Scalar() == a);
+    if (!known) fail(root, "", "is not a " + kind + " (none of its top-level keys is a Vantage key)");
+    checkKeys(root, "", allowed);
   }
 
   // Every key of @p n must be one of @p allowed.
@@ -120,10 +144,15 @@ class YamlReader {
 
   std::string identifier(const YAML::Node& n, const std::string& field) const {
     const std::string s = str(n, field);
-    bool ok = !s.empty();
-    for (char c : s) ok = ok && (std::isalnum(static_cast<unsigned char>(c)) || c == '_');
-    if (!ok) fail(n, field, "'" + s + "' is not an id (letters, digits and _)");
+    if (const std::string problem = bounds::id(s); !problem.empty()) fail(n, field, problem);
     return s;
+  }
+
+  // A size in metres, in the range every door accepts (vantage/bounds.hpp).
+  double size(const YAML::Node& n, const std::string& field) const {
+    const double v = number(n, field);
+    if (const std::string problem = bounds::size(v); !problem.empty()) fail(n, field, problem);
+    return v;
   }
 
   // `{xyz: [...], rpy: [...]}` (degrees, fixed-axis X-Y-Z) or `{xyz: [...], quat: [x,y,z,w]}`.
@@ -132,8 +161,8 @@ class YamlReader {
     if (!n["xyz"]) fail(n, field, "missing 'xyz'");
     sdk::Pose p = sdk::Pose::Identity();
     p.translation() = vec3(n["xyz"], field + ".xyz");
-    if (p.translation().cwiseAbs().maxCoeff() > kSceneBoundMetres)
-      fail(n["xyz"], field + ".xyz", "every coordinate must be within +-10000 m (the scene's bounds)");
+    if (const std::string problem = bounds::position(p.translation()); !problem.empty())
+      fail(n["xyz"], field + ".xyz", "the position " + problem);
     if (n["rpy"] && n["quat"]) fail(n, field, "give either 'rpy' or 'quat', not both");
     if (n["rpy"]) {
       const sdk::Vec3 rpy = vec3(n["rpy"], field + ".rpy") * (M_PI / 180.0);

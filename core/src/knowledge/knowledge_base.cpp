@@ -88,8 +88,23 @@ void forCandidates(const Index& by_predicate, const std::string& pattern_predica
 
 Query parseQuery(const std::string& text) {
   if (trim(text).empty()) throw std::invalid_argument("the query is empty: write patterns like '?o isOn TABLE'");
+  if (text.size() > kMaxQueryBytes)
+    throw std::invalid_argument("the query is " + std::to_string(text.size()) + " bytes; at most " +
+                                std::to_string(kMaxQueryBytes) + " are read");
+  const auto parts = splitPatterns(text);
+  if (parts.size() > kMaxQueryPatterns)
+    throw std::invalid_argument("the query has " + std::to_string(parts.size()) + " patterns; at most " +
+                                std::to_string(kMaxQueryPatterns) + " are joined");
   Query q;
-  for (const auto& part : splitPatterns(text)) q.push_back(parsePattern(part, true));
+  std::set<std::string> variables;
+  for (const auto& part : parts) {
+    q.push_back(parsePattern(part, true));
+    for (const auto& term : q.back())
+      if (isVariable(term)) variables.insert(term);
+  }
+  if (variables.size() > kMaxQueryVariables)
+    throw std::invalid_argument("the query has " + std::to_string(variables.size()) + " variables; at most " +
+                                std::to_string(kMaxQueryVariables) + " are bound");
   return q;
 }
 
@@ -148,35 +163,67 @@ std::vector<QueryAnswer> matchQuery(const Query& written, const std::string& mod
     return UsageError("query", "the query " + what + " in model '" + model +
                                    "': bind more of its terms (constants, or variables shared between patterns)");
   };
-  std::function<void(std::size_t)> match = [&](std::size_t i) {
-    if (i == query.size()) {
-      if (out.size() >= limits.max_answers)
-        throw tooCostly("has more than " + std::to_string(limits.max_answers) + " answers");
-      QueryAnswer a{model, binding, matched};
-      a.bindings.erase(kSelf);
-      out.push_back(std::move(a));
-      return;
-    }
-    const TriplePattern& p = query[i];
-    auto scan = [&](const std::vector<const FactRecord*>& candidates) {
-      for (const FactRecord* f : candidates) {
-        if ((++tried & 0xfff) == 0 && std::chrono::steady_clock::now() > deadline) {
-          std::ostringstream seconds;
-          seconds << limits.seconds;
-          throw tooCostly("took more than its " + seconds.str() + " s after " + std::to_string(tried) + " candidate matches");
-        }
-        std::vector<std::string> bound_here;
-        if (unify(p, {f->subject, f->predicate, f->object}, binding, bound_here)) {
-          matched.push_back(*f);
-          match(i + 1);
-          matched.pop_back();
-        }
-        for (const auto& v : bound_here) binding.erase(v);
-      }
-    };
-    forCandidates(by_predicate, p[1], binding, scan);
+  // The join, without recursion: one level per pattern, each with the candidate groups of its
+  // predicate, where it is in them, and the variables its current match bound.
+  struct Level {
+    std::vector<const std::vector<const FactRecord*>*> groups;
+    std::size_t group = 0, item = 0;
+    std::vector<std::string> bound_here;
+    bool matched = false;
   };
-  match(0);
+  std::vector<Level> levels;
+  auto enter = [&](std::size_t i) {
+    Level level;
+    forCandidates(by_predicate, query[i][1], binding,
+                  [&](const std::vector<const FactRecord*>& candidates) { level.groups.push_back(&candidates); });
+    levels.push_back(std::move(level));
+  };
+  auto release = [&](Level& level) {
+    for (const auto& v : level.bound_here) binding.erase(v);
+    level.bound_here.clear();
+  };
+  if (!query.empty()) enter(0);
+  while (!levels.empty()) {
+    const std::size_t i = levels.size() - 1;
+    Level& level = levels.back();
+    if (level.matched) {
+      matched.pop_back();
+      level.matched = false;
+    }
+    release(level);
+    const FactRecord* next = nullptr;
+    while (!next && level.group < level.groups.size()) {
+      const auto& group = *level.groups[level.group];
+      if (level.item == group.size()) {
+        ++level.group;
+        level.item = 0;
+        continue;
+      }
+      const FactRecord* f = group[level.item++];
+      if ((++tried & 0xfff) == 0 && std::chrono::steady_clock::now() > deadline) {
+        std::ostringstream seconds;
+        seconds << limits.seconds;
+        throw tooCostly("took more than its " + seconds.str() + " s after " + std::to_string(tried) + " candidate matches");
+      }
+      if (unify(query[i], {f->subject, f->predicate, f->object}, binding, level.bound_here)) next = f;
+      else release(level);
+    }
+    if (!next) {
+      levels.pop_back();
+      continue;
+    }
+    matched.push_back(*next);
+    level.matched = true;
+    if (i + 1 < query.size()) {
+      enter(i + 1);  // `level` is not used past here: the vector may have moved it
+      continue;
+    }
+    if (out.size() >= limits.max_answers)
+      throw tooCostly("has more than " + std::to_string(limits.max_answers) + " answers");
+    QueryAnswer a{model, binding, matched};
+    a.bindings.erase(kSelf);
+    out.push_back(std::move(a));
+  }
   // Each answer's facts in the order the query was written.
   if (query != written)
     for (auto& a : out) {

@@ -39,30 +39,30 @@ ScenarioReplay::ScenarioReplay(Scenario scenario, EngineOptions options)
   for (const auto& o : scenario_.objects) engine_->addObject(o);
 }
 
-StepOutcome ScenarioReplay::run(std::size_t index) {
-  if (index != next_) throw std::logic_error("scenario steps must be run in order");
-  ++next_;
-  const ScenarioStep& s = steps_.at(index);
-  StepOutcome out;
-  out.step = &s;
+void ScenarioReplay::admit(const ScenarioStep& s) {
   Engine& e = *engine_;
-  for (const auto& id : s.remove) e.remove(id);
-  for (const auto& a : s.add_agents) e.addAgent(a);
-  for (const auto& o : s.add_objects) e.addObject(o);
-  for (const auto& [id, pose] : s.moves) e.move(id, pose);
-  for (const auto& u : s.agents) {
-    if (u.gaze_set && !u.gaze_entity.empty()) e.setGazeAt(u.id, u.gaze_entity);
-    else if (u.gaze_set) e.setGaze(u.id, u.gaze);
-    if (u.pointing_set) e.setPointing(u.id, u.pointing);
-    if (!u.joints.empty()) e.setJoints(u.id, u.joints);
-    if (u.posture) {
-      PerceptionUpdate posture;
-      AgentUpdate change;
-      change.id = u.id;
-      change.posture = u.posture;
-      posture.agents.push_back({change, "posture of '" + u.id + "'"});
-      e.apply(posture);
+  try {
+    for (const auto& id : s.remove) e.remove(id);
+    for (const auto& a : s.add_agents) e.addAgent(a);
+    for (const auto& o : s.add_objects) e.addObject(o);
+    for (const auto& [id, pose] : s.moves) e.move(id, pose);
+    for (const auto& u : s.agents) {
+      if (u.gaze_set && !u.gaze_entity.empty()) e.setGazeAt(u.id, u.gaze_entity);
+      else if (u.gaze_set) e.setGaze(u.id, u.gaze);
+      if (u.pointing_set) e.setPointing(u.id, u.pointing);
+      if (!u.joints.empty()) e.setJoints(u.id, u.joints);
+      if (u.posture) {
+        PerceptionUpdate posture;
+        AgentUpdate change;
+        change.id = u.id;
+        change.posture = u.posture;
+        posture.agents.push_back({change, "posture of '" + u.id + "'"});
+        e.apply(posture);
+      }
     }
+  } catch (const UsageError& error) {
+    // Whatever the engine refuses that the parser let through: the step's line.
+    throw InputError(s.where.file, s.where.line, "step '" + s.label + "': " + error.what());
   }
   for (const auto& [agent, objects] : s.informs)
     for (const auto& object : objects) {
@@ -73,6 +73,22 @@ StepOutcome ScenarioReplay::run(std::size_t index) {
         throw InputError(s.where.file, s.where.line, "step '" + s.label + "': inform: " + error.message());
       }
     }
+}
+
+void ScenarioReplay::check(std::size_t index) {
+  if (index != next_) throw std::logic_error("scenario steps must be checked in order");
+  ++next_;
+  admit(steps_.at(index));
+}
+
+StepOutcome ScenarioReplay::run(std::size_t index) {
+  if (index != next_) throw std::logic_error("scenario steps must be run in order");
+  ++next_;
+  const ScenarioStep& s = steps_.at(index);
+  StepOutcome out;
+  out.step = &s;
+  Engine& e = *engine_;
+  admit(s);
   const std::string tag = "step " + std::to_string(index + 1) + " '" + s.label + "'";
   if (index == 0) {
     for (std::size_t i = 0; i < scenario_.imports.size(); ++i) {

@@ -6,7 +6,6 @@
 
 #include <iomanip>
 
-#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <cmath>
@@ -16,6 +15,7 @@
 #include <mutex>
 
 #include "world/mesh_loader.hpp"
+#include "world/urdf_check.hpp"
 #include "world/scene.hpp"
 #include "vantage/error.hpp"
 
@@ -84,20 +84,6 @@ void finish(AgentBody& body) {
   grow(body.box, empty, {eye, eye});
   if (body.pointing) grow(body.box, empty, {body.pointing->pose.translation(), body.pointing->pose.translation()});
 }
-
-// Collects what the URDF parser reports, to put it in our error instead of on stderr.
-class ParserMessages final : public console_bridge::OutputHandler {
- public:
-  ParserMessages() { console_bridge::useOutputHandler(this); }
-  ~ParserMessages() override { console_bridge::restorePreviousOutputHandler(); }
-  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
-    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) text_ += (text_.empty() ? "" : "; ") + text;
-  }
-  const std::string& text() const { return text_; }
-
- private:
-  std::string text_;
-};
 
 Pose urdfPose(const urdf::Pose& p) {
   Pose out = Pose::Identity();
@@ -203,8 +189,15 @@ AgentBody humanBody(const Pose& base, const sdk::AgentState& state) {
 std::shared_ptr<const RobotModel> RobotModel::load(const std::string& urdf_path, const MeshLimits& limits) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (!fs::is_regular_file(urdf_path, ec))
-    throw InputError(urdf_path, 0, ec && ec != std::errc::no_such_file_or_directory ? "URDF file cannot be opened: " + ec.message() : "URDF file not found");
+  const auto status = fs::status(urdf_path, ec);
+  if (status.type() == fs::file_type::not_found) throw InputError(urdf_path, 0, "URDF file not found");
+  if (ec) throw InputError(urdf_path, 0, "URDF file cannot be opened: " + ec.message());
+  // Only a regular file: a FIFO or a device would block or never end.
+  if (!fs::is_regular_file(status)) throw InputError(urdf_path, 0, "the URDF path is not a regular file");
+  const UrdfTextLimits text_limits;
+  if (const auto bytes = fs::file_size(urdf_path, ec); !ec && bytes > text_limits.max_bytes)
+    throw InputError(urdf_path, 0, "the URDF is " + std::to_string(bytes >> 20) + " MiB, more than the " +
+                                       std::to_string(text_limits.max_bytes >> 20) + " MiB a URDF may be");
   // Loaded once per file while any robot uses it (its meshes are the expensive part).
   static std::mutex mutex;
   static std::map<std::string, std::weak_ptr<const RobotModel>> cache;
@@ -270,14 +263,11 @@ std::string urdfText(const std::string& path) {
 std::shared_ptr<const RobotModel> RobotModel::parse(const std::string& urdf_path, const MeshLimits& limits) {
   namespace fs = std::filesystem;
   const std::string text = urdfText(urdf_path);
-  urdf::ModelInterfaceSharedPtr urdf;
+  checkUrdfText(urdf_path, text);  // size, nesting, attributes, one tree: before any XML parser
+  if (limits.isolated) checkUrdfInImporter(urdf_path, text, limits);  // a parser crash ends the importer alone
   std::string parser_says;
-  {
-    ParserMessages messages;
-    urdf = urdf::parseURDF(text);
-    parser_says = messages.text();
-  }
-  if (!urdf) throw InputError(urdf_path, 0, "not a valid URDF: " + (parser_says.empty() ? "the parser gave no reason" : parser_says));
+  const urdf::ModelInterfaceSharedPtr urdf = parseUrdfModel(text, parser_says);
+  if (!urdf) throw InputError(urdf_path, 0, "not a valid URDF: " + parser_says);
   auto model = std::make_shared<RobotModel>();
   model->file_ = urdf_path;
   if (!urdf->getRoot()) throw InputError(urdf_path, 0, "URDF has no root link");
@@ -437,6 +427,8 @@ std::string jointValueProblem(const RobotModel& model, const std::string& name, 
   const auto& j = model.joints().at(name);
   if (j.type == RobotModel::Joint::Type::Fixed) return "joint '" + name + "' is fixed: it takes no value";
   if (!std::isfinite(value)) return "the value of joint '" + name + "' is not finite";
+  // A continuous joint has no limits, but a turn of more than a million degrees is no reading.
+  if (std::abs(value) > 1e6) return "the value of joint '" + name + "' is beyond +-1e6";
   if (limited(j) && j.lower <= j.upper) {
     const double lo = shown(j, j.lower), hi = shown(j, j.upper);
     if (value < lo - 1e-6 || value > hi + 1e-6) {

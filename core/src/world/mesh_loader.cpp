@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "process/child.hpp"
+#include "world/urdf_check.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage::core {
@@ -148,29 +149,40 @@ RawMesh importWithAssimp(const std::string& path, const MeshLimits& limits) {
 // length and text.
 constexpr char kMeshTag = 'M';
 constexpr char kErrorTag = 'E';
+constexpr char kAcceptedTag = 'A';  // a URDF the parser read without complaint
+// What a request asks: a mesh file imported, or a URDF's text parsed.
+constexpr char kImportMesh = 'm';
+constexpr char kParseUrdf = 'u';
+constexpr std::size_t kMostUrdfBytes = std::size_t{64} << 20;
 constexpr std::size_t kAnswerHeader = 2;  // the tag, then 1 when the process ends after this answer
 constexpr std::size_t kMostErrorBytes = 1 << 16;
 constexpr std::size_t kMostPathBytes = 1 << 16;
 constexpr std::uint64_t kMostCount = std::uint64_t{1} << 40;  // of vertices or triangles: sizes stay far from overflow
 
 struct ImportRequest {
-  std::string path;
+  char kind = kImportMesh;
+  std::string path;  // of the mesh; of a URDF, its text
   MeshLimits limits;
 };
 
-std::string encodeRequest(const std::string& path, const MeshLimits& limits) {
+std::string encodeRequest(char kind, const std::string& path, const MeshLimits& limits) {
   const std::uint64_t numbers[4] = {path.size(), limits.max_vertices, limits.max_triangles, limits.max_nesting};
-  std::string out(reinterpret_cast<const char*>(numbers), sizeof(numbers));
+  std::string out(1, kind);
+  out.append(reinterpret_cast<const char*>(numbers), sizeof(numbers));
   out.append(reinterpret_cast<const char*>(&limits.cpu_seconds), sizeof(double));
   return out + path;
 }
 
 std::optional<ImportRequest> readRequest(int fd) {
+  char kind = 0;
   std::uint64_t numbers[4];
   double cpu = 0;
-  if (!readExactly(fd, numbers, sizeof(numbers)) || !readExactly(fd, &cpu, sizeof(cpu)) || numbers[0] > kMostPathBytes)
+  if (!readExactly(fd, &kind, 1) || !readExactly(fd, numbers, sizeof(numbers)) || !readExactly(fd, &cpu, sizeof(cpu)))
+    return std::nullopt;
+  if ((kind != kImportMesh && kind != kParseUrdf) || numbers[0] > (kind == kParseUrdf ? kMostUrdfBytes : kMostPathBytes))
     return std::nullopt;
   ImportRequest r;
+  r.kind = kind;
   r.path.resize(numbers[0]);
   if (!readExactly(fd, r.path.data(), r.path.size())) return std::nullopt;
   r.limits.max_vertices = numbers[1];
@@ -211,7 +223,20 @@ bool answerRequest(int fd, const ImportRequest& request, std::uint64_t mapped_at
   auto grown = [&] { return mappedBytes() > mapped_at_start + most_growth; };
   std::string error;
   bool last = false;
-  try {
+  if (request.kind == kParseUrdf) {
+    try {
+      error = urdfParserProblem(request.path);
+    } catch (const std::bad_alloc&) {
+      error = "the URDF parser ran out of its memory limit (meshes.import_memory_mib)";
+      last = true;
+    }
+    if (error.empty()) {
+      last = grown();
+      const char header[kAnswerHeader] = {kAcceptedTag, last ? '\1' : '\0'};
+      return writeAll(fd, header, sizeof(header)) && !last;
+    }
+    error = "not a valid URDF: " + error;
+  } else try {
     const RawMesh mesh = importWithAssimp(request.path, request.limits);
     const std::uint64_t counts[3] = {mesh.vertices.size(), mesh.triangles.size(), mesh.depth};
     std::vector<double> coordinates;
@@ -286,8 +311,9 @@ std::string describeEnd(int status) {
 std::size_t answerSize(const std::string& path, const MeshLimits& limits, const std::string& answer) {
   if (answer.size() < kAnswerHeader) return 0;
   const char tag = answer[0];
-  if ((tag != kErrorTag && tag != kMeshTag) || (answer[1] != 0 && answer[1] != 1))
+  if ((tag != kErrorTag && tag != kMeshTag && tag != kAcceptedTag) || (answer[1] != 0 && answer[1] != 1))
     throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
+  if (tag == kAcceptedTag) return kAnswerHeader;
   if (tag == kErrorTag) {
     std::uint64_t size = 0;
     if (answer.size() < kAnswerHeader + sizeof(size)) return 0;
@@ -307,7 +333,8 @@ std::size_t answerSize(const std::string& path, const MeshLimits& limits, const 
 
 // The mesh or the error in a complete answer of answerSize() bytes.
 RawMesh decodeAnswer(const std::string& path, const std::string& answer) {
-  if (answer[0] != kMeshTag) throw InputError(path, 0, answer.substr(kAnswerHeader + sizeof(std::uint64_t)));
+  if (answer[0] == kErrorTag) throw InputError(path, 0, answer.substr(kAnswerHeader + sizeof(std::uint64_t)));
+  if (answer[0] == kAcceptedTag) return {};
   std::uint64_t counts[3];
   std::memcpy(counts, answer.data() + kAnswerHeader, sizeof(counts));
   std::size_t at = kAnswerHeader + sizeof(counts);
@@ -343,10 +370,21 @@ class ImportProcess {
  public:
   ~ImportProcess() { stop(); }
 
-  RawMesh import(const std::string& path, const MeshLimits& limits) {
+  RawMesh import(const std::string& path, const MeshLimits& limits) { return ask(kImportMesh, path, path, limits); }
+
+  // Has the importer parse a URDF's text; throws InputError naming @p path with what the
+  // parser said, or that it crashed or overran its limits.
+  void parseUrdf(const std::string& path, const std::string& text, const MeshLimits& limits) {
+    const RawMesh accepted = ask(kParseUrdf, path, text, limits);
+    static_cast<void>(accepted);
+  }
+
+ private:
+  RawMesh ask(char kind, const std::string& path, const std::string& payload, const MeshLimits& limits) {
     std::lock_guard lock(mutex_);
     if (child_ && (memory_bytes_ != limits.memory_bytes || !child_->running())) stop();
-    const std::string request = encodeRequest(path, limits);
+    const std::string request = encodeRequest(kind, payload, limits);
+    const std::string doing = kind == kParseUrdf ? "cannot read URDF: " : "cannot read mesh: ";
     if (!child_ || !send(request)) {
       stop();
       start(path, limits);
@@ -362,8 +400,8 @@ class ImportProcess {
     try {
       while (size == 0 || answer.size() < size) {
         const Child::Read read = child_->readSome(answer, deadline);
-        if (read == Child::Read::Late) throw InputError(path, 0, "cannot read mesh: the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s");
-        if (read == Child::Read::Closed) throw InputError(path, 0, "cannot read mesh: " + describeEnd(child_->finish(false)));
+        if (read == Child::Read::Late) throw InputError(path, 0, doing + "the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s");
+        if (read == Child::Read::Closed) throw InputError(path, 0, doing + describeEnd(child_->finish(false)));
         size = answerSize(path, limits, answer);
       }
       if (answer.size() > size) throw InputError(path, 0, "cannot read mesh: the importer's answer is inconsistent");
@@ -375,7 +413,6 @@ class ImportProcess {
     return decodeAnswer(path, answer);
   }
 
- private:
   void start(const std::string& path, const MeshLimits& limits) {
     int channel[2];
     if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, channel) != 0)
@@ -501,6 +538,10 @@ sdk::MeshShape decodeImporterAnswer(const std::string& path, const MeshLimits& l
 }
 
 void setMeshCacheEntries(std::size_t entries) { cache().setMaxEntries(entries); }
+
+void checkUrdfInImporter(const std::string& path, const std::string& text, const MeshLimits& limits) {
+  importProcess().parseUrdf(path, text, limits);
+}
 
 sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits& limits) {
   namespace fs = std::filesystem;

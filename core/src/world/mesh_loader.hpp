@@ -15,6 +15,11 @@ namespace vantage::core {
 // ran out of memory. A file's content is imported once per process (cached by digest).
 sdk::MeshShape loadMesh(const std::string& path, double scale, const MeshLimits& limits = {});
 
+// Has the importer process parse @p text, the URDF read from @p path, before the host parses
+// it: a parser that crashes or runs away ends that process, and this throws InputError
+// naming the file; so does a parser error, with what the parser said.
+void checkUrdfInImporter(const std::string& path, const std::string& text, const MeshLimits& limits);
+
 // How many imports this process has run (cache misses), for tests and the bench.
 std::uint64_t meshImports();
 // How many importer processes this process has started: one serves every import until it
