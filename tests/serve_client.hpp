@@ -199,13 +199,14 @@ class WsClient {
 };
 
 // GET @p path over HTTP/1.1; returns the status and body.
-inline std::pair<int, std::string> httpGet(std::uint16_t port, const std::string& path) {
+inline std::pair<int, std::string> httpGet(std::uint16_t port, const std::string& path, const std::string& authorization = "") {
   net::io_context ioc;
   beast::tcp_stream stream(ioc);
   stream.expires_after(std::chrono::seconds(10));
   stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   beast::http::request<beast::http::empty_body> req(beast::http::verb::get, path, 11);
   req.set(beast::http::field::host, "127.0.0.1");
+  if (!authorization.empty()) req.set(beast::http::field::authorization, authorization);
   beast::http::write(stream, req);
   beast::flat_buffer buffer;
   beast::http::response<beast::http::string_body> res;

@@ -541,7 +541,12 @@ core::Entity prepareObject(const ObjectSpec& object, const std::string& field, c
   e.movable = object.movable;
   e.shape = object.shape;
   if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty()) {
-    e.shape = core::loadMesh(mesh->path, mesh->scale, limits);  // a bad file is an InputError naming it
+    try {
+      e.shape = core::loadMesh(mesh->path, mesh->scale, limits);  // a bad file is an InputError naming it
+    } catch (InputError& error) {
+      error.setField(field + ".shape.mesh");
+      throw;
+    }
   }
   return e;
 }
@@ -579,7 +584,12 @@ core::Entity prepareAgent(const AgentSpec& agent, const std::string& field, cons
   e.agent = agent.state;
   e.agent_spec = agent;
   if (agent.kind == EntityKind::Robot && !agent.urdf.empty()) {
-    e.robot = core::RobotModel::load(agent.urdf, limits);  // a bad file is an InputError naming it
+    try {
+      e.robot = core::RobotModel::load(agent.urdf, limits);  // a bad file is an InputError naming it
+    } catch (InputError& error) {
+      error.setField(field + ".urdf");
+      throw;
+    }
     try {
       core::checkRobotSpec(*e.robot, agent);
     } catch (const std::invalid_argument& error) {

@@ -92,6 +92,42 @@ std::map<std::string, std::string> queryParameters(std::string_view target) {
 
 std::string_view pathOf(std::string_view target) { return target.substr(0, target.find('?')); }
 
+// Digits only (no sign, no space, no "0x"), within 64 bits: std::stoull would take "-1" as 2^64-1.
+std::optional<std::uint64_t> sequenceNumber(const std::string& text) {
+  if (text.empty() || text.size() > 20 || !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  std::uint64_t value = 0;
+  for (char c : text) {
+    const std::uint64_t digit = static_cast<std::uint64_t>(c - '0');
+    if (value > (UINT64_MAX - digit) / 10) return std::nullopt;
+    value = value * 10 + digit;
+  }
+  return value;
+}
+
+// Compares in time that depends on the lengths alone, never on where the first difference
+// is: a client cannot find the token a byte at a time by timing refusals.
+bool tokenMatches(const std::string& given, const std::string& token) {
+  unsigned char differ = given.size() == token.size() ? 0 : 1;
+  for (std::size_t i = 0; i < given.size(); ++i)
+    differ |= static_cast<unsigned char>(given[i] ^ token[i % std::max<std::size_t>(1, token.size())]);
+  return differ == 0 && !token.empty();
+}
+
+// The token a request carries: `Authorization: Bearer T` (the scheme in any case, RFC 7235)
+// or `?token=T`.
+template <class Request>
+std::string givenToken(const Request& req, const std::map<std::string, std::string>& params) {
+  const beast::string_view auth = req[http::field::authorization];
+  if (auth.size() > 7 && beast::iequals(auth.substr(0, 7), "bearer ")) {
+    beast::string_view t = auth.substr(7);
+    while (!t.empty() && t.front() == ' ') t.remove_prefix(1);
+    return std::string(t);
+  }
+  if (auto it = params.find("token"); it != params.end()) return it->second;
+  return "";
+}
+
 std::string contentType(const std::filesystem::path& p) {
   const std::string ext = p.extension().string();
   if (ext == ".html") return "text/html; charset=utf-8";
@@ -216,7 +252,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   void resume(Client& client, std::uint64_t from, const Json& request_id);
   Json snapshotJson(const std::string& model) const;
   Json channelList() const;
-  std::string health() const;
+  std::string health(bool with_paths) const;
   double sceneClock() const;
   void onSignal(boost::system::error_code ec, int signal);
 
@@ -307,9 +343,11 @@ class Session : public std::enable_shared_from_this<Session> {
       return respond(http::status::method_not_allowed, "only GET\n", "text/plain", false);
     const std::string path(pathOf(target));
     if (path == "/health") {
+      // Paths on the server's disk only to a client that gave the server's token.
+      const bool trusted = !server.options.token.empty() && tokenMatches(givenToken(req, params), server.options.token);
       // The engine's state is read on its thread; the answer comes back here.
-      net::post(server.engine_context, [self = shared_from_this(), keep = req.keep_alive()] {
-        std::string body = self->server_->health();
+      net::post(server.engine_context, [self = shared_from_this(), keep = req.keep_alive(), trusted] {
+        std::string body = self->server_->health(trusted);
         net::post(self->stream_.get_executor(), [self, body = std::move(body), keep]() mutable {
           self->respond(http::status::ok, std::move(body), "application/json", keep);
         });
@@ -387,11 +425,8 @@ class Session : public std::enable_shared_from_this<Session> {
   void upgrade(http::request<http::string_body> req, const std::map<std::string, std::string>& params) {
     auto& server = *server_;
     if (!server.options.token.empty()) {
-      std::string given;
-      const auto auth = req[http::field::authorization];
-      if (auth.starts_with("Bearer ")) given = std::string(auth.substr(7));
-      else if (auto it = params.find("token"); it != params.end()) given = it->second;
-      if (given != server.options.token)
+      const std::string given = givenToken(req, params);
+      if (!tokenMatches(given, server.options.token))
         return refuse(http::status::unauthorized, given.empty() ? "a token is required" : "wrong token");
     }
     // The subprotocol picks the protocol; without one, vantage.v1.
@@ -417,13 +452,9 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     std::optional<std::uint64_t> resume_from;
     if (auto it = params.find("resume_from"); it != params.end()) {
-      try {
-        std::size_t used = 0;
-        resume_from = std::stoull(it->second, &used);
-        if (used != it->second.size()) throw std::invalid_argument("trailing");
-      } catch (const std::exception&) {
-        return refuse(http::status::bad_request, "resume_from must be a sequence number, not '" + it->second + "'");
-      }
+      resume_from = sequenceNumber(it->second);
+      if (!resume_from)
+        return refuse(http::status::bad_request, "resume_from must be a sequence number (digits, at most 2^64-1)");
     }
     protocol_ = *protocol;
     ws_.emplace(std::move(stream_));
@@ -793,7 +824,7 @@ Json Server::Impl::snapshotJson(const std::string& model) const {
   return Json{{"op", "snapshot"}, {"seq", last_delta}, {"time", engine->lastTime()}, {"models", std::move(models)}};
 }
 
-std::string Server::Impl::health() const {
+std::string Server::Impl::health(bool with_paths) const {
   std::size_t vantage_clients = 0, foxglove_clients = 0;
   for (const auto& [id, c] : clients) (c.protocol == Protocol::Vantage ? vantage_clients : foxglove_clients)++;
   Json relations = Json::array();
@@ -814,8 +845,13 @@ std::string Server::Impl::health() const {
          {"relations", std::move(relations)},
          {"failures", engine->failures().size()},
          {"stopped", std::move(stopped)},
-         {"journal", engine->journal() ? Json(engine->journal()->path()) : Json(nullptr)}};
-  if (replay) j["replay"] = {{"scenario", options.scenario}, {"step", next_step}, {"steps", replay->size()}};
+         {"journal", engine->journal() != nullptr}};
+  if (with_paths && engine->journal()) j["journal_path"] = engine->journal()->path();
+  if (replay) {
+    j["replay"] = {{"scenario", std::filesystem::path(options.scenario).filename().string()}, {"step", next_step},
+                   {"steps", replay->size()}};
+    if (with_paths) j["replay"]["scenario_path"] = options.scenario;
+  }
   return j.dump();
 }
 
@@ -1273,7 +1309,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
   } catch (const UpdateError& e) {
     sendError(c, rid, op == "update" ? "bad_update" : "bad_request", e.message(), e.field());
   } catch (const InputError& e) {
-    sendError(c, rid, op == "update" ? "bad_update" : "bad_request", e.what());
+    sendError(c, rid, op == "update" ? "bad_update" : "bad_request", e.what(), e.field());
   } catch (const std::invalid_argument& e) {
     sendError(c, rid, "bad_request", e.what());
   } catch (const std::exception& e) {

@@ -23,6 +23,10 @@ class InputError : public std::runtime_error {
   const std::string& file() const { return file_; }
   /// 1-based line, or 0 when unknown.
   int line() const { return line_; }
+  /// The perception field that named the file (`add[0].urdf`), "" when none did.
+  const std::string& field() const { return field_; }
+  /// Records the field that named the file, for hosts that answer with it.
+  void setField(std::string field) { field_ = std::move(field); }
 
  private:
   static std::string format(const std::string& file, int line, const std::string& message) {
@@ -32,6 +36,7 @@ class InputError : public std::runtime_error {
   }
   std::string file_;
   int line_;
+  std::string field_;
 };
 
 /// A call of the embedding API the engine refuses: a perception update (an unknown entity, a
