@@ -6,6 +6,14 @@
 #include <iostream>
 #include <string>
 
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+
+#include "server.hpp"
 #include "vantage/deployment.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 
@@ -58,6 +66,98 @@ Size measure(int n, const EngineOptions& options) {
   return s;
 }
 
+// The same scene through the live host: a vantage.v1 client on 127.0.0.1 adds the objects in
+// updates of kBatch (as a perception stream would), then moves 3 objects per update.
+constexpr int kBatch = 1000;
+constexpr int kSmallUpdates = 21;
+
+struct LiveSize {
+  int objects = 0;
+  double load_s = 0;           // every batch sent and acknowledged, the first step included
+  double small_median_ms = 0;  // a 3-object move, acknowledged
+  double small_max_ms = 0;
+};
+
+nlohmann::json poseJson(double x, double y, double z) {
+  return {{"translation", {{"x", x}, {"y", y}, {"z", z}}}, {"rotation", {{"x", 0}, {"y", 0}, {"z", 0}, {"w", 1}}}};
+}
+
+LiveSize measureLive(int n, const EngineOptions& options) {
+  namespace net = boost::asio;
+  namespace beast = boost::beast;
+  namespace websocket = beast::websocket;
+  using tcp = net::ip::tcp;
+  using Json = nlohmann::json;
+  serve::ServeOptions o;
+  o.port = 0;
+  o.log = [](const std::string&) {};
+  serve::Server server(o, options);
+  server.start();
+  net::io_context ioc;
+  websocket::stream<tcp::socket> ws(ioc);
+  ws.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), server.port()));
+  ws.read_message_max(256u << 20);
+  ws.handshake("127.0.0.1", "/");
+  beast::flat_buffer buffer;
+  auto exchange = [&](const Json& message) {
+    ws.write(net::buffer(message.dump()));
+    while (true) {
+      buffer.consume(buffer.size());
+      ws.read(buffer);
+      const Json j = Json::parse(beast::buffers_to_string(buffer.data()));
+      if (j["op"] == "error") throw std::runtime_error("the server refused an update: " + j.dump());
+      if (j["op"] == "updated" && j["id"] == message["id"]) return;
+    }
+  };
+  LiveSize s;
+  s.objects = n;
+  const auto start = Clock::now();
+  Json agents = Json::array();
+  agents.push_back({{"id", "ACHILE"}, {"kind", "human"}, {"transform", poseJson(-2, -2, 0)}});
+  agents.push_back({{"id", "JIDO"}, {"kind", "robot"}, {"transform", poseJson(-2, -1, 0)}});
+  exchange({{"op", "update"}, {"id", "agents"}, {"time", 0.0}, {"add", agents}});
+  const int tables = std::max(1, n / 10);
+  const int side = static_cast<int>(std::ceil(std::sqrt(tables)));
+  int placed = 0, batch_number = 0;
+  Json batch = Json::array();
+  auto flush = [&] {
+    if (batch.empty()) return;
+    exchange({{"op", "update"}, {"id", "b" + std::to_string(batch_number)}, {"time", 0.001 * ++batch_number}, {"add", batch}});
+    batch = Json::array();
+  };
+  for (int t = 0; t < tables; ++t) {
+    const double tx = (t % side) * 2.0, ty = (t / side) * 2.0;
+    batch.push_back({{"id", "T" + std::to_string(t)}, {"shape", {{"box", {1.2, 0.8, 0.05}}}}, {"transform", poseJson(tx, ty, 0.725)},
+                     {"movable", false}});
+    for (int j = 0; j < 9 && placed < n; ++j, ++placed)
+      batch.push_back({{"id", "O" + std::to_string(placed)}, {"shape", {{"box", {0.08, 0.08, 0.1}}}},
+                       {"transform", poseJson(tx - 0.45 + (j % 3) * 0.45, ty - 0.25 + (j / 3) * 0.25, 0.80)}});
+    if (static_cast<int>(batch.size()) >= kBatch) flush();
+  }
+  flush();
+  s.load_s = since(start);
+  std::vector<double> small;
+  for (int u = 0; u < kSmallUpdates; ++u) {
+    Json moves = Json::array();
+    for (int k = 0; k < 3; ++k) {
+      const int id = (u * 3 + k) % std::max(1, placed);
+      const double tx = ((id / 9) % side) * 2.0, ty = ((id / 9) / side) * 2.0;
+      moves.push_back({{"child_frame_id", "O" + std::to_string(id)},
+                       {"transform", poseJson(tx - 0.45 + (id % 3) * 0.45 + 0.01 * (u % 2), ty - 0.25 + ((id % 9) / 3) * 0.25, 0.80)}});
+    }
+    const auto t = Clock::now();
+    exchange({{"op", "update"}, {"id", "s" + std::to_string(u)}, {"time", 100.0 + u}, {"transforms", moves}});
+    small.push_back(1e3 * since(t));
+  }
+  std::sort(small.begin(), small.end());
+  s.small_median_ms = small[small.size() / 2];
+  s.small_max_ms = small.back();
+  beast::error_code ignored;
+  ws.next_layer().close(ignored);
+  server.stop();
+  return s;
+}
+
 }  // namespace
 
 bool runScaleBench(const std::vector<int>& sizes, const EngineOptions& options, std::ostringstream& md) {
@@ -102,6 +202,20 @@ bool runScaleBench(const std::vector<int>& sizes, const EngineOptions& options, 
      << " (n log n over this range fits as about n^1.1; n^2 as 2).\n";
   std::cout << "scale: total time ~ n^" << std::fixed << std::setprecision(2) << k << "; 20,000 objects in under 30 s: "
             << (ok ? "met" : "missed") << "\n";
+
+  // The live path: the same scenes through vantage serve, in updates of 1,000 objects.
+  md << "\nThrough the live host (`vantage serve` on 127.0.0.1, one vantage.v1 client, objects added in updates of "
+     << kBatch << ", then " << kSmallUpdates << " updates moving 3 objects each):\n\n"
+     << "| objects | load through updates (s) | load through updates / load and first step of the engine | 3-object update, median (ms) | max (ms) |\n"
+     << "| --- | --- | --- | --- | --- |\n";
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const LiveSize live = measureLive(rows[i].objects, options);
+    std::cout << "scale " << std::setw(6) << live.objects << " objects through the live host: load " << std::fixed
+              << std::setprecision(2) << live.load_s << " s, 3-object update median " << live.small_median_ms << " ms, max "
+              << live.small_max_ms << " ms\n";
+    md << std::fixed << std::setprecision(2) << "| " << live.objects << " | " << live.load_s << " | "
+       << live.load_s / rows[i].total() << " | " << live.small_median_ms << " | " << live.small_max_ms << " |\n";
+  }
   return ok;
 }
 

@@ -219,6 +219,29 @@ std::vector<EntityId> BeliefView::entities() const {
 
 bool BeliefView::contains(const EntityId& id) const { return beliefs_.locates(agent_, id); }
 
+std::vector<BeliefView::Located> BeliefView::located() const {
+  // The same rules as Beliefs::locates() and Beliefs::agrees(), read in one merge.
+  std::vector<Located> out;
+  out.reserve(scene_.all().size());
+  const bool whole_scene = beliefs_.perceivesScene(agent_);
+  const bool furniture_known = beliefs_.settings().furniture_known;
+  const std::map<EntityId, Belief>* held = beliefs_.heldBy(agent_);
+  std::map<EntityId, Belief>::const_iterator next;
+  if (held) next = held->begin();
+  for (const auto& [id, e] : scene_.all()) {
+    const Belief* belief = nullptr;
+    if (held) {
+      while (next != held->end() && next->first < id) ++next;
+      if (next != held->end() && next->first == id) belief = &next->second;
+    }
+    const bool known = whole_scene || sdk::isAgent(e.kind) || (furniture_known && !e.movable);
+    if (!known && !(belief && belief->located)) continue;
+    const bool agrees = known || belief->agrees;
+    out.push_back({&id, agrees ? e.world_box : belief->world_box, e.kind});
+  }
+  return out;
+}
+
 EntityKind BeliefView::kind(const EntityId& id) const {
   check(id);
   return scene_.kind(id);

@@ -55,6 +55,11 @@ class Beliefs {
   Beliefs(const Scene& scene, const Geometry& geometry, BeliefSettings settings);
 
   const BeliefSettings& settings() const { return settings_; }
+  // What @p agent believes of each object it has perceived, by id; null when nothing.
+  const std::map<EntityId, Belief>* heldBy(const EntityId& agent) const {
+    auto it = beliefs_.find(agent);
+    return it == beliefs_.end() ? nullptr : &it->second;
+  }
   // True for an agent whose belief is the scene itself (robots, declared perceivers).
   bool perceivesScene(const EntityId& agent) const;
   // The agent's belief of @p object, or nullptr when it never perceived it (or it left).
@@ -113,6 +118,16 @@ class BeliefView final : public sdk::SceneView {
   const Shape& shape(const EntityId& id) const override;
   sdk::Aabb box(const EntityId& id) const override;
   sdk::AgentState agent(const EntityId& id) const override;
+
+  // An entity the agent locates, with the box it believes.
+  struct Located {
+    const EntityId* id;
+    sdk::Aabb box;
+    EntityKind kind;
+  };
+  // Every entity the agent locates, sorted by id: one pass over the scene and the agent's
+  // beliefs together (both sorted by id), without a lookup per entity.
+  std::vector<Located> located() const;
 
  private:
   // The belief to use for @p id, nullptr when the scene's state is the believed one.

@@ -82,6 +82,10 @@ std::vector<EntityId> Scheduler::candidates(sdk::ArgumentKind kind) const {
   return {};
 }
 
+bool fitsKind(sdk::ArgumentKind kind, EntityKind entity) {
+  return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(entity);
+}
+
 bool Scheduler::fitsArgument(sdk::ArgumentKind kind, const EntityId& id) const {
   if (!scene_.contains(id)) return false;
   return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
@@ -227,12 +231,17 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
   if (!movers.empty()) {
     // Subjects and objects are candidates of their kinds already: only the pair's own
     // conditions are left to check, with the entities looked up once each.
+    // One pass over the scene, in id order like candidates(): no lookup per entity.
     std::vector<const Entity*> subject_entities, object_entities;
-    for (const auto& a : subjects) subject_entities.push_back(&scene_.entity(a));
-    for (const auto& b : objects) object_entities.push_back(&scene_.entity(b));
-    for (std::size_t i = 0; i < subjects.size(); ++i)
-      for (std::size_t j = 0; j < objects.size(); ++j) {
-        const EntityId &a = subjects[i], &b = objects[j];
+    subject_entities.reserve(subjects.size());
+    object_entities.reserve(objects.size());
+    for (const auto& [id, e] : scene_.all()) {
+      if (fitsKind(d.subject, e.kind)) subject_entities.push_back(&e);
+      if (fitsKind(d.object, e.kind)) object_entities.push_back(&e);
+    }
+    for (std::size_t i = 0; i < subject_entities.size(); ++i)
+      for (std::size_t j = 0; j < object_entities.size(); ++j) {
+        const EntityId &a = subject_entities[i]->id, &b = object_entities[j]->id;
         if (a == b || (d.symmetric && !(a < b))) continue;
         for (const auto& [id, box] : movers)
           if (id != a && id != b && mayLieBetween(*subject_entities[i], *object_entities[j], box)) {
@@ -251,12 +260,28 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
         if (as_subject.count(p.first) || as_object.count(p.second)) out.insert(std::move(p));
       return out;
     }
-    for (const auto& a : as_subject)
-      for (const auto& b : objects)
-        if (validPair(d, a, b) && near(*s.locality, a, b)) out.emplace(a, b);
-    for (const auto& b : as_object)
-      for (const auto& a : subjects)
-        if (validPair(d, a, b) && near(*s.locality, a, b)) out.emplace(a, b);
+    // Each changed entity against every entity's box, read in one pass over the scene (no
+    // lookup per candidate: on a scene of 20,000 those lookups were most of a small update).
+    const sdk::Locality& l = *s.locality;
+    auto nearBoxes = [&](const sdk::Aabb& ba, const sdk::Aabb& bb) {
+      const double grow = l.margin + l.size_factor * std::max(ba.largestDimension(), bb.largestDimension());
+      return ba.expanded(grow).intersects(bb);
+    };
+    for (const auto* changed : {&as_subject, &as_object}) {
+      const bool subject_side = changed == &as_subject;
+      for (const auto& x : *changed) {
+        if (!scene_.contains(x)) continue;
+        const Entity& ex = scene_.entity(x);
+        if (!fitsKind(subject_side ? d.subject : d.object, ex.kind)) continue;
+        for (const auto& [y, ey] : scene_.all()) {
+          if (y == x || !fitsKind(subject_side ? d.object : d.subject, ey.kind)) continue;
+          const EntityId& a = subject_side ? x : y;
+          const EntityId& b = subject_side ? y : x;
+          if (d.symmetric && !(a < b)) continue;
+          if (nearBoxes(ex.world_box, ey.world_box)) out.emplace(a, b);
+        }
+      }
+    }
     return out;
   }
   for (const auto& a : as_subject)

@@ -41,6 +41,9 @@ struct RelationStats {
   std::uint64_t failures = 0;
 };
 
+// Whether an entity of kind @p entity may take an argument of kind @p kind.
+bool fitsKind(sdk::ArgumentKind kind, EntityKind entity);
+
 class Scheduler {
  public:
   // @p geometry is brought up to date (Geometry::sync) before each evaluation, here alone.
@@ -130,6 +133,7 @@ class Scheduler {
     sdk::Aabb box;
     bool agent;
   };
+  std::vector<Pair> nearChanged(const State& s, const BeliefView& view, const std::set<EntityId>& around) const;
   std::vector<Pair> sweepPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l, std::vector<Placed> items) const;
   bool near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const;
   std::set<Pair> pairsToEvaluate(const State& s, const ChangeSet& changes) const;

@@ -58,10 +58,53 @@ bool Scheduler::nearIn(const sdk::Locality& l, const BeliefView& view, const Ent
   return ba.expanded(grow).intersects(bb);
 }
 
+std::vector<Scheduler::Pair> Scheduler::nearChanged(const State& s, const BeliefView& view,
+                                                    const std::set<EntityId>& around) const {
+  // The entities the agent locates with their believed boxes, read once; the changed ones are
+  // paired with those near them by box tests alone (a few changed: each against every box; many:
+  // one sweep over all of them), without a lookup per candidate pair.
+  const auto& d = s.slot.descriptor;
+  const sdk::Locality& l = *s.locality;
+  const std::vector<BeliefView::Located> items = view.located();
+  std::vector<Pair> out;
+  auto keep = [&](const EntityId& a, const EntityId& b) {
+    if (belongsTo(d, {a, b}, view.agent())) out.emplace_back(a, b);
+  };
+  if (around.size() > 64) {
+    std::vector<Placed> placed;
+    placed.reserve(items.size());
+    for (const auto& item : items) placed.push_back({item.id, item.box, sdk::isAgent(item.kind)});
+    for (auto& p : sweepPairs(d, l, std::move(placed)))
+      if (around.count(p.first) || around.count(p.second)) keep(p.first, p.second);
+    return out;
+  }
+  const auto fits = fitsKind;
+  for (const auto& x : items) {
+    if (!around.count(*x.id)) continue;
+    for (const auto& y : items) {
+      if (&x == &y) continue;
+      const double grow = l.margin + l.size_factor * std::max(x.box.largestDimension(), y.box.largestDimension());
+      if (!x.box.expanded(grow).intersects(y.box)) continue;
+      const EntityId &a = *x.id, &b = *y.id;
+      if (d.symmetric) {
+        const bool a_first = a < b;
+        const auto& first = a_first ? x : y;
+        const auto& second = a_first ? y : x;
+        if (fits(d.subject, first.kind) && fits(d.object, second.kind)) keep(*first.id, *second.id);
+        continue;
+      }
+      if (fits(d.subject, x.kind) && fits(d.object, y.kind)) keep(a, b);
+      if (fits(d.subject, y.kind) && fits(d.object, x.kind)) keep(b, a);
+    }
+  }
+  return out;
+}
+
 std::vector<Scheduler::Pair> Scheduler::beliefPairs(const State& s, const BeliefView& view,
                                                     const std::set<EntityId>* around) const {
   const auto& d = s.slot.descriptor;
   std::vector<Pair> out;
+  if (around && s.locality) return nearChanged(s, view, *around);
   const std::vector<EntityId> ids = view.entities();
   auto consider = [&](const EntityId& a, const EntityId& b) {
     if (!validIn(d, view, a, b) || !belongsTo(d, {a, b}, view.agent())) return;
