@@ -451,7 +451,7 @@ int main(int argc, char** argv) {
   plugins_cmd->add_option("--deployment", deployment, "deployment config to apply");
 
   vantage::serve::ServeOptions serve;
-  std::size_t max_message_mib = 16, send_queue_mib = 64;
+  std::size_t max_message_mib = 16, send_queue_mib = 64, inbound_queue_mib = 64, max_static_mib = 64;
   auto* serve_cmd = app.add_subcommand(
       "serve", "run the live host: perception in and facts out over WebSocket (vantage.v1, foxglove.websocket.v1)");
   serve_cmd->add_option("--bind", serve.bind, "address to listen on (anything but loopback needs a token)")
@@ -467,6 +467,13 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--max-clients", serve.max_clients, "connections served at once")->capture_default_str();
   serve_cmd->add_option("--max-message-mib", max_message_mib, "largest frame a client may send, MiB")->capture_default_str();
   serve_cmd->add_option("--send-queue-mib", send_queue_mib, "unsent data after which a slow client is dropped, MiB")
+      ->capture_default_str();
+  serve_cmd->add_option("--inbound-queue-mib", inbound_queue_mib,
+                        "messages of one client waiting for the engine, MiB, past which it is read no more until they are handled")
+      ->capture_default_str();
+  serve_cmd->add_option("--max-static-mib", max_static_mib, "largest static file served, MiB (larger: 413)")->capture_default_str();
+  serve_cmd->add_option("--stop-grace", serve.stop_grace_seconds,
+                        "seconds the engine may take to finish its work after SIGINT or SIGTERM; then the process exits (3)")
       ->capture_default_str();
   serve_cmd->add_option("--ring", serve.ring_size, "deltas kept in memory for resuming clients (without a journal)")
       ->capture_default_str();
@@ -493,6 +500,8 @@ int main(int argc, char** argv) {
       }
       serve.max_message_bytes = max_message_mib << 20;
       serve.send_queue_bytes = send_queue_mib << 20;
+      serve.inbound_queue_bytes = inbound_queue_mib << 20;
+      serve.max_static_file_bytes = std::uint64_t{max_static_mib} << 20;
       vantage::EngineOptions options;
       options.plugin_paths = plugin_paths;
       vantage::serve::Server server(serve, options);

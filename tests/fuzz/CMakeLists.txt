@@ -3,7 +3,7 @@
 # -fsanitize=fuzzer-no-link,address everywhere; VANTAGE_FUZZ_SANITIZERS=undefined puts
 # UndefinedBehaviorSanitizer in its place); each target links libFuzzer's main.
 # Seed corpora: corpus/<target>/. Runs: .ci/fuzz (seconds each), docs/reliability.md.
-set(VANTAGE_FUZZ_TARGETS fuzz_scenario fuzz_deployment fuzz_urdf fuzz_journal fuzz_rdf fuzz_mesh fuzz_mesh_answer fuzz_update)
+set(VANTAGE_FUZZ_TARGETS fuzz_scenario fuzz_deployment fuzz_urdf fuzz_urdf_graph fuzz_journal fuzz_rdf fuzz_mesh fuzz_mesh_answer fuzz_update)
 foreach(target IN LISTS VANTAGE_FUZZ_TARGETS)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE vantage::core_internal)
