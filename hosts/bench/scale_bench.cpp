@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <random>
 
 #include "server.hpp"
 #include "vantage/deployment.hpp"
@@ -74,8 +75,10 @@ constexpr int kSmallUpdates = 21;
 struct LiveSize {
   int objects = 0;
   double load_s = 0;           // every batch sent and acknowledged, the first step included
-  double small_median_ms = 0;  // a 3-object move, acknowledged
+  double small_median_ms = 0;  // a 3-object move near the agents (in front of everything), acknowledged
   double small_max_ms = 0;
+  double anywhere_median_ms = 0;  // a 3-object move of objects drawn anywhere on the floor
+  double anywhere_max_ms = 0;
 };
 
 nlohmann::json poseJson(double x, double y, double z) {
@@ -136,22 +139,30 @@ LiveSize measureLive(int n, const EngineOptions& options) {
   }
   flush();
   s.load_s = since(start);
-  std::vector<double> small;
-  for (int u = 0; u < kSmallUpdates; ++u) {
+  // The objects moved: the first ones (on the tables nearest the agents, in front of every
+  // other: the most lines of sight to re-examine), then objects drawn anywhere.
+  std::mt19937 draw(7);
+  std::vector<double> small, anywhere;
+  for (int u = 0; u < 2 * kSmallUpdates; ++u) {
+    const bool near_agents = u < kSmallUpdates;
     Json moves = Json::array();
     for (int k = 0; k < 3; ++k) {
-      const int id = (u * 3 + k) % std::max(1, placed);
+      const int id = near_agents ? (u * 3 + k) % std::max(1, placed)
+                                 : static_cast<int>(draw() % static_cast<unsigned>(std::max(1, placed)));
       const double tx = ((id / 9) % side) * 2.0, ty = ((id / 9) / side) * 2.0;
       moves.push_back({{"child_frame_id", "O" + std::to_string(id)},
                        {"transform", poseJson(tx - 0.45 + (id % 3) * 0.45 + 0.01 * (u % 2), ty - 0.25 + ((id % 9) / 3) * 0.25, 0.80)}});
     }
     const auto t = Clock::now();
     exchange({{"op", "update"}, {"id", "s" + std::to_string(u)}, {"time", 100.0 + u}, {"transforms", moves}});
-    small.push_back(1e3 * since(t));
+    (near_agents ? small : anywhere).push_back(1e3 * since(t));
   }
   std::sort(small.begin(), small.end());
+  std::sort(anywhere.begin(), anywhere.end());
   s.small_median_ms = small[small.size() / 2];
   s.small_max_ms = small.back();
+  s.anywhere_median_ms = anywhere[anywhere.size() / 2];
+  s.anywhere_max_ms = anywhere.back();
   beast::error_code ignored;
   ws.next_layer().close(ignored);
   server.stop();
@@ -205,16 +216,19 @@ bool runScaleBench(const std::vector<int>& sizes, const EngineOptions& options, 
 
   // The live path: the same scenes through vantage serve, in updates of 1,000 objects.
   md << "\nThrough the live host (`vantage serve` on 127.0.0.1, one vantage.v1 client, objects added in updates of "
-     << kBatch << ", then " << kSmallUpdates << " updates moving 3 objects each):\n\n"
-     << "| objects | load through updates (s) | load through updates / load and first step of the engine | 3-object update, median (ms) | max (ms) |\n"
-     << "| --- | --- | --- | --- | --- |\n";
+     << kBatch << ", then " << kSmallUpdates << " updates moving 3 objects near the agents, in front of every other, and "
+     << kSmallUpdates << " moving 3 objects drawn anywhere; each time from the update sent to its reply):\n\n"
+     << "| objects | load through updates (s) | load through updates / load and first step of the engine | 3 near the agents, median (ms) | max (ms) | 3 anywhere, median (ms) | max (ms) |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- |\n";
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const LiveSize live = measureLive(rows[i].objects, options);
     std::cout << "scale " << std::setw(6) << live.objects << " objects through the live host: load " << std::fixed
-              << std::setprecision(2) << live.load_s << " s, 3-object update median " << live.small_median_ms << " ms, max "
-              << live.small_max_ms << " ms\n";
+              << std::setprecision(2) << live.load_s << " s, 3 near the agents: median " << live.small_median_ms << " ms, max "
+              << live.small_max_ms << " ms; 3 anywhere: median " << live.anywhere_median_ms << " ms, max "
+              << live.anywhere_max_ms << " ms\n";
     md << std::fixed << std::setprecision(2) << "| " << live.objects << " | " << live.load_s << " | "
-       << live.load_s / rows[i].total() << " | " << live.small_median_ms << " | " << live.small_max_ms << " |\n";
+       << live.load_s / rows[i].total() << " | " << live.small_median_ms << " | " << live.small_max_ms << " | "
+       << live.anywhere_median_ms << " | " << live.anywhere_max_ms << " |\n";
   }
   return ok;
 }
