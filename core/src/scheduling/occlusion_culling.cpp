@@ -1,33 +1,26 @@
 #include "scheduling/occlusion_culling.hpp"
 
 #include <algorithm>
-#include <vector>
 
 #include "queries/visibility/sampling.hpp"
 
 namespace vantage::core {
 
 bool mayLieBetween(const Entity& ea, const Entity& eb, const sdk::Aabb& box) {
-  const Vec3 centre = box.center();
-  const double radius = 0.5 * box.size().norm();
-  auto near = [&](const Vec3& from, const sdk::Aabb& target) { return mayCross(from, target, box); };
-  auto viewsOf = [](const Entity& e) {
-    std::vector<Vec3> origins{e.body->eyes.pose.translation()};
-    if (e.body->pointing) origins.push_back(e.body->pointing->pose.translation());
-    return origins;
-  };
+  // Called for every candidate pair and mover of an update: nothing allocated, nothing
+  // computed twice.
   if (ea.body || eb.body) {
-    for (const auto* pair : {&ea, &eb}) {
-      const Entity& agent = *pair;
-      const Entity& other = pair == &ea ? eb : ea;
-      if (!agent.body) continue;
-      for (const auto& origin : viewsOf(agent))
-        if (near(origin, other.world_box)) return true;
+    for (const Entity* agent : {&ea, &eb}) {
+      if (!agent->body) continue;
+      const sdk::Aabb& other = agent == &ea ? eb.world_box : ea.world_box;
+      if (mayCross(agent->body->eyes.pose.translation(), other, box)) return true;
+      if (agent->body->pointing && mayCross(agent->body->pointing->pose.translation(), other, box)) return true;
     }
     return false;
   }
+  const double radius = 0.5 * box.size().norm();
   const double reach = std::max(0.5 * ea.world_box.size().norm(), 0.5 * eb.world_box.size().norm());
-  return segmentDistance(centre, ea.world_box.center(), eb.world_box.center()) <= reach + radius + 1e-6;
+  return segmentDistance(box.center(), ea.world_box.center(), eb.world_box.center()) <= reach + radius + 1e-6;
 }
 
 }  // namespace vantage::core
