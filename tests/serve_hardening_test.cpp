@@ -508,3 +508,36 @@ TEST_CASE("SIGTERM while the engine is stuck in a relation: the process exits wi
     CHECK(std::chrono::steady_clock::now() - signalled >= std::chrono::milliseconds(900));  // it waited its grace
   }
 }
+
+TEST_CASE("a stamp in nanoseconds or a clock that jumps is refused, and the server's clock is not wedged",
+          "[serve][hardening][clock]") {
+  serve::ServeOptions o = loopback();
+  o.max_clock_jump_seconds = 600;
+  serve::Server server(o, vantage::testing::realPlugins());
+  server.start();
+  WsClient c(server.port());
+  REQUIRE(c.receive()->at("op") == "welcome");
+  auto update = [&](double time, const std::string& id) {
+    return c.request({{"op", "update"}, {"time", time}, {"add", {{{"id", id}, {"shape", {{"sphere", 0.05}}}}}}}, id);
+  };
+  // Epoch seconds are a clock like any other.
+  REQUIRE(update(1.7e9, "A")["op"] == "updated");
+  // Nanoseconds sent as seconds: refused, and the next update in seconds is still taken.
+  const Json ns = update(1.7e18, "B");
+  CHECK(ns["op"] == "error");
+  CHECK(ns["field"] == "time");
+  CHECK_THAT(ns["message"].get<std::string>(), Catch::Contains("nanoseconds"));
+  CHECK(update(1.7e9 + 1, "C")["op"] == "updated");
+  // A jump of a day ahead: refused; ten seconds on: taken.
+  const Json jump = update(1.7e9 + 86400, "D");
+  CHECK(jump["op"] == "error");
+  CHECK_THAT(jump["message"].get<std::string>(), Catch::Contains("jumps") && Catch::Contains("--max-clock-jump"));
+  CHECK(update(1.7e9 + 11, "E")["op"] == "updated");
+  // A header stamp in nanoseconds, the same.
+  const Json stamped = c.request(Json::parse(R"({"op":"update","transforms":[{"header":{"stamp":1.7e18},"child_frame_id":"A",
+      "transform":{"translation":{"x":1,"y":0,"z":0}}}]})"), "stamped");
+  CHECK(stamped["op"] == "error");
+  CHECK(stamped["field"] == "transforms");
+  const Json scene = c.request({{"op", "scene"}}, "scene");
+  CHECK(scene["entities"].size() == 3);  // A, C, E
+}

@@ -475,6 +475,9 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--stop-grace", serve.stop_grace_seconds,
                         "seconds the engine may take to finish its work after SIGINT or SIGTERM; then the process exits (3)")
       ->capture_default_str();
+  serve_cmd->add_option("--max-clock-jump", serve.max_clock_jump_seconds,
+                        "seconds an update's time may jump ahead of the last one's (more is refused)")
+      ->capture_default_str();
   serve_cmd->add_option("--ring", serve.ring_size, "deltas kept in memory for resuming clients (without a journal)")
       ->capture_default_str();
   serve_cmd->add_option("--frame", serve.frames.world, "name of the world frame in poses")->capture_default_str();

@@ -210,6 +210,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   std::deque<RingEntry> ring;
   std::uint64_t last_delta = 0;  // seq of the last delta published
   std::chrono::steady_clock::time_point last_update_clock = std::chrono::steady_clock::now();
+  std::optional<std::chrono::steady_clock::time_point> last_client_update;  // of this run
   std::string server_id;
 
   FoxgloveScene fox_scene;
@@ -254,6 +255,9 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Json channelList() const;
   std::string health(bool with_paths) const;
   double sceneClock() const;
+  // Scene time beyond which a value is taken for nanoseconds sent as seconds: 1e12 s.
+  static constexpr double kNanosecondLike = 1e12;
+  void checkPlausibleTime(double time, const std::string& field) const;
   void onSignal(boost::system::error_code ec, int signal);
 
   std::atomic<std::uint64_t> session_ids{1};
@@ -781,6 +785,32 @@ void Server::Impl::scheduleReplay() {
   });
 }
 
+void Server::Impl::checkPlausibleTime(double time, const std::string& field) const {
+  // A stamp in nanoseconds sent as seconds, or a clock that jumped, would otherwise become
+  // the scene's time and refuse every later update as going backwards.
+  char buf[240];
+  if (time >= kNanosecondLike) {
+    std::snprintf(buf, sizeof buf,
+                  "scene time %.9g s is after the year 30000: a stamp in nanoseconds sent as seconds? (send seconds, "
+                  "or {sec, nanosec})",
+                  time);
+    throw UpdateError(field, buf);
+  }
+  // Against the last client update of this run, allowing for the wall-clock time since: a
+  // source that paused goes on with its own clock, and the first update after a restart
+  // (whatever time the journal ended at) sets the clock anew.
+  if (!last_client_update) return;
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - *last_client_update).count();
+  const double allowed = engine->lastTime() + options.max_clock_jump_seconds + elapsed;
+  if (time > allowed) {
+    std::snprintf(buf, sizeof buf,
+                  "scene time %.9g jumps %.9g s ahead of the last update's (%.9g), %.3g s ago; at most %g s more than "
+                  "the time elapsed (--max-clock-jump)",
+                  time, time - engine->lastTime(), engine->lastTime(), elapsed, options.max_clock_jump_seconds);
+    throw UpdateError(field, buf);
+  }
+}
+
 double Server::Impl::sceneClock() const {
   const double since = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_update_clock).count();
   return engine->lastTime() + since;
@@ -1153,6 +1183,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       const auto started = std::chrono::steady_clock::now();
       ParsedUpdate p = parseUpdate(msg, *engine, options.frames, options.base_dir);
       const double time = p.time ? *p.time : p.stamp ? *p.stamp : sceneClock();
+      checkPlausibleTime(time, p.time ? "time" : "transforms");
       if (time < engine->lastTime()) {
         char buf[160];
         std::snprintf(buf, sizeof buf, "scene time %.9g is before the last update's (%.9g): time only goes forward",
@@ -1164,6 +1195,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       const auto changes = engine->step(time);
       logFailures();
       last_update_clock = std::chrono::steady_clock::now();
+      last_client_update = last_update_clock;
       {
         std::lock_guard<std::mutex> lock(stats_mutex);
         engine_seconds.push_back(std::chrono::duration<double>(last_update_clock - started).count());

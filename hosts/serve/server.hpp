@@ -48,6 +48,11 @@ struct ServeOptions {
   /// past it the process exits at once (status 3), abandoning that work (the journal keeps
   /// every update committed before it).
   double stop_grace_seconds = 10.0;
+  /// The most an update's scene time may move ahead of the last update's, seconds: a larger
+  /// jump (a clock reset, a stamp in the wrong unit) is refused on field `time`, instead of
+  /// becoming the scene's time and refusing every later update as going backwards. So is a
+  /// time from 1e12 s on (nanoseconds sent as seconds), at any update.
+  double max_clock_jump_seconds = 600.0;
   /// Deltas kept in memory for clients that resume (without a journal).
   std::size_t ring_size = 4096;
   FrameConvention frames;
