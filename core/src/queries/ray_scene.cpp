@@ -260,27 +260,36 @@ void RayScene::removeEntity(const EntityId& id) {
 
 void RayScene::sync(const Scene& scene) {
   if (scene.revision() == synced_revision_) return;
+  // Only what changed since the last sync, when the scene's log reaches back so far: a pass
+  // over every entity of a large scene would cost more than the change itself.
+  const auto since = synced_revision_ > 0 ? scene.changedSince(synced_revision_) : std::nullopt;
   synced_revision_ = scene.revision();
   std::vector<EntityId> changed;
-  // Entities gone from the scene.
-  for (auto it = instances_.begin(); it != instances_.end();) {
-    const EntityId id = it->first;
-    ++it;
-    if (!scene.contains(id)) {
-      removeEntity(id);
-      synced_.erase(id);
-      changed.push_back(id);
+  auto gone = [&](const EntityId& id) {
+    const bool had = instances_.count(id) || synced_.count(id);
+    removeEntity(id);
+    synced_.erase(id);
+    if (had) changed.push_back(id);
+  };
+  std::vector<std::pair<const EntityId*, const Entity*>> present;
+  if (since) {
+    for (const auto& id : *since) {
+      if (!scene.contains(id)) gone(id);
+      else present.emplace_back(&id, &scene.entity(id));
     }
+  } else {
+    // Entities gone from the scene, with instances or without (no shape).
+    std::vector<EntityId> absent;
+    for (const auto& [id, inst] : instances_)
+      if (!scene.contains(id)) absent.push_back(id);
+    for (const auto& [id, revision] : synced_)
+      if (!scene.contains(id) && !instances_.count(id)) absent.push_back(id);
+    for (const auto& id : absent) gone(id);
+    for (const auto& [id, entity] : scene.all()) present.emplace_back(&id, &entity);
   }
-  for (auto it = synced_.begin(); it != synced_.end();) {  // gone without instances (no shape)
-    if (!scene.contains(it->first)) {
-      changed.push_back(it->first);
-      it = synced_.erase(it);
-    } else {
-      ++it;
-    }
-  }
-  for (const auto& [id, entity] : scene.all()) {
+  for (const auto& [id_ptr, entity_ptr] : present) {
+    const EntityId& id = *id_ptr;
+    const Entity& entity = *entity_ptr;
     auto& seen = synced_[id];
     if (seen == entity.revision && instances_.count(id)) continue;
     if (seen != entity.revision) changed.push_back(id);
@@ -325,12 +334,17 @@ void RayScene::sync(const Scene& scene) {
   }
 }
 
-std::optional<std::set<EntityId>> RayScene::changedSince(std::uint64_t since) const {
+std::optional<std::set<EntityId>> RayScene::changedSince(std::uint64_t since, std::size_t most) const {
   std::set<EntityId> out;
   if (since >= epoch_) return out;
   if (log_.empty() || log_.front().first > since + 1) return std::nullopt;
-  for (const auto& [epoch, ids] : log_)
-    if (epoch > since) out.insert(ids.begin(), ids.end());
+  // Newest first: a view kept from before a large change (a thousand objects added) stops
+  // at once, instead of gathering them all to be tested one by one.
+  for (auto it = log_.rbegin(); it != log_.rend() && it->first > since; ++it) {
+    if (it->second.size() > most) return std::nullopt;
+    out.insert(it->second.begin(), it->second.end());
+    if (out.size() > most) return std::nullopt;
+  }
   return out;
 }
 

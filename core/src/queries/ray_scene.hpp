@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <deque>
+#include <limits>
 #include <optional>
 #include <set>
 #include <string>
@@ -56,8 +57,11 @@ class RayScene {
   // reshaped, appeared or went), for the last kLogEpochs epochs.
   static constexpr std::size_t kLogEpochs = 64;
   std::uint64_t epoch() const { return epoch_; }
-  // Who changed after epoch @p since; nullopt when the log no longer reaches back so far.
-  std::optional<std::set<EntityId>> changedSince(std::uint64_t since) const;
+  // Who changed after epoch @p since; nullopt when the log no longer reaches back so far, or
+  // when more than @p most entities changed (testing each would cost more than starting
+  // anew).
+  std::optional<std::set<EntityId>> changedSince(std::uint64_t since,
+                                                 std::size_t most = std::numeric_limits<std::size_t>::max()) const;
   // Who changed in the latest epoch.
   const std::vector<EntityId>& lastChanged() const;
 

@@ -62,8 +62,25 @@ sdk::Aabb worldBox(const Shape& shape, const sdk::Aabb& local, const Pose& pose)
   return {centre - half, centre + half};
 }
 
+void Scene::logChange(const EntityId& id) {
+  change_log_.emplace_back(next_revision_, id);
+  if (change_log_.size() > kChangeLog) change_log_.pop_front();
+}
+
+std::optional<std::vector<EntityId>> Scene::changedSince(std::uint64_t since) const {
+  std::vector<EntityId> out;
+  if (since >= next_revision_) return out;
+  // Revisions since+1 .. now must all be in the log (its oldest entry at or before since+1).
+  if (change_log_.empty() || change_log_.front().first > since + 1) return std::nullopt;
+  std::set<EntityId> seen;
+  for (auto it = change_log_.rbegin(); it != change_log_.rend() && it->first > since; ++it)
+    if (seen.insert(it->second).second) out.push_back(it->second);
+  return out;
+}
+
 void Scene::rebuild(Entity& e) {
   e.revision = ++next_revision_;
+  logChange(e.id);
   if (sdk::isAgent(e.kind)) {
     // Targets named by entity follow its centre (while it is perceived; after, its last one).
     auto centreOf = [&](const std::string& id) -> std::optional<Vec3> {
@@ -118,6 +135,7 @@ void Scene::remove(const EntityId& id) {
   entities_.erase(it);
   followers_.erase(id);
   ++next_revision_;
+  logChange(id);
   pending_.changed.erase(id);
   if (pending_.added.erase(id) == 0) pending_.removed.insert(id);
 }

@@ -1,7 +1,9 @@
 #pragma once
 // The synchronized scene: what perception last reported, and what changed since the last step.
 
+#include <deque>
 #include <map>
+#include <optional>
 #include <memory>
 #include <set>
 #include <string>
@@ -65,6 +67,10 @@ class Scene final : public sdk::SceneView {
   const std::map<EntityId, Entity>& all() const { return entities_; }
   // Bumps on every change of any entity, its removal included.
   std::uint64_t revision() const { return next_revision_; }
+  // The entities changed (added, changed or removed) after revision @p since, each once; nullopt
+  // when the change log no longer reaches back so far. Lets a cache follow a large scene by
+  // what changed instead of a pass over every entity.
+  std::optional<std::vector<EntityId>> changedSince(std::uint64_t since) const;
   std::vector<EntityId> ids(bool agents) const;
 
   // Hands the accumulated changes over and starts a new change set.
@@ -94,8 +100,13 @@ class Scene final : public sdk::SceneView {
     if (recorder_) recorder_->read(id, aspect);
   }
 
+  void logChange(const EntityId& id);
+
   std::map<EntityId, Entity> entities_;
   ChangeSet pending_;
+  // (revision, entity) of the latest changes, oldest first; kChangeLog of them.
+  static constexpr std::size_t kChangeLog = 1 << 16;
+  std::deque<std::pair<std::uint64_t, EntityId>> change_log_;
   std::uint64_t next_shape_revision_ = 1;
   std::uint64_t next_revision_ = 1;
   mutable ReadRecorder* recorder_ = nullptr;

@@ -112,7 +112,10 @@ Geometry::Tally Geometry::tallyOf(const KeptView& entry, bool& uniform) {
 
 bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                        const sdk::Aabb& box, KeptView& entry) const {
-  const auto movers = rays_.changedSince(entry.epoch);
+  // Past a few hundred movers a fresh evaluation (a few hundred rays) costs less than testing
+  // each mover against the kept rays.
+  constexpr std::size_t kMostMovers = 256;
+  const auto movers = rays_.changedSince(entry.epoch, kMostMovers);
   if (!movers || movers->count(viewer) || movers->count(target)) return false;
   entry.epoch = rays_.epoch();
   if (movers->empty()) return true;
