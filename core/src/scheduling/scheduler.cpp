@@ -202,8 +202,13 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     const sdk::ArgumentKind kind = side == &as_subject ? d.subject : d.object;
     for (auto it = side->begin(); it != side->end();) it = fitsArgument(kind, *it) ? std::next(it) : side->erase(it);
   }
-  const auto subjects = candidates(d.subject);
-  const auto objects = candidates(d.object);
+  // How many entities may take each argument; the lists themselves only where a branch needs
+  // them (copying every id per relation and update cost more than the update on a large scene).
+  auto countOf = [&](sdk::ArgumentKind kind) {
+    if (kind == sdk::ArgumentKind::Entity) return scene_.all().size();
+    return scene_.count(kind == sdk::ArgumentKind::Agent);
+  };
+  const std::size_t subject_count = countOf(d.subject), object_count = countOf(d.object);
 
   // Occluders: an entity that moved, appeared or went may have started or stopped hiding
   // something; only the pairs whose lines of sight it may cross are re-evaluated.
@@ -221,7 +226,7 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     for (const auto& id : changes.removed)
       if (auto it = changes.previous_boxes.find(id); it != changes.previous_boxes.end()) movers.emplace_back(id, it->second);
   }
-  if (movers.size() > 64 && 4 * movers.size() > subjects.size() + objects.size()) {
+  if (movers.size() > 64 && 4 * movers.size() > subject_count + object_count) {
     // So many movers (a first step, a scene replaced) that most lines of sight may be
     // crossed: every candidate pair, without testing each against each mover.
     for (auto& p : candidatePairs(s)) out.insert(std::move(p));
@@ -233,8 +238,8 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     // conditions are left to check, with the entities looked up once each.
     // One pass over the scene, in id order like candidates(): no lookup per entity.
     std::vector<const Entity*> subject_entities, object_entities;
-    subject_entities.reserve(subjects.size());
-    object_entities.reserve(objects.size());
+    subject_entities.reserve(subject_count);
+    object_entities.reserve(object_count);
     for (const auto& [id, e] : scene_.all()) {
       if (fitsKind(d.subject, e.kind)) subject_entities.push_back(&e);
       if (fitsKind(d.object, e.kind)) object_entities.push_back(&e);
@@ -284,6 +289,8 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     }
     return out;
   }
+  const auto subjects = candidates(d.subject);
+  const auto objects = candidates(d.object);
   for (const auto& a : as_subject)
     for (const auto& b : objects)
       if (validPair(d, a, b)) out.emplace(a, b);

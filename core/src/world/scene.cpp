@@ -113,7 +113,10 @@ void Scene::add(Entity entity) {
   rebuild(entity);
   entity.shape_revision = next_shape_revision_++;
   const EntityId id = entity.id;
-  const bool existed = entities_.count(id) != 0;
+  const auto previous = entities_.find(id);
+  const bool existed = previous != entities_.end();
+  if (existed && sdk::isAgent(previous->second.kind)) --agents_;
+  if (sdk::isAgent(entity.kind)) ++agents_;
   entities_[id] = std::move(entity);
   if (existed) {
     mark(id, sdk::Aspect::Pose | sdk::Aspect::Shape);
@@ -132,6 +135,7 @@ void Scene::remove(const EntityId& id) {
   auto it = entities_.find(id);
   if (it == entities_.end()) throw std::out_of_range("no entity '" + id + "' to remove");
   pending_.previous_boxes.emplace(id, it->second.world_box);
+  if (sdk::isAgent(it->second.kind)) --agents_;
   entities_.erase(it);
   followers_.erase(id);
   ++next_revision_;

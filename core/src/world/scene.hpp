@@ -72,6 +72,8 @@ class Scene final : public sdk::SceneView {
   // what changed instead of a pass over every entity.
   std::optional<std::vector<EntityId>> changedSince(std::uint64_t since) const;
   std::vector<EntityId> ids(bool agents) const;
+  // How many agents (or objects) the scene holds, without a pass over them.
+  std::size_t count(bool agents) const { return agents ? agents_ : entities_.size() - agents_; }
 
   // Hands the accumulated changes over and starts a new change set.
   ChangeSet takeChanges();
@@ -103,6 +105,7 @@ class Scene final : public sdk::SceneView {
   void logChange(const EntityId& id);
 
   std::map<EntityId, Entity> entities_;
+  std::size_t agents_ = 0;  // of entities_
   ChangeSet pending_;
   // (revision, entity) of the latest changes, oldest first; kChangeLog of them.
   static constexpr std::size_t kChangeLog = 1 << 16;
