@@ -107,7 +107,7 @@ TEST_CASE("every hostile message of the campaign gets an error naming its field,
       const Json r = c.request({{"op", "query"}, {"query", query}}, "q" + std::to_string(patterns));
       CHECK(r["op"] == "error");
       CHECK(r["field"] == "query");
-      CHECK_THAT(r["message"].get<std::string>(), Catch::Contains("at most 64 KiB") || Catch::Contains("at most"));
+      CHECK_THAT(r["message"].get<std::string>(), Catch::Contains("bytes; at most 65536 are read"));
       CHECK(std::chrono::steady_clock::now() - started < std::chrono::seconds(5));  // not a timing claim: no join at all
       expectAlive(c, std::to_string(patterns) + " patterns");
     }

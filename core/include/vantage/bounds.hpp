@@ -44,7 +44,5 @@ std::string humanHand(const std::string& hand);
 std::string path(const std::string& path);
 /// A camera's fields: each angle in (0, 180) degrees; its offset a pose within bounds.
 std::string camera(const CameraSpec& camera);
-/// A scene time in seconds: finite and not negative.
-std::string time(double seconds);
 
 }  // namespace vantage::bounds

@@ -87,8 +87,7 @@ bool fitsKind(sdk::ArgumentKind kind, EntityKind entity) {
 }
 
 bool Scheduler::fitsArgument(sdk::ArgumentKind kind, const EntityId& id) const {
-  if (!scene_.contains(id)) return false;
-  return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(scene_.kind(id));
+  return scene_.contains(id) && fitsKind(kind, scene_.kind(id));
 }
 
 bool Scheduler::validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const {
@@ -108,16 +107,13 @@ std::vector<Scheduler::Pair> Scheduler::allPairs(const sdk::RelationDescriptor& 
 }
 
 bool Scheduler::near(const sdk::Locality& l, const EntityId& a, const EntityId& b) const {
-  const sdk::Aabb& ba = scene_.entity(a).world_box;
-  const sdk::Aabb& bb = scene_.entity(b).world_box;
-  const double grow = l.margin + l.size_factor * std::max(ba.largestDimension(), bb.largestDimension());
-  return ba.expanded(grow).intersects(bb);
+  return nearBoxes(l, scene_.entity(a).world_box, scene_.entity(b).world_box);
 }
 
 std::vector<Scheduler::Pair> Scheduler::localPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l) const {
   std::vector<Placed> items;
   items.reserve(scene_.all().size());
-  for (const auto& [id, e] : scene_.all()) items.push_back({&id, e.world_box, sdk::isAgent(e.kind)});
+  for (const auto& [id, e] : scene_.all()) items.push_back({&id, e.world_box, e.kind});
   return sweepPairs(d, l, std::move(items));
 }
 
@@ -131,23 +127,16 @@ std::vector<Scheduler::Pair> Scheduler::sweepPairs(const sdk::RelationDescriptor
     bool subject, object;
   };
   std::vector<Item> items;
-  auto fits = [&](sdk::ArgumentKind kind, bool agent) {
-    return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == agent;
-  };
   for (const auto& p : placed) {
-    const bool subject = fits(d.subject, p.agent), object = fits(d.object, p.agent);
+    const bool subject = fitsKind(d.subject, p.kind), object = fitsKind(d.object, p.kind);
     if (!subject && !object) continue;
     items.push_back({p.id, p.box, p.box.expanded(l.margin + l.size_factor * p.box.largestDimension()), subject, object});
   }
   std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.grown.min.x() < b.grown.min.x(); });
-  auto near = [&](const Item& a, const Item& b) {
-    const double grow = l.margin + l.size_factor * std::max(a.box.largestDimension(), b.box.largestDimension());
-    return a.box.expanded(grow).intersects(b.box);
-  };
   std::vector<Pair> out;
   for (std::size_t i = 0; i < items.size(); ++i)
     for (std::size_t j = i + 1; j < items.size() && items[j].grown.min.x() <= items[i].grown.max.x(); ++j) {
-      if (!items[i].grown.intersects(items[j].grown) || !near(items[i], items[j])) continue;
+      if (!items[i].grown.intersects(items[j].grown) || !nearBoxes(l, items[i].box, items[j].box)) continue;
       const EntityId& a = *items[i].id;
       const EntityId& b = *items[j].id;
       if (a == b) continue;
@@ -268,10 +257,6 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     // Each changed entity against every entity's box, read in one pass over the scene (no
     // lookup per candidate: on a scene of 20,000 those lookups were most of a small update).
     const sdk::Locality& l = *s.locality;
-    auto nearBoxes = [&](const sdk::Aabb& ba, const sdk::Aabb& bb) {
-      const double grow = l.margin + l.size_factor * std::max(ba.largestDimension(), bb.largestDimension());
-      return ba.expanded(grow).intersects(bb);
-    };
     for (const auto* changed : {&as_subject, &as_object}) {
       const bool subject_side = changed == &as_subject;
       for (const auto& x : *changed) {
@@ -283,7 +268,7 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
           const EntityId& a = subject_side ? x : y;
           const EntityId& b = subject_side ? y : x;
           if (d.symmetric && !(a < b)) continue;
-          if (nearBoxes(ex.world_box, ey.world_box)) out.emplace(a, b);
+          if (nearBoxes(l, ex.world_box, ey.world_box)) out.emplace(a, b);
         }
       }
     }

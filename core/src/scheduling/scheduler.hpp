@@ -3,6 +3,7 @@
 // declared dependencies changed, and turns what the relations state into fact changes.
 
 #include <limits>
+#include <algorithm>
 #include <map>
 #include <optional>
 #include <memory>
@@ -43,6 +44,12 @@ struct RelationStats {
 
 // Whether an entity of kind @p entity may take an argument of kind @p kind.
 bool fitsKind(sdk::ArgumentKind kind, EntityKind entity);
+// Whether two boxes are near enough for a relation of locality @p l to state something: the
+// first grown by the margin and by size_factor times the larger box meets the second.
+inline bool nearBoxes(const sdk::Locality& l, const sdk::Aabb& a, const sdk::Aabb& b) {
+  const double grow = l.margin + l.size_factor * std::max(a.largestDimension(), b.largestDimension());
+  return a.expanded(grow).intersects(b);
+}
 
 class Scheduler {
  public:
@@ -131,7 +138,7 @@ class Scheduler {
   struct Placed {
     const EntityId* id;
     sdk::Aabb box;
-    bool agent;
+    EntityKind kind;
   };
   std::vector<Pair> nearChanged(const State& s, const BeliefView& view, const std::set<EntityId>& around) const;
   std::vector<Pair> sweepPairs(const sdk::RelationDescriptor& d, const sdk::Locality& l, std::vector<Placed> items) const;

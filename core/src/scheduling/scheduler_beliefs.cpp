@@ -53,9 +53,7 @@ bool Scheduler::validIn(const sdk::RelationDescriptor& d, const BeliefView& view
 }
 
 bool Scheduler::nearIn(const sdk::Locality& l, const BeliefView& view, const EntityId& a, const EntityId& b) const {
-  const sdk::Aabb ba = view.box(a), bb = view.box(b);
-  const double grow = l.margin + l.size_factor * std::max(ba.largestDimension(), bb.largestDimension());
-  return ba.expanded(grow).intersects(bb);
+  return nearBoxes(l, view.box(a), view.box(b));
 }
 
 std::vector<Scheduler::Pair> Scheduler::nearChanged(const State& s, const BeliefView& view,
@@ -73,28 +71,26 @@ std::vector<Scheduler::Pair> Scheduler::nearChanged(const State& s, const Belief
   if (around.size() > 64) {
     std::vector<Placed> placed;
     placed.reserve(items.size());
-    for (const auto& item : items) placed.push_back({item.id, item.box, sdk::isAgent(item.kind)});
+    for (const auto& item : items) placed.push_back({item.id, item.box, item.kind});
     for (auto& p : sweepPairs(d, l, std::move(placed)))
       if (around.count(p.first) || around.count(p.second)) keep(p.first, p.second);
     return out;
   }
-  const auto fits = fitsKind;
   for (const auto& x : items) {
     if (!around.count(*x.id)) continue;
     for (const auto& y : items) {
       if (&x == &y) continue;
-      const double grow = l.margin + l.size_factor * std::max(x.box.largestDimension(), y.box.largestDimension());
-      if (!x.box.expanded(grow).intersects(y.box)) continue;
+      if (!nearBoxes(l, x.box, y.box)) continue;
       const EntityId &a = *x.id, &b = *y.id;
       if (d.symmetric) {
         const bool a_first = a < b;
         const auto& first = a_first ? x : y;
         const auto& second = a_first ? y : x;
-        if (fits(d.subject, first.kind) && fits(d.object, second.kind)) keep(*first.id, *second.id);
+        if (fitsKind(d.subject, first.kind) && fitsKind(d.object, second.kind)) keep(*first.id, *second.id);
         continue;
       }
-      if (fits(d.subject, x.kind) && fits(d.object, y.kind)) keep(a, b);
-      if (fits(d.subject, y.kind) && fits(d.object, x.kind)) keep(b, a);
+      if (fitsKind(d.subject, x.kind) && fitsKind(d.object, y.kind)) keep(a, b);
+      if (fitsKind(d.subject, y.kind) && fitsKind(d.object, x.kind)) keep(b, a);
     }
   }
   return out;
@@ -136,7 +132,7 @@ std::vector<Scheduler::Pair> Scheduler::beliefPairs(const State& s, const Belief
   if (s.locality) {
     std::vector<Placed> items;
     items.reserve(ids.size());
-    for (const auto& id : ids) items.push_back({&id, view.box(id), sdk::isAgent(scene_.kind(id))});
+    for (const auto& id : ids) items.push_back({&id, view.box(id), scene_.kind(id)});
     for (auto& p : sweepPairs(d, *s.locality, std::move(items)))
       if (belongsTo(d, p, view.agent())) out.push_back(std::move(p));
     return out;

@@ -105,9 +105,4 @@ std::string camera(const CameraSpec& camera) {
   return "";
 }
 
-std::string time(double seconds) {
-  if (std::isfinite(seconds) && seconds >= 0.0) return "";
-  return "scene time must be a finite number of seconds, not negative: not " + number(seconds);
-}
-
 }  // namespace vantage::bounds

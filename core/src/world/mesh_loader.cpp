@@ -375,8 +375,7 @@ class ImportProcess {
   // Has the importer parse a URDF's text; throws InputError naming @p path with what the
   // parser said, or that it crashed or overran its limits.
   void parseUrdf(const std::string& path, const std::string& text, const MeshLimits& limits) {
-    const RawMesh accepted = ask(kParseUrdf, path, text, limits);
-    static_cast<void>(accepted);
+    ask(kParseUrdf, path, text, limits);  // an accepted URDF answers with no mesh
   }
 
  private:

@@ -174,19 +174,13 @@ class Outline {
       seen_root_ = true;
       return;
     }
-    if (depth == 1 && name == "link") {
-      const auto link = attribute("name");
-      if (!link || link->empty()) fail(line, "a <link> without a name");
-      if (auto [it, fresh] = links_.emplace(*link, line); !fresh)
-        fail(line, "link " + shown(*link) + " is declared twice (first at line " + std::to_string(it->second) + ")");
-      return;
-    }
-    if (depth == 1 && name == "joint") {
-      const auto joint = attribute("name");
-      if (!joint || joint->empty()) fail(line, "a <joint> without a name");
-      if (auto [it, fresh] = joint_lines_.emplace(*joint, line); !fresh)
-        fail(line, "joint " + shown(*joint) + " is declared twice (first at line " + std::to_string(it->second) + ")");
-      joints_.push_back({*joint, line, std::nullopt, std::nullopt});
+    if (depth == 1 && (name == "link" || name == "joint")) {
+      const bool link = name == "link";
+      const auto declared = attribute("name");
+      if (!declared || declared->empty()) fail(line, "a <" + name + "> without a name");
+      if (auto [it, fresh] = (link ? links_ : joint_lines_).emplace(*declared, line); !fresh)
+        fail(line, name + " " + shown(*declared) + " is declared twice (first at line " + std::to_string(it->second) + ")");
+      if (!link) joints_.push_back({*declared, line, std::nullopt, std::nullopt});
       return;
     }
     if (depth == 2 && open_.back().name == "joint" && (name == "parent" || name == "child")) {
