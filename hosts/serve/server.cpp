@@ -227,6 +227,9 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   std::mutex stop_mutex;
   std::condition_variable stopped_cv;
   bool stopped = false;
+  // Started by the first signal, joined by stop(): a detached thread could outlive main and
+  // destroy the server during static destruction.
+  std::thread grace_thread;
   std::optional<net::signal_set> signals;
 
   void build();
@@ -1406,14 +1409,14 @@ void Server::Impl::onSignal(beast::error_code ec, int signal) {
   log(std::string("received ") + name + ": stopping");
   // The engine may be inside a long evaluation: it gets stop_grace_seconds to finish, then the
   // process exits without it. Every committed update is in the journal already.
-  std::thread([self = shared_from_this()] {
-    std::unique_lock<std::mutex> lock(self->stop_mutex);
-    const auto grace = std::chrono::duration<double>(self->options.stop_grace_seconds);
-    if (self->stopped_cv.wait_for(lock, grace, [&] { return self->stopped; })) return;
-    self->log("the engine did not finish its work within " + std::to_string(self->options.stop_grace_seconds) +
-              " s of the signal: exiting without it");
+  grace_thread = std::thread([this] {
+    std::unique_lock<std::mutex> lock(stop_mutex);
+    const auto grace = std::chrono::duration<double>(options.stop_grace_seconds);
+    if (stopped_cv.wait_for(lock, grace, [&] { return stopped; })) return;
+    log("the engine did not finish its work within " + std::to_string(options.stop_grace_seconds) +
+        " s of the signal: exiting without it");
     std::_Exit(3);
-  }).detach();
+  });
   signals->async_wait([self = shared_from_this()](beast::error_code e, int again) { self->onSignal(e, again); });
 }
 
@@ -1467,9 +1470,13 @@ void Server::stop() {
     s.clients.clear();
     s.log("stopped");
   }
-  std::lock_guard<std::mutex> lock(s.stop_mutex);
-  s.stopped = true;
-  s.stopped_cv.notify_all();
+  {
+    std::lock_guard<std::mutex> lock(s.stop_mutex);
+    s.stopped = true;
+    s.stopped_cv.notify_all();
+  }
+  // The net thread, which starts the grace thread, has been joined: no other thread touches it.
+  if (s.grace_thread.joinable()) s.grace_thread.join();
 }
 
 ServerStats Server::stats() const {
