@@ -42,7 +42,7 @@ vantage_core_module(process
   SOURCES src/process/child.cpp)
 vantage_core_module(world
   SOURCES src/world/bodies.cpp src/world/bounds.cpp src/world/kinematics.cpp src/world/mesh_loader.cpp src/world/scene.cpp
-          src/world/urdf_check.cpp
+          src/world/spatial_grid.cpp src/world/urdf_check.cpp
   DEPENDS vantage_core_process
   LIBRARIES assimp::assimp ${urdfdom_LIBRARIES})
 target_include_directories(vantage_core_world PRIVATE ${urdfdom_INCLUDE_DIRS})

@@ -163,7 +163,21 @@ BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Percep
       }
     }
   }
+  differing_.clear();
+  for (const auto& [agent, objects] : beliefs_) {
+    if (!present_.count(agent) || perceivesScene(agent)) continue;
+    auto& list = differing_[agent];
+    for (const auto& held : objects)
+      if (held.second.located && !held.second.agrees && scene_.contains(held.first) && !knownToAll(held.first))
+        list.push_back(&held);
+  }
   return out;
+}
+
+const std::vector<const Beliefs::Held*>& Beliefs::differing(const EntityId& agent) const {
+  static const std::vector<const Held*> kNone;
+  auto it = differing_.find(agent);
+  return it == differing_.end() ? kNone : it->second;
 }
 
 bool Beliefs::placeInView(const EntityId& agent, const Belief& belief) const {

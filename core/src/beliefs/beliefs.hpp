@@ -71,6 +71,10 @@ class Beliefs {
   bool locates(const EntityId& agent, const EntityId& id) const;
   // Whether every object of the scene is believed where it is by @p agent.
   bool agreesOnAll(const EntityId& agent) const;
+  // The objects @p agent locates elsewhere than the scene has them (located, not agreeing), as
+  // of the last update: with the scene's grid, what a search near a place needs besides it.
+  using Held = std::pair<const EntityId, Belief>;
+  const std::vector<const Held*>& differing(const EntityId& agent) const;
   // The agents that hold beliefs, present or gone (a gone agent's beliefs wait for its return).
   std::vector<EntityId> holders() const;
 
@@ -99,6 +103,7 @@ class Beliefs {
   BeliefSettings settings_;
   std::map<EntityId, std::map<EntityId, Belief>> beliefs_;  // agent -> object -> belief
   std::set<EntityId> present_;                              // agents in the scene at the last update
+  std::map<EntityId, std::vector<const Held*>> differing_;  // per present agent, after update()
   std::vector<std::pair<EntityId, EntityId>> informed_;     // pending (agent, object)
 };
 

@@ -222,7 +222,29 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
     for (const auto& [pair, facts] : s.stated) out.insert(pair);
     return out;
   }
-  if (!movers.empty()) {
+  const bool subject_agents = d.subject == sdk::ArgumentKind::Agent, object_agents = d.object == sdk::ArgumentKind::Agent;
+  if (!movers.empty() && subject_agents != object_agents) {
+    // A perspective relation (an agent and what it sees or points at): from each agent, only
+    // the entities the grid places behind a mover, each then tested like every pair below.
+    const sdk::ArgumentKind other = subject_agents ? d.object : d.subject;
+    for (const auto& agent_id : scene_.agentIds()) {
+      const Entity& agent = scene_.entity(agent_id);
+      for (const auto& [mover, box] : movers) {
+        if (mover == agent_id) continue;  // its own pairs are evaluated as changed
+        auto consider = [&, &mover = mover, &box = box](const Entity& e) {
+          if (e.id == mover || e.id == agent_id || !fitsKind(other, e.kind)) return;
+          const Entity& a = subject_agents ? agent : e;
+          const Entity& b = subject_agents ? e : agent;
+          if (d.symmetric && !(a.id < b.id)) return;
+          if (mayLieBetween(a, b, box)) out.emplace(a.id, b.id);
+        };
+        forEachBehind(scene_, agent, box, consider);
+        if (other == sdk::ArgumentKind::Entity)  // agents on the other side: seen from either end
+          for (const auto& other_agent : scene_.agentIds())
+            if (other_agent != agent_id) consider(scene_.entity(other_agent));
+      }
+    }
+  } else if (!movers.empty()) {
     // Subjects and objects are candidates of their kinds already: only the pair's own
     // conditions are left to check, with the entities looked up once each.
     // One pass over the scene, in id order like candidates(): no lookup per entity.
@@ -254,34 +276,47 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
         if (as_subject.count(p.first) || as_object.count(p.second)) out.insert(std::move(p));
       return out;
     }
-    // Each changed entity against every entity's box, read in one pass over the scene (no
-    // lookup per candidate: on a scene of 20,000 those lookups were most of a small update).
+    // Each changed entity against the entities the grid holds near it, and the large ones.
     const sdk::Locality& l = *s.locality;
+    std::vector<const Entity*> nearby;
     for (const auto* changed : {&as_subject, &as_object}) {
       const bool subject_side = changed == &as_subject;
       for (const auto& x : *changed) {
         if (!scene_.contains(x)) continue;
         const Entity& ex = scene_.entity(x);
         if (!fitsKind(subject_side ? d.subject : d.object, ex.kind)) continue;
-        for (const auto& [y, ey] : scene_.all()) {
-          if (y == x || !fitsKind(subject_side ? d.object : d.subject, ey.kind)) continue;
+        // Two boxes no larger than SpatialGrid::kLargest that are near as l says lie within
+        // this of each other.
+        const double reach = l.margin + l.size_factor * std::max(ex.world_box.largestDimension(), SpatialGrid::kLargest);
+        nearby.clear();
+        scene_.grid().near(ex.world_box.expanded(reach), nearby);
+        for (const auto& item : scene_.grid().large()) nearby.push_back(item.entity);
+        for (const Entity* ey : nearby) {
+          const EntityId& y = ey->id;
+          if (y == x || !fitsKind(subject_side ? d.object : d.subject, ey->kind)) continue;
           const EntityId& a = subject_side ? x : y;
           const EntityId& b = subject_side ? y : x;
           if (d.symmetric && !(a < b)) continue;
-          if (nearBoxes(l, ex.world_box, ey.world_box)) out.emplace(a, b);
+          if (nearBoxes(l, ex.world_box, ey->world_box)) out.emplace(a, b);
         }
       }
     }
     return out;
   }
-  const auto subjects = candidates(d.subject);
-  const auto objects = candidates(d.object);
-  for (const auto& a : as_subject)
-    for (const auto& b : objects)
-      if (validPair(d, a, b)) out.emplace(a, b);
-  for (const auto& b : as_object)
-    for (const auto& a : subjects)
-      if (validPair(d, a, b)) out.emplace(a, b);
+  // Each side's candidates listed only when an entity changed on the other (an object that
+  // moved pairs with the agents alone, not with every object).
+  if (!as_subject.empty()) {
+    const auto objects = candidates(d.object);
+    for (const auto& a : as_subject)
+      for (const auto& b : objects)
+        if (validPair(d, a, b)) out.emplace(a, b);
+  }
+  if (!as_object.empty()) {
+    const auto subjects = candidates(d.subject);
+    for (const auto& b : as_object)
+      for (const auto& a : subjects)
+        if (validPair(d, a, b)) out.emplace(a, b);
+  }
   return out;
 }
 
@@ -476,23 +511,26 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
     // What a relation reading beliefs states on the scene is shared out to the models below.
     std::vector<BaseChange> scene_only;
     std::vector<BaseChange>& into = s.per_agent ? scene_only : out;
-    // Facts about entities that are gone go, whatever the trigger.
-    for (auto it = s.stated.begin(); it != s.stated.end();) {
-      if (changes.removed.count(it->first.first) || changes.removed.count(it->first.second) ||
-          !scene_.contains(it->first.first) || !scene_.contains(it->first.second)) {
-        for (const auto& f : it->second) into.push_back({BaseChange::Op::Remove, f, name});
-        it = s.stated.erase(it);
-      } else {
-        ++it;
+    // Facts about entities that are gone go, whatever the trigger (a pass over what the
+    // relation states only when something went).
+    if (!changes.removed.empty()) {
+      for (auto it = s.stated.begin(); it != s.stated.end();) {
+        if (changes.removed.count(it->first.first) || changes.removed.count(it->first.second) ||
+            !scene_.contains(it->first.first) || !scene_.contains(it->first.second)) {
+          for (const auto& f : it->second) into.push_back({BaseChange::Op::Remove, f, name});
+          it = s.stated.erase(it);
+        } else {
+          ++it;
+        }
       }
-    }
-    // Facts in the model of an agent that is gone go too.
-    for (auto& [pair, facts] : s.stated) {
-      auto keep = std::stable_partition(facts.begin(), facts.end(), [&](const sdk::Fact& f) {
-        return f.model.empty() || scene_.contains(f.model);
-      });
-      for (auto it = keep; it != facts.end(); ++it) into.push_back({BaseChange::Op::Remove, *it, name});
-      facts.erase(keep, facts.end());
+      // Facts in the model of an agent that is gone go too.
+      for (auto& [pair, facts] : s.stated) {
+        auto keep = std::stable_partition(facts.begin(), facts.end(), [&](const sdk::Fact& f) {
+          return f.model.empty() || scene_.contains(f.model);
+        });
+        for (auto it = keep; it != facts.end(); ++it) into.push_back({BaseChange::Op::Remove, *it, name});
+        facts.erase(keep, facts.end());
+      }
     }
 
     switch (s.slot.trigger) {

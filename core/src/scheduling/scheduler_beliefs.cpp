@@ -58,17 +58,16 @@ bool Scheduler::nearIn(const sdk::Locality& l, const BeliefView& view, const Ent
 
 std::vector<Scheduler::Pair> Scheduler::nearChanged(const State& s, const BeliefView& view,
                                                     const std::set<EntityId>& around) const {
-  // The entities the agent locates with their believed boxes, read once; the changed ones are
-  // paired with those near them by box tests alone (a few changed: each against every box; many:
-  // one sweep over all of them), without a lookup per candidate pair.
+  // The changed entities paired with those near them by box tests alone: many changed, one
+  // sweep over every entity the agent locates; a few, the grid's neighbours of each.
   const auto& d = s.slot.descriptor;
   const sdk::Locality& l = *s.locality;
-  const std::vector<BeliefView::Located> items = view.located();
   std::vector<Pair> out;
   auto keep = [&](const EntityId& a, const EntityId& b) {
     if (belongsTo(d, {a, b}, view.agent())) out.emplace_back(a, b);
   };
   if (around.size() > 64) {
+    const std::vector<BeliefView::Located> items = view.located();
     std::vector<Placed> placed;
     placed.reserve(items.size());
     for (const auto& item : items) placed.push_back({item.id, item.box, item.kind});
@@ -76,22 +75,33 @@ std::vector<Scheduler::Pair> Scheduler::nearChanged(const State& s, const Belief
       if (around.count(p.first) || around.count(p.second)) keep(p.first, p.second);
     return out;
   }
-  for (const auto& x : items) {
-    if (!around.count(*x.id)) continue;
-    for (const auto& y : items) {
-      if (&x == &y) continue;
-      if (!nearBoxes(l, x.box, y.box)) continue;
-      const EntityId &a = *x.id, &b = *y.id;
+  // A few changed: each against what the grid holds near its believed box, the large
+  // entities, and the objects the agent believes elsewhere than the scene has them.
+  const EntityId& agent = view.agent();
+  std::vector<const Entity*> nearby;
+  for (const auto& x : around) {
+    if (!view.contains(x)) continue;
+    const sdk::Aabb bx = view.box(x);
+    const EntityKind kx = scene_.kind(x);
+    auto pairWith = [&](const EntityId& y, const sdk::Aabb& by, EntityKind ky) {
+      if (y == x || !nearBoxes(l, bx, by)) return;
       if (d.symmetric) {
-        const bool a_first = a < b;
-        const auto& first = a_first ? x : y;
-        const auto& second = a_first ? y : x;
-        if (fitsKind(d.subject, first.kind) && fitsKind(d.object, second.kind)) keep(*first.id, *second.id);
-        continue;
+        const bool x_first = x < y;
+        if (fitsKind(d.subject, x_first ? kx : ky) && fitsKind(d.object, x_first ? ky : kx))
+          keep(x_first ? x : y, x_first ? y : x);
+        return;
       }
-      if (fitsKind(d.subject, x.kind) && fitsKind(d.object, y.kind)) keep(a, b);
-      if (fitsKind(d.subject, y.kind) && fitsKind(d.object, x.kind)) keep(b, a);
-    }
+      if (fitsKind(d.subject, kx) && fitsKind(d.object, ky)) keep(x, y);
+      if (fitsKind(d.subject, ky) && fitsKind(d.object, kx)) keep(y, x);
+    };
+    const double reach = l.margin + l.size_factor * std::max(bx.largestDimension(), SpatialGrid::kLargest);
+    nearby.clear();
+    scene_.grid().near(bx.expanded(reach), nearby);
+    for (const auto& item : scene_.grid().large()) nearby.push_back(item.entity);
+    for (const Entity* e : nearby)  // where the scene has them, if the agent believes so too
+      if (beliefs_->agrees(agent, e->id)) pairWith(e->id, e->world_box, e->kind);
+    for (const Beliefs::Held* held : beliefs_->differing(agent))
+      pairWith(held->first, held->second.world_box, scene_.kind(held->first));
   }
   return out;
 }
@@ -101,44 +111,56 @@ std::vector<Scheduler::Pair> Scheduler::beliefPairs(const State& s, const Belief
   const auto& d = s.slot.descriptor;
   std::vector<Pair> out;
   if (around && s.locality) return nearChanged(s, view, *around);
-  const std::vector<EntityId> ids = view.entities();
   auto consider = [&](const EntityId& a, const EntityId& b) {
     if (!validIn(d, view, a, b) || !belongsTo(d, {a, b}, view.agent())) return;
     if (s.locality && !nearIn(*s.locality, view, a, b)) return;
     out.emplace_back(a, b);
   };
-  // The entities that may be each argument, sorted once: pairs are formed between those
-  // alone (with an agent argument, a handful of agents), not between every two entities.
-  std::vector<EntityId> subjects, objects;
-  for (const auto& id : ids) {
-    if (fitsArgument(d.subject, id)) subjects.push_back(id);
-    if (fitsArgument(d.object, id)) objects.push_back(id);
-  }
+  // The entities that may be each argument, listed once and only when needed: an agent
+  // argument lists the agents alone; an object that moved pairs with them, not with every
+  // object.
+  std::optional<std::vector<EntityId>> ids, subject_list, object_list;
+  auto argumentList = [&](sdk::ArgumentKind kind, std::optional<std::vector<EntityId>>& list) -> const std::vector<EntityId>& {
+    if (list) return *list;
+    list.emplace();
+    if (kind == sdk::ArgumentKind::Agent) {
+      for (const auto& id : scene_.agentIds())
+        if (view.contains(id)) list->push_back(id);
+      return *list;
+    }
+    if (!ids) ids = view.entities();
+    for (const auto& id : *ids)
+      if (fitsArgument(kind, id)) list->push_back(id);
+    return *list;
+  };
+  auto subjects = [&]() -> const std::vector<EntityId>& { return argumentList(d.subject, subject_list); };
+  auto objects = [&]() -> const std::vector<EntityId>& { return argumentList(d.object, object_list); };
   if (around) {
     // A pair with both ends around comes twice; the callers gather pairs in a set.
     for (const auto& x : *around) {
       if (!view.contains(x)) continue;
       if (d.symmetric) {
-        for (const auto& y : objects) consider(std::min(x, y), std::max(x, y));
+        for (const auto& y : objects()) consider(std::min(x, y), std::max(x, y));
         continue;
       }
       if (fitsArgument(d.subject, x))
-        for (const auto& y : objects) consider(x, y);
+        for (const auto& y : objects()) consider(x, y);
       if (fitsArgument(d.object, x))
-        for (const auto& y : subjects) consider(y, x);
+        for (const auto& y : subjects()) consider(y, x);
     }
     return out;
   }
+  if (!ids) ids = view.entities();
   if (s.locality) {
     std::vector<Placed> items;
-    items.reserve(ids.size());
-    for (const auto& id : ids) items.push_back({&id, view.box(id), scene_.kind(id)});
+    items.reserve(ids->size());
+    for (const auto& id : *ids) items.push_back({&id, view.box(id), scene_.kind(id)});
     for (auto& p : sweepPairs(d, *s.locality, std::move(items)))
       if (belongsTo(d, p, view.agent())) out.push_back(std::move(p));
     return out;
   }
-  for (const auto& a : subjects)
-    for (const auto& b : objects) consider(a, b);
+  for (const auto& a : subjects())
+    for (const auto& b : objects()) consider(a, b);
   return out;
 }
 

@@ -115,9 +115,11 @@ void Scene::add(Entity entity) {
   const EntityId id = entity.id;
   const auto previous = entities_.find(id);
   const bool existed = previous != entities_.end();
-  if (existed && sdk::isAgent(previous->second.kind)) --agents_;
-  if (sdk::isAgent(entity.kind)) ++agents_;
-  entities_[id] = std::move(entity);
+  if (existed && sdk::isAgent(previous->second.kind)) agent_ids_.erase(id);
+  if (sdk::isAgent(entity.kind)) agent_ids_.insert(id);
+  Entity& stored = entities_[id];
+  stored = std::move(entity);
+  grid_.place(stored);
   if (existed) {
     mark(id, sdk::Aspect::Pose | sdk::Aspect::Shape);
     pending_.changed[id] |= static_cast<sdk::AspectMask>(sdk::Aspect::Gaze) |
@@ -135,7 +137,8 @@ void Scene::remove(const EntityId& id) {
   auto it = entities_.find(id);
   if (it == entities_.end()) throw std::out_of_range("no entity '" + id + "' to remove");
   pending_.previous_boxes.emplace(id, it->second.world_box);
-  if (sdk::isAgent(it->second.kind)) --agents_;
+  if (sdk::isAgent(it->second.kind)) agent_ids_.erase(id);
+  grid_.remove(it->second);
   entities_.erase(it);
   followers_.erase(id);
   ++next_revision_;
@@ -148,7 +151,7 @@ void Scene::setPose(const EntityId& id, const Pose& pose) {
   Entity& e = mutableEntity(id);
   mark(id, static_cast<sdk::AspectMask>(sdk::Aspect::Pose));
   e.pose = pose;
-  rebuild(e);
+  refresh(e);
   refreshFollowersOf(id);
 }
 
@@ -163,7 +166,7 @@ void Scene::refreshFollowersOf(const EntityId& id) {
       aspects |= static_cast<sdk::AspectMask>(sdk::Aspect::Pointing);
     if (!aspects) continue;
     mark(follower, aspects);
-    rebuild(a);
+    refresh(a);
   }
 }
 
@@ -173,7 +176,7 @@ void Scene::setGaze(const EntityId& id, std::optional<Vec3> target, const Entity
   mark(id, static_cast<sdk::AspectMask>(sdk::Aspect::Gaze));
   e.agent.gaze_target = target;
   e.agent.gaze_entity = entity;
-  rebuild(e);
+  refresh(e);
 }
 
 void Scene::setPointing(const EntityId& id, std::optional<sdk::Pointing> pointing) {
@@ -181,7 +184,7 @@ void Scene::setPointing(const EntityId& id, std::optional<sdk::Pointing> pointin
   if (!sdk::isAgent(e.kind)) throw std::invalid_argument("'" + id + "' is not an agent: it cannot point");
   mark(id, static_cast<sdk::AspectMask>(sdk::Aspect::Pointing));
   e.agent.pointing = std::move(pointing);
-  rebuild(e);
+  refresh(e);
 }
 
 void Scene::setJoints(const EntityId& id, const std::map<std::string, double>& joints) {
@@ -189,7 +192,7 @@ void Scene::setJoints(const EntityId& id, const std::map<std::string, double>& j
   if (e.kind != EntityKind::Robot || !e.agent_spec) throw std::invalid_argument("'" + id + "' is not a robot");
   mark(id, static_cast<sdk::AspectMask>(sdk::Aspect::Shape));  // its body changes shape
   for (const auto& [name, value] : joints) e.agent_spec->joints[name] = value;
-  rebuild(e);
+  refresh(e);
 }
 
 void Scene::setPosture(const EntityId& id, sdk::Posture posture) {
@@ -200,7 +203,7 @@ void Scene::setPosture(const EntityId& id, sdk::Posture posture) {
   mark(id, sdk::Aspect::Shape | sdk::Aspect::Pose);
   pending_.changed[id] |= static_cast<sdk::AspectMask>(sdk::Aspect::Gaze) | static_cast<sdk::AspectMask>(sdk::Aspect::Pointing);
   e.agent.posture = posture;
-  rebuild(e);
+  refresh(e);
 }
 
 void Scene::mark(const EntityId& id, sdk::AspectMask aspects) {
@@ -222,7 +225,9 @@ Entity& Scene::mutableEntity(const EntityId& id) {
 }
 
 std::vector<EntityId> Scene::ids(bool agents) const {
+  if (agents) return {agent_ids_.begin(), agent_ids_.end()};
   std::vector<EntityId> out;
+  out.reserve(entities_.size() - agent_ids_.size());
   for (const auto& [id, e] : entities_)
     if (sdk::isAgent(e.kind) == agents) out.push_back(id);
   return out;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "world/bodies.hpp"
+#include "world/spatial_grid.hpp"
 #include "vantage/entities.hpp"
 #include "vantage/sdk/scene_view.hpp"
 
@@ -51,6 +52,11 @@ class ReadRecorder {
 
 class Scene final : public sdk::SceneView {
  public:
+  Scene() = default;
+  // The grid holds the addresses of the entities: a scene is not copied.
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
   // Adds or replaces an entity; a mesh shape must already hold its triangles.
   void add(Entity entity);
   void remove(const EntityId& id);
@@ -72,8 +78,15 @@ class Scene final : public sdk::SceneView {
   // what changed instead of a pass over every entity.
   std::optional<std::vector<EntityId>> changedSince(std::uint64_t since) const;
   std::vector<EntityId> ids(bool agents) const;
+  // The agents' ids, without a pass over the scene.
+  const std::set<EntityId>& agentIds() const { return agent_ids_; }
   // How many agents (or objects) the scene holds, without a pass over them.
-  std::size_t count(bool agents) const { return agents ? agents_ : entities_.size() - agents_; }
+  std::size_t count(bool agents) const {
+    return agents ? agent_ids_.size() : entities_.size() - agent_ids_.size();
+  }
+  // The entities by where they are: lets a small update find what is near it, or on a line of
+  // sight it crosses, without a pass over every entity.
+  const SpatialGrid& grid() const { return grid_; }
 
   // Hands the accumulated changes over and starts a new change set.
   ChangeSet takeChanges();
@@ -95,6 +108,10 @@ class Scene final : public sdk::SceneView {
   Entity& mutableEntity(const EntityId& id);
   void mark(const EntityId& id, sdk::AspectMask aspects);
   void rebuild(Entity& e);  // world box, and an agent's body
+  void refresh(Entity& e) {  // an entity of the scene: rebuilt and filed anew
+    rebuild(e);
+    grid_.place(e);
+  }
   // Agents whose gaze or pointing follows entity @p id: their targets and bodies anew.
   void refreshFollowersOf(const EntityId& id);
   std::set<EntityId> followers_;  // agents with a gaze or pointing target named by entity
@@ -105,7 +122,8 @@ class Scene final : public sdk::SceneView {
   void logChange(const EntityId& id);
 
   std::map<EntityId, Entity> entities_;
-  std::size_t agents_ = 0;  // of entities_
+  std::set<EntityId> agent_ids_;  // of entities_
+  SpatialGrid grid_;              // of entities_
   ChangeSet pending_;
   // (revision, entity) of the latest changes, oldest first; kChangeLog of them.
   static constexpr std::size_t kChangeLog = 1 << 16;
