@@ -277,6 +277,48 @@ TEST_CASE("query, subscribe, unsubscribe, history and snapshot answer as the eng
   CHECK(c.request({{"op", "ping"}}, 9)["op"] == "pong");
 }
 
+TEST_CASE("a subscription to a model whose agent is not there yet waits for it, and health shows it", "[serve]") {
+  Live live;
+  WsClient c(live.port());
+  c.until("welcome");
+  c.request(tableScene(0.0), "scene");
+
+  const Json sub = c.request({{"op", "subscribe"}, {"query", "?x isOn TABLE"}, {"model", "BOB"}}, "s");
+  REQUIRE(sub["op"] == "subscribed");
+  CHECK(sub["waiting"] == true);
+  CHECK(sub["answers"].empty());
+  CHECK(sub["notice"].get<std::string>().find("no model 'BOB' yet") != std::string::npos);
+  const int subscription = sub["subscription"];
+  // A name that is not an entity id is still an error naming the field.
+  const Json bad = c.request({{"op", "subscribe"}, {"query", "?x isOn TABLE"}, {"model", "not an id"}}, "bad");
+  CHECK(bad["op"] == "error");
+  CHECK(bad["field"] == "model");
+  Json health = Json::parse(httpGet(live.port(), "/health").second);
+  CHECK(health["waiting_subscriptions"] == Json{{"BOB", 1}});
+
+  // BOB walks in: his model starts, and the subscription delivers what he holds.
+  c.skipped().clear();
+  c.request({{"op", "update"},
+             {"time", 1.0},
+             {"add", Json::array({Json{{"id", "BOB"}, {"kind", "human"}, {"transform", transform(-1.0, -0.5, 0)}}})}},
+            "bob");
+  std::set<std::string> delivered;
+  for (const auto& m : c.skipped())
+    if (m["op"] == "answer" && m["subscription"] == subscription && m["change"] == "add") {
+      CHECK(m["answer"]["model"] == "BOB");
+      delivered.insert(m["answer"]["bindings"]["x"].get<std::string>());
+    }
+  CHECK(delivered == std::set<std::string>{"CUP"});
+  health = Json::parse(httpGet(live.port(), "/health").second);
+  CHECK(health["waiting_subscriptions"].empty());
+
+  // A name that never appears stays listed until its subscription ends.
+  const Json ghost = c.request({{"op", "subscribe"}, {"query", "?x isOn TABLE"}, {"model", "GHOST"}}, "g");
+  CHECK(Json::parse(httpGet(live.port(), "/health").second)["waiting_subscriptions"] == Json{{"GHOST", 1}});
+  c.request({{"op", "unsubscribe"}, {"subscription", ghost["subscription"]}}, "ug");
+  CHECK(Json::parse(httpGet(live.port(), "/health").second)["waiting_subscriptions"].empty());
+}
+
 TEST_CASE("inform tells an agent where an object is and divergences say where beliefs part", "[serve][beliefs]") {
   Live live;
   WsClient c(live.port());

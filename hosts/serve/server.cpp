@@ -25,6 +25,7 @@
 
 #include "foxglove_scene.hpp"
 #include "foxglove_schemas.hpp"
+#include "vantage/bounds.hpp"
 #include "vantage/replay.hpp"
 #include "vantage/scenario.hpp"
 #include "vantage/sdk/version.hpp"
@@ -197,6 +198,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
     Protocol protocol = Protocol::Vantage;
     std::uint64_t first_live = 1;                  // the first seq sent to it live
     std::map<int, int> queries;                    // vantage: our subscription id -> engine's
+    std::map<int, std::string> query_models;       // vantage: our subscription id -> its model ("" any)
     int next_query = 1;
     std::map<std::uint32_t, std::uint32_t> channels;  // foxglove: subscription id -> channel id
   };
@@ -879,6 +881,14 @@ std::string Server::Impl::health(bool with_paths) const {
          {"failures", engine->failures().size()},
          {"stopped", std::move(stopped)},
          {"journal", engine->journal() != nullptr}};
+  // Subscriptions to models that do not exist (yet): a name that never appears stays visible.
+  Json waiting = Json::object();
+  const auto models = engine->models();
+  for (const auto& [id, c] : clients)
+    for (const auto& [local, model] : c.query_models)
+      if (!model.empty() && std::find(models.begin(), models.end(), model) == models.end())
+        waiting[model] = waiting.value(model, 0) + 1;
+  j["waiting_subscriptions"] = std::move(waiting);
   if (with_paths && engine->journal()) j["journal_path"] = engine->journal()->path();
   if (replay) {
     j["replay"] = {{"scenario", std::filesystem::path(options.scenario).filename().string()}, {"step", next_step},
@@ -1252,7 +1262,11 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
     } else if (op == "subscribe") {
       const Query q = parseQueryField("query");
       const std::string model = optionalString(msg, "model", "").value_or("");
-      checkModel(model, false);
+      // A model whose agent has not appeared yet is waited for: its answers start with it.
+      const auto models = engine->models();
+      const bool waiting = !model.empty() && std::find(models.begin(), models.end(), model) == models.end();
+      if (waiting)
+        if (const std::string problem = bounds::id(model); !problem.empty()) throw UpdateError("model", problem);
       const int local = c.next_query++;
       const int engine_id = engine->subscribe(q, model, [this, client_id, local](const AnswerChange& change) {
         auto it = clients.find(client_id);
@@ -1262,17 +1276,27 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         sendTo(it->second, text(j.dump()));
       });
       c.queries[local] = engine_id;
-      AskOptions o;
-      o.model = model;
-      o.compute_on_demand = false;
+      c.query_models[local] = model;
       Json answers = Json::array();
-      for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
-      reply({{"op", "subscribed"}, {"subscription", local}, {"seq", last_delta}, {"answers", std::move(answers)}});
+      if (!waiting) {
+        AskOptions o;
+        o.model = model;
+        o.compute_on_demand = false;
+        for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
+      }
+      Json subscribed{{"op", "subscribed"}, {"subscription", local}, {"seq", last_delta}, {"answers", std::move(answers)}};
+      if (waiting) {
+        subscribed["waiting"] = true;
+        subscribed["notice"] = "no model '" + model + "' yet: its answers come as 'answer' messages once agent '" + model +
+                               "' is in the scene";
+      }
+      reply(std::move(subscribed));
     } else if (op == "unsubscribe") {
       const Json& sub = member(msg, "subscription", "", Json::value_t::number_float);
       auto it = sub.is_number_integer() ? c.queries.find(sub.get<int>()) : c.queries.end();
       if (it == c.queries.end()) throw UpdateError("subscription", "no subscription " + sub.dump() + " on this connection");
       engine->unsubscribe(it->second);
+      c.query_models.erase(it->first);
       c.queries.erase(it);
       reply({{"op", "unsubscribed"}, {"subscription", sub}});
     } else if (op == "history") {
