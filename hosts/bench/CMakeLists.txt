@@ -4,4 +4,5 @@ add_executable(vantage-bench main.cpp scenes.cpp plot.cpp serve_bench.cpp reach_
 # The reachability search's known-answer scenes and the diagnostics live in the core.
 target_link_libraries(vantage-bench PRIVATE vantage::core_internal vantage::serve Boost::boost CLI11::CLI11)
 vantage_set_warnings(vantage-bench)
-install(TARGETS vantage-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Installed when built: a build of the CLI and plugins alone installs without it.
+install(TARGETS vantage-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT bench OPTIONAL)
