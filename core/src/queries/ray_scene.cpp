@@ -176,10 +176,12 @@ RayScene::RayScene() {
   device_ = rtcNewDevice("threads=1");
   if (!device_) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   top_ = rtcNewScene(device_);
-  // Instances move every update: favour fast rebuilds of the top level over its quality.
-  // The context filter lets a viewer see through its own ignored parts.
-  rtcSetSceneFlags(top_, RTC_SCENE_FLAG_DYNAMIC);
-  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_LOW);
+  // The top level is rebuilt at every update that moves something. Measured on 20,000
+  // instances (vantage-bench --scale): the default build (medium quality, no dynamic flag)
+  // commits in about 18 ms, against 26 ms with the dynamic flag and 40 to 49 ms with the
+  // low-quality two-level build, which is meant for fast partial updates but pays per
+  // geometry on each commit; its rays are faster too.
+  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_MEDIUM);
 }
 
 RayScene::~RayScene() {
