@@ -175,19 +175,53 @@ std::string shapeKey(const Shape& shape) {
 RayScene::RayScene() {
   device_ = rtcNewDevice("threads=1");
   if (!device_) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
-  top_ = rtcNewScene(device_);
-  // The top level is rebuilt at every update that moves something. Measured on 20,000
-  // instances (vantage-bench --scale): the default build (medium quality, no dynamic flag)
-  // commits in about 18 ms, against 26 ms with the dynamic flag and 40 to 49 ms with the
-  // low-quality two-level build, which is meant for fast partial updates but pays per
-  // geometry on each commit; its rays are faster too.
-  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_MEDIUM);
 }
 
 RayScene::~RayScene() {
+  for (auto& [key, c] : chunks_) rtcReleaseScene(c.scene);
   for (auto& [key, p] : prototypes_) rtcReleaseScene(p.scene);
-  rtcReleaseScene(top_);
   rtcReleaseDevice(device_);
+}
+
+std::uint64_t RayScene::chunkKeyOf(const Entity& entity) {
+  const Vec3 c = entity.world_box.center();
+  auto index = [](double v) {
+    const double i = std::floor(v / kChunkMetres);
+    return static_cast<std::int64_t>(std::clamp(std::isfinite(i) ? i : 0.0, -1048575.0, 1048575.0)) + (1 << 20);
+  };
+  return (static_cast<std::uint64_t>(index(c.x())) << 21) | static_cast<std::uint64_t>(index(c.y()));
+}
+
+RayScene::Chunk& RayScene::chunkAt(std::uint64_t key) {
+  Chunk& chunk = chunks_[key];
+  if (!chunk.scene) {
+    chunk.scene = rtcNewScene(device_);
+    // Each chunk is rebuilt whole when something in it moves. Measured on one structure over
+    // 20,000 instances: the default build (medium quality, no dynamic flag) committed in
+    // about 18 ms, the dynamic flag in 26 ms, the low-quality two-level build in 40 to 49 ms.
+    rtcSetSceneBuildQuality(chunk.scene, RTC_BUILD_QUALITY_MEDIUM);
+  }
+  return chunk;
+}
+
+bool RayScene::mayMeet(const Chunk& chunk, const float origin[3], const float direction[3], float tfar) {
+  // Slab test of the ray's stretch [0, tfar] against the chunk's bounds.
+  float t0 = 0.0f, t1 = tfar;
+  for (int a = 0; a < 3; ++a) {
+    if (chunk.lo[a] > chunk.hi[a]) return false;
+    const float lo = chunk.lo[a] - 1e-4f, hi = chunk.hi[a] + 1e-4f;
+    if (direction[a] == 0.0f) {
+      if (origin[a] < lo || origin[a] > hi) return false;
+      continue;
+    }
+    const float inv = 1.0f / direction[a];
+    float near = (lo - origin[a]) * inv, far = (hi - origin[a]) * inv;
+    if (near > far) std::swap(near, far);
+    t0 = std::max(t0, near);
+    t1 = std::min(t1, far);
+    if (t0 > t1) return false;
+  }
+  return true;
 }
 
 std::size_t RayScene::instances() const {
@@ -240,24 +274,26 @@ void RayScene::releasePrototype(const std::string& key) {
 }
 
 void RayScene::place(Instance& instance, const Pose& pose) {
-  RTCGeometry g = rtcGetGeometry(top_, instance.geom_id);
+  RTCGeometry g = rtcGetGeometry(instance.chunk->scene, instance.geom_id);
   setTransform(g, pose);
   rtcCommitGeometry(g);
   instance.pose = pose;
   instance.inverse = pose.inverse();
-  dirty_ = true;
+  instance.chunk->dirty = true;
 }
 
 void RayScene::removeEntity(const EntityId& id) {
   auto it = instances_.find(id);
   if (it == instances_.end()) return;
   for (auto& inst : it->second) {
-    rtcDetachGeometry(top_, inst->geom_id);
+    rtcDetachGeometry(inst->chunk->scene, inst->geom_id);
+    --inst->chunk->instances;
+    inst->chunk->dirty = true;
     if (inst->geom_id < by_geom_id_.size()) by_geom_id_[inst->geom_id] = nullptr;
+    freed_geom_ids_.push_back(inst->geom_id);
     releasePrototype(inst->key);
   }
   instances_.erase(it);
-  dirty_ = true;
 }
 
 void RayScene::sync(const Scene& scene) {
@@ -298,7 +334,9 @@ void RayScene::sync(const Scene& scene) {
     seen = entity.revision;
     const auto parts = partsOf(entity);
     auto& current = instances_[id];
-    bool same = current.size() == parts.size();
+    const std::uint64_t chunk_key = chunkKeyOf(entity);
+    // Moved into another chunk: its instances move there.
+    bool same = current.size() == parts.size() && (current.empty() || current.front()->chunk_key == chunk_key);
     for (std::size_t i = 0; same && i < parts.size(); ++i)
       same = current[i]->part == parts[i].first && current[i]->key == shapeKey(*parts[i].second.first);
     if (same) {
@@ -318,7 +356,16 @@ void RayScene::sync(const Scene& scene) {
       RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
       rtcSetGeometryInstancedScene(g, inst->prototype);
       rtcSetGeometryTimeStepCount(g, 1);
-      inst->geom_id = rtcAttachGeometry(top_, g);
+      inst->chunk = &chunkAt(chunk_key);
+      inst->chunk_key = chunk_key;
+      if (free_geom_ids_.empty()) {
+        inst->geom_id = next_geom_id_++;
+      } else {
+        inst->geom_id = free_geom_ids_.back();
+        free_geom_ids_.pop_back();
+      }
+      rtcAttachGeometryByID(inst->chunk->scene, g, inst->geom_id);
+      ++inst->chunk->instances;
       rtcReleaseGeometry(g);
       if (by_geom_id_.size() <= inst->geom_id) by_geom_id_.resize(inst->geom_id + 1, nullptr);
       by_geom_id_[inst->geom_id] = inst.get();
@@ -326,9 +373,32 @@ void RayScene::sync(const Scene& scene) {
       fresh.push_back(std::move(inst));
     }
   }
-  if (dirty_) {
-    rtcCommitScene(top_);
-    dirty_ = false;
+  bool committed = false;
+  for (auto it = chunks_.begin(); it != chunks_.end();) {
+    Chunk& chunk = it->second;
+    if (chunk.instances == 0) {  // nothing refers to it any more
+      rtcReleaseScene(chunk.scene);
+      it = chunks_.erase(it);
+      committed = true;
+      continue;
+    }
+    if (chunk.dirty) {
+      rtcCommitScene(chunk.scene);
+      RTCBounds b;
+      rtcGetSceneBounds(chunk.scene, &b);
+      const float lo[3] = {b.lower_x, b.lower_y, b.lower_z}, hi[3] = {b.upper_x, b.upper_y, b.upper_z};
+      std::copy(lo, lo + 3, chunk.lo);
+      std::copy(hi, hi + 3, chunk.hi);
+      chunk.dirty = false;
+      committed = true;
+    }
+    ++it;
+  }
+  if (committed || live_chunks_.size() != chunks_.size()) {
+    live_chunks_.clear();
+    for (const auto& [key, chunk] : chunks_) live_chunks_.push_back(&chunk);
+    free_geom_ids_.insert(free_geom_ids_.end(), freed_geom_ids_.begin(), freed_geom_ids_.end());
+    freed_geom_ids_.clear();
   }
   if (!changed.empty()) {
     log_.emplace_back(++epoch_, std::move(changed));
@@ -372,11 +442,43 @@ std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& dire
   initContext(context, skipped);
   RTCRayHit rh = makeRay(origin, direction, 0.0f);
   ++rays_;
-  rtcIntersect1(top_, &context.base, &rh);
+  const float o[3] = {rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, d[3] = {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z};
+  // Each chunk keeps only a hit nearer than the nearest so far (Embree shortens tfar).
+  for (const Chunk* chunk : live_chunks_)
+    if (mayMeet(*chunk, o, d, rh.ray.tfar)) rtcIntersect1(chunk->scene, &context.base, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
   const Instance* inst = rh.hit.instID[0] < by_geom_id_.size() ? by_geom_id_[rh.hit.instID[0]] : nullptr;
   if (!inst) return std::nullopt;
   return Hit{&inst->entity, &inst->part, rh.ray.tfar};
+}
+
+void RayScene::intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectContext& context) const {
+  // The slab test of every lane against every chunk, with the lanes' inverse directions
+  // computed once: on a large scene this loop costs about what the rays themselves do.
+  alignas(64) float inv[3][16];
+  const float* org[3] = {packet.ray.org_x, packet.ray.org_y, packet.ray.org_z};
+  const float* dir[3] = {packet.ray.dir_x, packet.ray.dir_y, packet.ray.dir_z};
+  for (int a = 0; a < 3; ++a)
+    for (int k = 0; k < 16; ++k) inv[a][k] = dir[a][k] != 0.0f ? 1.0f / dir[a][k] : std::numeric_limits<float>::infinity();
+  alignas(64) int lanes[16];
+  for (const Chunk* chunk : live_chunks_) {
+    if (chunk->lo[0] > chunk->hi[0]) continue;
+    bool any = false;
+    for (int k = 0; k < 16; ++k) {
+      float t0 = 0.0f, t1 = packet.ray.tfar[k];
+      for (int a = 0; a < 3; ++a) {
+        // An infinite inverse (a direction of 0 along the axis) gives -inf/+inf or NaN for an
+        // origin on the slab's face; std::min/max keep the test conservative then.
+        const float n = (chunk->lo[a] - 1e-4f - org[a][k]) * inv[a][k];
+        const float f = (chunk->hi[a] + 1e-4f - org[a][k]) * inv[a][k];
+        t0 = std::max(t0, std::min(n, f));
+        t1 = std::min(t1, std::max(n, f));
+      }
+      lanes[k] = valid[k] && t0 <= t1 ? -1 : 0;
+      any = any || lanes[k] != 0;
+    }
+    if (any) rtcIntersect16(lanes, chunk->scene, &context, &packet);
+  }
 }
 
 void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
@@ -399,7 +501,7 @@ void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions
       packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }
     rays_ += static_cast<std::uint64_t>(n);
-    rtcIntersect16(valid, top_, &context.base, &packet);
+    intersect16(valid, packet, context.base);
     for (int k = 0; k < n; ++k) {
       const unsigned id = packet.hit.instID[0][k];
       if (packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID || id >= by_geom_id_.size() || !by_geom_id_[id]) continue;
@@ -499,7 +601,9 @@ std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, co
     std::uint64_t mine = 0;
     for (std::size_t i = 16 * first; i < 16 * last; ++i) {
       RTCRayHit rh = makeRay(origins[i], directions[i], 0.0f);
-      rtcIntersect1(top_, &skip.base, &rh);
+      const float o[3] = {rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, d[3] = {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z};
+      for (const Chunk* chunk : live_chunks_)
+        if (mayMeet(*chunk, o, d, rh.ray.tfar)) rtcIntersect1(chunk->scene, &skip.base, &rh);
       mine += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     }
     hits += mine;
@@ -518,7 +622,7 @@ std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, co
         packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
         packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
       }
-      rtcIntersect16(valid, top_, &skip.base, &packet);
+      intersect16(valid, packet, skip.base);
       for (int k = 0; k < 16; ++k) mine += packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
     }
     hits += mine;

@@ -1,7 +1,9 @@
 #pragma once
 // An Embree scene of all the geometry: every object and every agent's body parts, each an
 // instance of a shared prototype. Moving an entity updates instance transforms only; a
-// prototype is built once per distinct shape.
+// prototype is built once per distinct shape. The instances are kept in square chunks of the
+// floor (kChunkMetres), each its own Embree scene: an update rebuilds the chunks it moved
+// something in, not a structure over every instance; a ray visits the chunks it crosses.
 
 #include <embree3/rtcore.h>
 
@@ -72,6 +74,10 @@ class RayScene {
                                        const std::vector<Vec3>& box_max, std::size_t rays, unsigned seed,
                                        unsigned threads = 1) const;
 
+  /// The side of a chunk, metres.
+  static constexpr double kChunkMetres = 32.0;
+  std::size_t chunks() const { return chunks_.size(); }
+
   // Rays cast since construction (both kinds), for benchmarks.
   std::uint64_t raysCast() const { return rays_.load(std::memory_order_relaxed); }
   std::size_t prototypes() const { return prototypes_.size(); }
@@ -83,12 +89,20 @@ class RayScene {
     int users = 0;
     bool filtered = false;  // has the ignored-parts filter
   };
+  struct Chunk {
+    RTCScene scene = nullptr;
+    std::size_t instances = 0;
+    bool dirty = false;
+    float lo[3] = {0, 0, 0}, hi[3] = {-1, -1, -1};  // its bounds at the last commit
+  };
   struct Instance {
     EntityId entity;
     std::string part;
     std::string key;  // prototype key
     RTCScene prototype = nullptr;
-    unsigned geom_id = RTC_INVALID_GEOMETRY_ID;
+    Chunk* chunk = nullptr;
+    std::uint64_t chunk_key = 0;
+    unsigned geom_id = RTC_INVALID_GEOMETRY_ID;  // unique over every chunk
     Pose pose = Pose::Identity();
     Pose inverse = Pose::Identity();
   };
@@ -105,9 +119,20 @@ class RayScene {
   void releasePrototype(const std::string& key);
   void place(Instance& instance, const Pose& pose);
   void removeEntity(const EntityId& id);
+  static std::uint64_t chunkKeyOf(const Entity& entity);
+  Chunk& chunkAt(std::uint64_t key);
+  // The chunks a ray from @p origin along @p direction may meet before @p tfar.
+  static bool mayMeet(const Chunk& chunk, const float origin[3], const float direction[3], float tfar);
+  // rtcIntersect16 over every chunk the packet's valid rays may meet.
+  void intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectContext& context) const;
 
   RTCDevice device_ = nullptr;
-  RTCScene top_ = nullptr;
+  std::map<std::uint64_t, Chunk> chunks_;
+  std::vector<const Chunk*> live_chunks_;  // those with instances, committed
+  // Geometry ids are unique over the chunks (instance ids name the hit and the parts a
+  // viewpoint skips); freed ones are reused after the next commit.
+  unsigned next_geom_id_ = 0;
+  std::vector<unsigned> free_geom_ids_, freed_geom_ids_;
   std::map<std::string, Prototype> prototypes_;
   std::map<EntityId, std::vector<std::unique_ptr<Instance>>> instances_;
   std::vector<Instance*> by_geom_id_;
@@ -115,7 +140,6 @@ class RayScene {
   std::uint64_t synced_revision_ = 0;         // the scene's
   std::uint64_t epoch_ = 0;
   std::deque<std::pair<std::uint64_t, std::vector<EntityId>>> log_;
-  bool dirty_ = true;
   mutable std::atomic<std::uint64_t> rays_{0};  // queries may run on several threads
 };
 

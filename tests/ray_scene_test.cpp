@@ -1,0 +1,134 @@
+// The ray scene against exact ray-box intersection: on a floor of boxes spread over many
+// chunks, the first hit of each ray (single and in packets) is the nearest box along it,
+// before and after boxes move across chunks, are replaced and removed.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <string>
+
+#include "queries/ray_scene.hpp"
+#include "world/scene.hpp"
+
+using namespace vantage;
+using vantage::core::Entity;
+
+namespace {
+
+Entity box(const std::string& id, const Vec3& size, const Vec3& at) {
+  Entity e;
+  e.id = id;
+  e.shape = sdk::BoxShape{size};
+  e.pose = Pose::Identity();
+  e.pose.translation() = at;
+  return e;
+}
+
+// The entry distance of a ray into an axis-aligned box (slab test), or infinity.
+double entry(const Vec3& o, const Vec3& d, const sdk::Aabb& b) {
+  double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-12) {
+      if (o[a] < b.min[a] || o[a] > b.max[a]) return std::numeric_limits<double>::infinity();
+      continue;
+    }
+    double n = (b.min[a] - o[a]) / d[a], f = (b.max[a] - o[a]) / d[a];
+    if (n > f) std::swap(n, f);
+    t0 = std::max(t0, n);
+    t1 = std::min(t1, f);
+  }
+  return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
+}
+
+struct Nearest {
+  std::string id;
+  double distance = std::numeric_limits<double>::infinity();
+};
+
+Nearest byHand(const core::Scene& scene, const Vec3& o, const Vec3& d) {
+  Nearest n;
+  for (const auto& [id, e] : scene.all()) {
+    const double t = entry(o, d, e.world_box);
+    if (t < n.distance) n = {id, t};
+  }
+  return n;
+}
+
+// Rays from random points above the floor in random directions; each checked against the
+// boxes by hand, one at a time and in a packet.
+void checkRays(core::RayScene& rays, const core::Scene& scene, std::mt19937& rng, int count) {
+  std::uniform_real_distribution<double> where(-60.0, 60.0), up(0.2, 3.0), unit(-1.0, 1.0);
+  int hits = 0;
+  for (int r = 0; r < count; ++r) {
+    // From outside every box (inside one, the first surface is its far face).
+    Vec3 o;
+    bool inside = true;
+    while (inside) {
+      o = Vec3(where(rng), where(rng), up(rng));
+      inside = false;
+      for (const auto& [id, e] : scene.all()) inside = inside || e.world_box.expanded(1e-3).contains(sdk::Aabb{o, o});
+    }
+    std::vector<Vec3> directions;
+    std::vector<std::uint32_t> which;
+    for (int k = 0; k < 16; ++k) {
+      Vec3 d(unit(rng), unit(rng), 0.3 * unit(rng));
+      directions.push_back(d.normalized());
+      which.push_back(static_cast<std::uint32_t>(k));
+    }
+    std::vector<const EntityId*> batch;
+    std::vector<float> distances;
+    rays.castBatch(o, directions, which, "", {}, batch, &distances);
+    for (int k = 0; k < 16; ++k) {
+      const Nearest want = byHand(scene, o, directions[k]);
+      const auto got = rays.cast(o, directions[k], "", {});
+      INFO("ray from " << o.transpose() << " along " << directions[k].transpose());
+      if (!std::isfinite(want.distance)) {
+        CHECK_FALSE(got);
+        CHECK(batch[k] == nullptr);
+        continue;
+      }
+      ++hits;
+      REQUIRE(got);
+      // Two boxes entered at the same distance (touching faces) may either be the answer.
+      CHECK(got->distance == Approx(want.distance).margin(2e-3));
+      if (std::abs(got->distance - want.distance) < 2e-3 && *got->entity != want.id)
+        CHECK(entry(o, directions[k], scene.entity(*got->entity).world_box) == Approx(want.distance).margin(2e-3));
+      REQUIRE(batch[k] != nullptr);
+      CHECK(distances[k] == Approx(want.distance).margin(2e-3));
+    }
+  }
+  CHECK(hits > count);  // most rays meet something: the test tests hits, not misses
+}
+
+}  // namespace
+
+TEST_CASE("the first hit of a ray is the nearest box along it, across chunks, through moves and removals", "[rays]") {
+  std::mt19937 rng(3);
+  core::Scene scene;
+  std::uniform_real_distribution<double> where(-70.0, 70.0), size(0.1, 2.5), height(0.2, 2.5);
+  for (int i = 0; i < 1500; ++i)
+    scene.add(box("B" + std::to_string(i), Vec3(size(rng), size(rng), size(rng)), Vec3(where(rng), where(rng), height(rng))));
+  core::RayScene rays;
+  rays.sync(scene);
+  CHECK(rays.chunks() > 16);  // the floor spans many chunks
+  checkRays(rays, scene, rng, 40);
+
+  // Moved far (into other chunks), replaced by other shapes, removed: the rays follow.
+  for (int i = 0; i < 1500; i += 5) {
+    Pose p = Pose::Identity();
+    p.translation() = Vec3(where(rng), where(rng), height(rng));
+    scene.setPose("B" + std::to_string(i), p);
+  }
+  for (int i = 1; i < 1500; i += 9) scene.add(box("B" + std::to_string(i), Vec3(3.0, 0.2, 1.0), Vec3(where(rng), where(rng), 1.0)));
+  for (int i = 2; i < 1500; i += 7) scene.remove("B" + std::to_string(i));
+  rays.sync(scene);
+  checkRays(rays, scene, rng, 40);
+
+  // Every box gone: no chunk is left, and nothing is hit.
+  for (const auto& id : scene.entities()) scene.remove(id);
+  rays.sync(scene);
+  CHECK(rays.chunks() == 0);
+  CHECK_FALSE(rays.cast(Vec3(0, 0, 1), Vec3(1, 0, 0), "", {}));
+}
