@@ -541,3 +541,55 @@ TEST_CASE("a stamp in nanoseconds or a clock that jumps is refused, and the serv
   const Json scene = c.request({{"op", "scene"}}, "scene");
   CHECK(scene["entities"].size() == 3);  // A, C, E
 }
+
+TEST_CASE("two perception sources on different clocks both work, each clock checked on its own",
+          "[serve][hardening][clock]") {
+  serve::ServeOptions o = loopback();
+  o.max_clock_jump_seconds = 600;
+  serve::Server server(o, vantage::testing::realPlugins());
+  server.start();
+  WsClient cam(server.port()), lidar(server.port());
+  REQUIRE(cam.receive()->at("op") == "welcome");
+  REQUIRE(lidar.receive()->at("op") == "welcome");
+  auto update = [](WsClient& c, double time, const std::string& id, const std::string& source = "") {
+    Json m{{"op", "update"}, {"time", time}, {"add", {{{"id", id}, {"shape", {{"sphere", 0.05}}}}}}};
+    if (!source.empty()) m["source"] = source;
+    return c.request(m, id);
+  };
+  // The camera on epoch seconds, the lidar on seconds since its boot: both taken, the
+  // lidar's offset onto the scene's clock, the scene's time never going back.
+  const Json a = update(cam, 1.7e9, "A");
+  REQUIRE(a["op"] == "updated");
+  const Json b = update(lidar, 12.0, "B");
+  REQUIRE(b["op"] == "updated");
+  CHECK(b["time"].get<double>() >= 1.7e9);
+  CHECK(b["source_time"] == 12.0);
+  const Json c = update(cam, 1.7e9 + 1, "C");
+  REQUIRE(c["op"] == "updated");
+  const Json d = update(lidar, 13.0, "D");
+  REQUIRE(d["op"] == "updated");
+  CHECK(d["time"].get<double>() >= c["time"].get<double>());
+  CHECK(d["time"].get<double>() - b["time"].get<double>() == Approx(1.0).margin(1e-6));
+  // Each source's own time only goes forward, and jumps are bounded per source.
+  const Json back = update(lidar, 11.0, "E");
+  CHECK(back["op"] == "error");
+  CHECK_THAT(back["message"].get<std::string>(), Catch::Contains("connection") && Catch::Contains("only goes forward"));
+  const Json jump = update(cam, 1.7e9 + 86400, "F");
+  CHECK(jump["op"] == "error");
+  CHECK_THAT(jump["message"].get<std::string>(), Catch::Contains("--max-clock-jump"));
+  // A named source is one clock whatever connection carries it; two on the scene's clock,
+  // slightly out of order, are both taken at the scene's latest time.
+  REQUIRE(update(cam, 1.7e9 + 2, "G", "arm_camera")["op"] == "updated");
+  const Json late = update(lidar, 1.7e9 + 1.95, "H", "head_camera");
+  REQUIRE(late["op"] == "updated");
+  CHECK(late["time"].get<double>() >= 1.7e9 + 2);
+  CHECK(update(lidar, 1.7e9 + 1.9, "I", "arm_camera")["op"] == "error");  // behind arm_camera's own
+  const Json bad = update(cam, 1.7e9 + 3, "J", "not a name");
+  CHECK(bad["op"] == "error");
+  CHECK(bad["field"] == "source");
+  const Json health = Json::parse(vantage::testing::httpGet(server.port(), "/health").second);
+  CHECK(health["clock_sources"].contains("arm_camera"));
+  CHECK(health["clock_sources"].contains("head_camera"));
+  const Json scene = cam.request({{"op", "scene"}}, "scene");
+  CHECK(scene["entities"].size() == 6);  // A B C D G H
+}

@@ -400,7 +400,7 @@ TEST_CASE("bad input gets an error naming the field, and a rejected update chang
       {{{"op", "update"}, {"agents", {{"CUP", {{"gaze", {{"target", {0, 0, 0}}}}}}}}}, "agents.CUP", "no agent 'CUP'"},
       {{{"op", "update"}, {"agents", {{"ACHILE", {{"joints", {{"elbow", 10}}}}}}}}, "agents.ACHILE.joints", "not a robot"},
       {{{"op", "update"}, {"agents", {{"ACHILE", {{"wave", true}}}}}}, "agents.ACHILE.wave", "unknown field"},
-      {{{"op", "update"}, {"time", 0.5}, {"transforms", Json::array({stamped("CUP", 0, 0, 1)})}}, "time", "before the last update"},
+      {{{"op", "update"}, {"time", 0.5}, {"transforms", Json::array({stamped("CUP", 0, 0, 1)})}}, "time", "only goes forward"},
       {{{"op", "update"}, {"colour", "red"}}, "colour", "unknown field"},
       {{{"op", "update"}, {"transforms", Json::array({stamped("CUP", 1e6, 0, 1)})}}, "transforms[0].transform.translation",
        "outside the scene's bounds"},

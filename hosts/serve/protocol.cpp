@@ -313,9 +313,9 @@ Json transformJson(const Pose& pose) {
 ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConvention& frames,
                          const std::string& base_dir) {
   ParsedUpdate out;
-  static const std::set<std::string> kKeys{"op", "id", "time", "tag", "remove", "add", "transforms", "agents"};
+  static const std::set<std::string> kKeys{"op", "id", "time", "source", "tag", "remove", "add", "transforms", "agents"};
   for (const auto& [key, value] : msg.items())
-    if (!kKeys.count(key)) throw UpdateError(key, "unknown field of an update (it has: time, tag, remove, add, transforms, agents)");
+    if (!kKeys.count(key)) throw UpdateError(key, "unknown field of an update (it has: time, source, tag, remove, add, transforms, agents)");
   if (msg.contains("time")) {
     out.time = finiteNumber(msg["time"], "time");
     if (*out.time < 0) throw UpdateError("time", "scene time must not be negative");

@@ -262,7 +262,19 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   double sceneClock() const;
   // Scene time beyond which a value is taken for nanoseconds sent as seconds: 1e12 s.
   static constexpr double kNanosecondLike = 1e12;
-  void checkPlausibleTime(double time, const std::string& field) const;
+  // Each perception source's clock (`source` in an update, else its connection): its own
+  // stamps only go forward and jump at most --max-clock-jump beyond the time elapsed, and a
+  // clock that disagrees with the scene's at a source's first update is offset onto it.
+  struct SourceClock {
+    double last = 0.0;    // its latest stamp
+    double offset = 0.0;  // scene time = stamp + offset (at least the scene's latest time)
+    std::chrono::steady_clock::time_point at;
+  };
+  std::map<std::string, SourceClock> source_clocks;
+  static constexpr std::size_t kMaxSources = 1024;
+  // The scene time of an update stamped @p stamp by @p source, and that source's clock after
+  // it in @p next; throws UpdateError on @p field for a stamp the source's clock refuses.
+  double sceneTimeOf(const std::string& source, double stamp, const std::string& field, SourceClock& next) const;
   void onSignal(boost::system::error_code ec, int signal);
 
   std::atomic<std::uint64_t> session_ids{1};
@@ -790,30 +802,57 @@ void Server::Impl::scheduleReplay() {
   });
 }
 
-void Server::Impl::checkPlausibleTime(double time, const std::string& field) const {
+double Server::Impl::sceneTimeOf(const std::string& source, double stamp, const std::string& field,
+                                 SourceClock& next) const {
   // A stamp in nanoseconds sent as seconds, or a clock that jumped, would otherwise become
   // the scene's time and refuse every later update as going backwards.
-  char buf[240];
-  if (time >= kNanosecondLike) {
+  char buf[320];
+  if (stamp >= kNanosecondLike) {
     std::snprintf(buf, sizeof buf,
                   "scene time %.9g s is after the year 30000: a stamp in nanoseconds sent as seconds? (send seconds, "
                   "or {sec, nanosec})",
-                  time);
+                  stamp);
     throw UpdateError(field, buf);
   }
-  // Against the last client update of this run, allowing for the wall-clock time since: a
-  // source that paused goes on with its own clock, and the first update after a restart
-  // (whatever time the journal ended at) sets the clock anew.
-  if (!last_client_update) return;
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - *last_client_update).count();
-  const double allowed = engine->lastTime() + options.max_clock_jump_seconds + elapsed;
-  if (time > allowed) {
-    std::snprintf(buf, sizeof buf,
-                  "scene time %.9g jumps %.9g s ahead of the last update's (%.9g), %.3g s ago; at most %g s more than "
-                  "the time elapsed (--max-clock-jump)",
-                  time, time - engine->lastTime(), engine->lastTime(), elapsed, options.max_clock_jump_seconds);
-    throw UpdateError(field, buf);
+  const auto now = std::chrono::steady_clock::now();
+  const double scene = engine->lastTime();
+  if (auto it = source_clocks.find(source); it != source_clocks.end()) {
+    const SourceClock& c = it->second;
+    if (stamp < c.last) {
+      std::snprintf(buf, sizeof buf, "time %.9g is before %s's last (%.9g): a source's time only goes forward", stamp,
+                    source.c_str(), c.last);
+      throw UpdateError(field, buf);
+    }
+    // Against this source's last update, allowing for the wall-clock time since: a source that
+    // paused goes on with its own clock.
+    const double elapsed = std::chrono::duration<double>(now - c.at).count();
+    if (stamp > c.last + options.max_clock_jump_seconds + elapsed) {
+      std::snprintf(buf, sizeof buf,
+                    "time %.9g jumps %.9g s ahead of %s's last (%.9g), %.3g s ago; at most %g s more than the time "
+                    "elapsed (--max-clock-jump)",
+                    stamp, stamp - c.last, source.c_str(), c.last, elapsed, options.max_clock_jump_seconds);
+      throw UpdateError(field, buf);
+    }
+    next = {stamp, c.offset, now};
+    return std::max(scene, stamp + c.offset);
   }
+  if (source_clocks.size() >= kMaxSources) {
+    std::snprintf(buf, sizeof buf, "more than %zu clock sources: name fewer (`source`)", kMaxSources);
+    throw UpdateError("source", buf);
+  }
+  // A new source: on the scene's clock when its stamp is near the scene's time (within the
+  // jump bound and the time elapsed since the last update), else offset onto the scene's
+  // time. The first source after a start takes the scene's clock from a recovered journal,
+  // or sets it when ahead of it.
+  double offset = 0.0;
+  if (last_client_update) {
+    const double elapsed = std::chrono::duration<double>(now - *last_client_update).count();
+    if (std::abs(stamp - scene) > options.max_clock_jump_seconds + elapsed) offset = scene - stamp;
+  } else if (stamp < scene) {
+    offset = scene - stamp;
+  }
+  next = {stamp, offset, now};
+  return std::max(scene, stamp + offset);
 }
 
 double Server::Impl::sceneClock() const {
@@ -889,6 +928,9 @@ std::string Server::Impl::health(bool with_paths) const {
       if (!model.empty() && std::find(models.begin(), models.end(), model) == models.end())
         waiting[model] = waiting.value(model, 0) + 1;
   j["waiting_subscriptions"] = std::move(waiting);
+  Json sources = Json::object();
+  for (const auto& [name, c] : source_clocks) sources[name] = {{"last", c.last}, {"offset", c.offset}};
+  j["clock_sources"] = std::move(sources);
   if (with_paths && engine->journal()) j["journal_path"] = engine->journal()->path();
   if (replay) {
     j["replay"] = {{"scenario", std::filesystem::path(options.scenario).filename().string()}, {"step", next_step},
@@ -925,6 +967,7 @@ void Server::Impl::detach(std::uint64_t id) {
   if (it == clients.end()) return;
   for (const auto& [local, engine_id] : it->second.queries) engine->unsubscribe(engine_id);
   clients.erase(it);
+  source_clocks.erase("connection " + std::to_string(id));  // its own clock goes with it
 }
 
 void Server::Impl::resume(Client& client, std::uint64_t from, const Json& request_id) {
@@ -1195,14 +1238,14 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
     if (op == "update") {
       const auto started = std::chrono::steady_clock::now();
       ParsedUpdate p = parseUpdate(msg, *engine, options.frames, options.base_dir);
-      const double time = p.time ? *p.time : p.stamp ? *p.stamp : sceneClock();
-      checkPlausibleTime(time, p.time ? "time" : "transforms");
-      if (time < engine->lastTime()) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "scene time %.9g is before the last update's (%.9g): time only goes forward",
-                      time, engine->lastTime());
-        throw UpdateError(p.time ? "time" : "transforms", buf);
+      std::string source = "connection " + std::to_string(client_id);
+      if (const auto named = optionalString(msg, "source", "")) {
+        if (const std::string problem = bounds::id(*named); !problem.empty()) throw UpdateError("source", problem);
+        source = *named;
       }
+      const std::optional<double> stamp = p.time ? p.time : p.stamp;
+      SourceClock clock;
+      const double time = stamp ? sceneTimeOf(source, *stamp, p.time ? "time" : "transforms", clock) : sceneClock();
       engine->apply(p.update);  // all or nothing
       engine->setUpdateTag(p.tag.empty() ? "update" : p.tag);
       const auto changes = engine->step(time);
@@ -1213,7 +1256,16 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         std::lock_guard<std::mutex> lock(stats_mutex);
         engine_seconds.push_back(std::chrono::duration<double>(last_update_clock - started).count());
       }
-      reply({{"op", "updated"}, {"seq", engine->updateCount()}, {"time", time}, {"changes", changes.size()}});
+      Json updated{{"op", "updated"}, {"seq", engine->updateCount()}, {"time", time}, {"changes", changes.size()}};
+      if (stamp) {
+        const bool fresh = !source_clocks.count(source);
+        source_clocks[source] = clock;
+        if (fresh && clock.offset != 0.0)
+          log("clock source " + source + ": its time is " + std::to_string(-clock.offset) +
+              " s from the scene's; offset onto it");
+        if (time != *stamp) updated["source_time"] = *stamp;
+      }
+      reply(std::move(updated));
     } else if (op == "inform") {
       // The agent is told where the objects are: its belief follows at the next update.
       const std::string agent = member(msg, "agent", "", Json::value_t::string).get<std::string>();
