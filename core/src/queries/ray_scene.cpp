@@ -444,7 +444,7 @@ std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& dire
   ++rays_;
   const float o[3] = {rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, d[3] = {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z};
   // Each chunk keeps only a hit nearer than the nearest so far (Embree shortens tfar).
-  for (const Chunk* chunk : live_chunks_)
+  for (const Chunk* chunk : live_chunks_.size() > 1 ? chunksByDistance(origin) : live_chunks_)
     if (mayMeet(*chunk, o, d, rh.ray.tfar)) rtcIntersect1(chunk->scene, &context.base, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
   const Instance* inst = rh.hit.instID[0] < by_geom_id_.size() ? by_geom_id_[rh.hit.instID[0]] : nullptr;
@@ -452,7 +452,29 @@ std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& dire
   return Hit{&inst->entity, &inst->part, rh.ray.tfar};
 }
 
-void RayScene::intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectContext& context) const {
+std::vector<const RayScene::Chunk*> RayScene::chunksByDistance(const Vec3& origin) const {
+  // Nearest first: a ray that meets something near is then cut short before the far chunks,
+  // which its slab test skips.
+  std::vector<std::pair<float, const Chunk*>> by;
+  by.reserve(live_chunks_.size());
+  for (const Chunk* chunk : live_chunks_) {
+    float d2 = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+      const float v = static_cast<float>(origin[a]);
+      const float gap = std::max({chunk->lo[a] - v, 0.0f, v - chunk->hi[a]});
+      d2 += gap * gap;
+    }
+    by.emplace_back(d2, chunk);
+  }
+  std::sort(by.begin(), by.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<const Chunk*> out;
+  out.reserve(by.size());
+  for (const auto& [d2, chunk] : by) out.push_back(chunk);
+  return out;
+}
+
+void RayScene::intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectContext& context,
+                           const std::vector<const Chunk*>& chunks) const {
   // The slab test of every lane against every chunk, with the lanes' inverse directions
   // computed once: on a large scene this loop costs about what the rays themselves do.
   alignas(64) float inv[3][16];
@@ -460,9 +482,43 @@ void RayScene::intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectCo
   const float* dir[3] = {packet.ray.dir_x, packet.ray.dir_y, packet.ray.dir_z};
   for (int a = 0; a < 3; ++a)
     for (int k = 0; k < 16; ++k) inv[a][k] = dir[a][k] != 0.0f ? 1.0f / dir[a][k] : std::numeric_limits<float>::infinity();
+  // The packet as a whole first (its rays are coherent): the hull of its origins and
+  // directions, and its longest stretch; a chunk it cannot reach is skipped without a test
+  // per lane.
+  float omin[3], omax[3], dmin[3], dmax[3], longest = 0.0f;
+  for (int a = 0; a < 3; ++a) {
+    omin[a] = dmin[a] = std::numeric_limits<float>::infinity();
+    omax[a] = dmax[a] = -std::numeric_limits<float>::infinity();
+  }
+  for (int k = 0; k < 16; ++k) {
+    if (!valid[k]) continue;
+    for (int a = 0; a < 3; ++a) {
+      omin[a] = std::min(omin[a], org[a][k]);
+      omax[a] = std::max(omax[a], org[a][k]);
+      dmin[a] = std::min(dmin[a], dir[a][k]);
+      dmax[a] = std::max(dmax[a], dir[a][k]);
+    }
+    longest = std::max(longest, packet.ray.tfar[k]);
+  }
+  auto packetMayMeet = [&](const Chunk& chunk) {
+    // Some t >= 0 with t * d in [lo - o, hi - o] for d, o in the hulls: t * dmin <= H and
+    // t * dmax >= L on every axis.
+    float t0 = 0.0f, t1 = longest;
+    for (int a = 0; a < 3; ++a) {
+      const float lo = chunk.lo[a] - 1e-4f - omax[a], hi = chunk.hi[a] + 1e-4f - omin[a];
+      if (dmin[a] > 0.0f) t1 = std::min(t1, hi / dmin[a]);
+      else if (dmin[a] < 0.0f) t0 = std::max(t0, hi / dmin[a]);
+      else if (hi < 0.0f) return false;
+      if (dmax[a] > 0.0f) t0 = std::max(t0, lo / dmax[a]);
+      else if (dmax[a] < 0.0f) t1 = std::min(t1, lo / dmax[a]);
+      else if (lo > 0.0f) return false;
+      if (t0 > t1) return false;
+    }
+    return true;
+  };
   alignas(64) int lanes[16];
-  for (const Chunk* chunk : live_chunks_) {
-    if (chunk->lo[0] > chunk->hi[0]) continue;
+  for (const Chunk* chunk : chunks) {
+    if (chunk->lo[0] > chunk->hi[0] || !packetMayMeet(*chunk)) continue;
     bool any = false;
     for (int k = 0; k < 16; ++k) {
       float t0 = 0.0f, t1 = packet.ray.tfar[k];
@@ -492,6 +548,7 @@ void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions
   if (distances) distances->assign(which.size(), std::numeric_limits<float>::infinity());
   alignas(64) RTCRayHit16 packet;
   alignas(64) int valid[16];
+  const std::vector<const Chunk*> chunks = chunksByDistance(origin);
   for (std::size_t first = 0; first < which.size(); first += 16) {
     const int n = static_cast<int>(std::min<std::size_t>(16, which.size() - first));
     for (int k = 0; k < 16; ++k) {
@@ -501,7 +558,7 @@ void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions
       packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }
     rays_ += static_cast<std::uint64_t>(n);
-    intersect16(valid, packet, context.base);
+    intersect16(valid, packet, context.base, chunks);
     for (int k = 0; k < n; ++k) {
       const unsigned id = packet.hit.instID[0][k];
       if (packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID || id >= by_geom_id_.size() || !by_geom_id_[id]) continue;
@@ -622,7 +679,7 @@ std::pair<double, double> RayScene::throughput(const std::vector<Vec3>& eyes, co
         packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
         packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
       }
-      intersect16(valid, packet, skip.base);
+      intersect16(valid, packet, skip.base, live_chunks_);
       for (int k = 0; k < 16; ++k) mine += packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
     }
     hits += mine;

@@ -123,8 +123,11 @@ class RayScene {
   Chunk& chunkAt(std::uint64_t key);
   // The chunks a ray from @p origin along @p direction may meet before @p tfar.
   static bool mayMeet(const Chunk& chunk, const float origin[3], const float direction[3], float tfar);
-  // rtcIntersect16 over every chunk the packet's valid rays may meet.
-  void intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectContext& context) const;
+  // The live chunks, nearest to @p origin first.
+  std::vector<const Chunk*> chunksByDistance(const Vec3& origin) const;
+  // rtcIntersect16 over each of @p chunks, in order, that the packet's valid rays may meet.
+  void intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectContext& context,
+                   const std::vector<const Chunk*>& chunks) const;
 
   RTCDevice device_ = nullptr;
   std::map<std::uint64_t, Chunk> chunks_;
