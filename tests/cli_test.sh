@@ -122,6 +122,18 @@ grep -q '"update":1,"seq":1,' "$tmp/first" || fail "journaled jsonl lacks update
 again=$("$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --format jsonl 2>"$tmp/err")
 [[ -z $again && $(cat "$tmp/err") == *"recovered"* && $(cat "$tmp/err") == *"already holds all "*" update(s) of this run"* ]] \
   || fail "resume printed '$again' / '$(cat "$tmp/err")'"
+# The operator's way back: truncated after update 2, the journal keeps updates 1 and 2 as they
+# were; the next run resumes after them and prints only what came after.
+"$vantage" journal "$tmp/j.db" --truncate-after 2 | grep -q "removed [1-9][0-9]* update(s) after update 2" \
+  || fail "journal --truncate-after did not report what it removed"
+[[ $("$vantage" journal "$tmp/j.db" | head -1) == *": 2 update(s), "$(grep -c '"update":[12],' "$tmp/first")" change(s)"* ]] \
+  || fail "the truncated journal does not hold updates 1 and 2 alone: $("$vantage" journal "$tmp/j.db" | head -1)"
+"$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --format jsonl > "$tmp/resumed" 2>"$tmp/err" \
+  || fail "resuming a truncated journal failed: $(cat "$tmp/err")"
+[[ $(grep -c . "$tmp/resumed") -eq $(grep -vc '"update":[12],' "$tmp/first") ]] && ! grep -q '"update":[12],' "$tmp/resumed" \
+  || fail "after truncation, the run did not resume after update 2"
+"$vantage" journal "$tmp/missing.db" --truncate-after 1 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/missing.db"* ]] \
+  || fail "truncating a missing journal: $(cat "$tmp/err")"
 # A journal of another scenario is refused, naming the journal; --journal-reset starts anew.
 sed 's/^name: .*/name: another-tabletop/; s/  - id: CUP$/  - id: MUG/' "$root/examples/tabletop.yaml" > "$tmp/other.yaml"
 sed -i 's/\bCUP\b/MUG/g' "$tmp/other.yaml"

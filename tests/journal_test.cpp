@@ -693,3 +693,44 @@ TEST_CASE("journal: a replay resumed from a compacted journal prints what was no
     CHECK(facts == clean_facts);
   }
 }
+
+TEST_CASE("journal: truncated after an update, it keeps every update up to it exactly, never into its snapshot", "[journal][truncate]") {
+  TempDir dir;
+  const std::string path = dir.file("j.db");
+  writeJournal(path, 8, 3);
+  CHECK(Journal::truncateAfter(path, 8) == 0);  // nothing after the last
+  CHECK(Journal::truncateAfter(path, 5) == 3);
+  {
+    Journal j(path, JournalSync::Full, JournalAccess::Inspect);
+    CHECK(j.recovery().damage.empty());
+    REQUIRE(j.updates().size() == 5);
+    for (std::uint64_t n = 1; n <= 5; ++n) {
+      const FactUpdate want = update(n, 3);
+      const FactUpdate& got = j.updates()[n - 1];
+      CHECK(got.number == n);
+      CHECK(got.time == want.time);
+      REQUIRE(got.changes.size() == want.changes.size());
+      for (std::size_t i = 0; i < want.changes.size(); ++i) sameChange(got.changes[i], want.changes[i]);
+    }
+  }
+  // Appending goes on from update 6, as if the others had never been.
+  {
+    Journal j(path);
+    CHECK(j.lastUpdate() == 5);
+    j.append(update(6, 1));
+  }
+  // Folded into a snapshot, updates cannot be taken apart: refused, the file unchanged.
+  {
+    Journal j(path);
+    j.markDelivered(6);
+    j.compact({period(Op::Add, "CUP", 0.5)}, std::nullopt);
+    j.append(update(7, 2));
+  }
+  CHECK_THROWS_WITH(Journal::truncateAfter(path, 3), Catch::Contains(path) && Catch::Contains("snapshot"));
+  CHECK(Journal(path, JournalSync::Full, JournalAccess::Inspect).lastUpdate() == 7);
+  CHECK(Journal::truncateAfter(path, 6) == 1);
+  CHECK(Journal(path, JournalSync::Full, JournalAccess::Inspect).lastUpdate() == 6);
+  // Never a journal where there was none.
+  CHECK_THROWS_WITH(Journal::truncateAfter(dir.file("none.db"), 1), Catch::Contains("no such journal"));
+  CHECK_FALSE(std::filesystem::exists(dir.file("none.db")));
+}

@@ -443,8 +443,11 @@ int main(int argc, char** argv) {
   divergences_cmd->add_option("--format", format, "text or jsonl")->check(CLI::IsMember({"text", "jsonl"}));
 
   std::string journal_path;
-  auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates, read-only");
+  auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates (read-only), or truncate it");
   journal_cmd->add_option("JOURNAL", journal_path, "journal file")->required();
+  std::optional<std::uint64_t> truncate_after;
+  journal_cmd->add_option("--truncate-after", truncate_after,
+                          "remove every update after this update number, keeping those up to it (the server stopped)");
   auto* check_cmd = app.add_subcommand("check", "validate a scenario and its deployment without running it");
   check_cmd->add_option("SCENARIO", scenario, "scenario file")->required();
   auto* plugins_cmd = app.add_subcommand("plugins", "list the loaded relations and any load failures");
@@ -490,6 +493,12 @@ int main(int argc, char** argv) {
     if (*run_cmd) return run(scenario, plugin_paths, run_options);
     if (*query_cmd) return query(scenario, plugin_paths, at, pattern, model, time, history, format);
     if (*divergences_cmd) return divergences(scenario, plugin_paths, at, agent, format);
+    if (*journal_cmd && truncate_after) {
+      const std::uint64_t removed = vantage::Journal::truncateAfter(journal_path, *truncate_after);
+      std::cout << journal_path << ": removed " << removed << " update(s) after update " << *truncate_after
+                << "; every update up to it is kept\n";
+      return 0;
+    }
     if (*journal_cmd) return journalInfo(journal_path);
     if (*check_cmd) return check(scenario, plugin_paths);
     if (*plugins_cmd) return plugins(deployment, plugin_paths);

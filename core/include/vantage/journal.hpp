@@ -139,6 +139,14 @@ class Journal {
   /// Sequence number of the last change (0 for none).
   std::uint64_t lastSeq() const { return last_seq_; }
 
+  /// The operator's way back to a known state: removes from the file at @p path every update
+  /// after number @p keep_through, in one transaction, keeping every update up to it as it
+  /// was committed. Returns how many were removed. Throws InputError naming the file when it
+  /// is not a sound journal (nothing changed then), or when @p keep_through lies inside its
+  /// snapshot (updates folded into it cannot be taken apart). Not while a host has the file
+  /// open.
+  static std::uint64_t truncateAfter(const std::string& path, std::uint64_t keep_through);
+
   /// A value kept with the journal (e.g. what wrote it), "" when unset.
   std::string meta(const std::string& key) const;
   void setMeta(const std::string& key, const std::string& value);

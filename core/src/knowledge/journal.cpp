@@ -611,6 +611,37 @@ void Journal::compact(std::vector<FactChange> state, std::optional<double> histo
   sqlite3_exec(db_->handle, "PRAGMA wal_checkpoint(TRUNCATE);", nullptr, nullptr, nullptr);
 }
 
+std::uint64_t Journal::truncateAfter(const std::string& path, std::uint64_t keep_through) {
+  // Never created here; opened for writing, a damaged or foreign file is refused before
+  // anything is written.
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw InputError(path, 0, "no such journal");
+  Journal journal(path, JournalSync::Full, JournalAccess::Write);
+  const std::uint64_t last = journal.lastUpdate();
+  if (keep_through >= last) return 0;
+  if (keep_through < journal.snapshot_.through)
+    throw InputError(path, 0, "updates 1 to " + std::to_string(journal.snapshot_.through) +
+                               " are folded into the journal's snapshot: it can be truncated after update " +
+                               std::to_string(journal.snapshot_.through) + " at the earliest, not " +
+                               std::to_string(keep_through));
+  Db& db = *journal.db_;
+  db.exec("BEGIN IMMEDIATE;");
+  try {
+    Statement drop_changes(db.handle, "DELETE FROM changes WHERE update_number > ?");
+    drop_changes.bind(1, keep_through).run();
+    Statement drop_updates(db.handle, "DELETE FROM updates WHERE number > ?");
+    drop_updates.bind(1, keep_through).run();
+    Statement delivered(db.handle, "INSERT INTO meta (key, value) VALUES ('delivered', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
+    delivered.bind(1, std::to_string(std::min(journal.delivered_, keep_through))).run();
+    db.exec("COMMIT;");
+  } catch (...) {
+    sqlite3_exec(db.handle, "ROLLBACK;", nullptr, nullptr, nullptr);
+    throw;
+  }
+  sqlite3_exec(db.handle, "PRAGMA wal_checkpoint(TRUNCATE);", nullptr, nullptr, nullptr);
+  return last - keep_through;
+}
+
 std::vector<FactChange> Journal::changes() const {
   std::vector<FactChange> out = snapshot_.state;
   for (const auto& u : updates_) out.insert(out.end(), u.changes.begin(), u.changes.end());
