@@ -10,21 +10,14 @@
 #include <string>
 
 #include "queries/ray_scene.hpp"
+#include "scene_entities.hpp"
 #include "world/scene.hpp"
 
 using namespace vantage;
 using vantage::core::Entity;
+using vantage::testing::boxEntity;
 
 namespace {
-
-Entity box(const std::string& id, const Vec3& size, const Vec3& at) {
-  Entity e;
-  e.id = id;
-  e.shape = sdk::BoxShape{size};
-  e.pose = Pose::Identity();
-  e.pose.translation() = at;
-  return e;
-}
 
 // The entry distance of a ray into an axis-aligned box (slab test), or infinity.
 double entry(const Vec3& o, const Vec3& d, const sdk::Aabb& b) {
@@ -109,7 +102,7 @@ TEST_CASE("the first hit of a ray is the nearest box along it, across chunks, th
   core::Scene scene;
   std::uniform_real_distribution<double> where(-70.0, 70.0), size(0.1, 2.5), height(0.2, 2.5);
   for (int i = 0; i < 1500; ++i)
-    scene.add(box("B" + std::to_string(i), Vec3(size(rng), size(rng), size(rng)), Vec3(where(rng), where(rng), height(rng))));
+    scene.add(boxEntity("B" + std::to_string(i), Vec3(size(rng), size(rng), size(rng)), Vec3(where(rng), where(rng), height(rng))));
   core::RayScene rays;
   rays.sync(scene);
   CHECK(rays.chunks() > 16);  // the floor spans many chunks
@@ -121,7 +114,7 @@ TEST_CASE("the first hit of a ray is the nearest box along it, across chunks, th
     p.translation() = Vec3(where(rng), where(rng), height(rng));
     scene.setPose("B" + std::to_string(i), p);
   }
-  for (int i = 1; i < 1500; i += 9) scene.add(box("B" + std::to_string(i), Vec3(3.0, 0.2, 1.0), Vec3(where(rng), where(rng), 1.0)));
+  for (int i = 1; i < 1500; i += 9) scene.add(boxEntity("B" + std::to_string(i), Vec3(3.0, 0.2, 1.0), Vec3(where(rng), where(rng), 1.0)));
   for (int i = 2; i < 1500; i += 7) scene.remove("B" + std::to_string(i));
   rays.sync(scene);
   checkRays(rays, scene, rng, 40);

@@ -10,31 +10,16 @@
 #include <string>
 
 #include "scheduling/occlusion_culling.hpp"
+#include "scene_entities.hpp"
 #include "world/scene.hpp"
 #include "world/spatial_grid.hpp"
 
 using namespace vantage;
 using vantage::core::Entity;
+using vantage::testing::boxEntity;
+using vantage::testing::humanEntity;
 
 namespace {
-
-Entity box(const std::string& id, const Vec3& size, const Vec3& at) {
-  Entity e;
-  e.id = id;
-  e.shape = sdk::BoxShape{size};
-  e.pose = Pose::Identity();
-  e.pose.translation() = at;
-  return e;
-}
-
-Entity human(const std::string& id, const Vec3& at) {
-  Entity e;
-  e.id = id;
-  e.kind = EntityKind::Human;
-  e.pose = Pose::Identity();
-  e.pose.translation() = at;
-  return e;
-}
 
 // A scene of small objects, a few large ones (over SpatialGrid::kLargest) and two people.
 void populate(core::Scene& scene, std::mt19937& rng, int objects) {
@@ -42,10 +27,10 @@ void populate(core::Scene& scene, std::mt19937& rng, int objects) {
   for (int i = 0; i < objects; ++i) {
     const bool big = i % 25 == 0;
     const Vec3 size = big ? Vec3(large(rng), large(rng), 0.1) : Vec3(small(rng), small(rng), small(rng));
-    scene.add(box("O" + std::to_string(i), size, Vec3(where(rng), where(rng), height(rng))));
+    scene.add(boxEntity("O" + std::to_string(i), size, Vec3(where(rng), where(rng), height(rng))));
   }
-  scene.add(human("ANN", Vec3(-3.0, 0.5, 0.0)));
-  scene.add(human("BOB", Vec3(4.0, -2.0, 0.0)));
+  scene.add(humanEntity("ANN", Vec3(-3.0, 0.5, 0.0)));
+  scene.add(humanEntity("BOB", Vec3(4.0, -2.0, 0.0)));
 }
 
 // Moves some, replaces some with a new shape, removes some: the grid must follow each.
@@ -58,7 +43,7 @@ void disturb(core::Scene& scene, std::mt19937& rng, int objects) {
     p.translation() = Vec3(where(rng), where(rng), 1.0);
     scene.setPose(id, p);
   }
-  for (int i = 3; i < objects; i += 11) scene.add(box("O" + std::to_string(i), Vec3(small(rng), 3.0, 0.2), Vec3(where(rng), 0, 1)));
+  for (int i = 3; i < objects; i += 11) scene.add(boxEntity("O" + std::to_string(i), Vec3(small(rng), 3.0, 0.2), Vec3(where(rng), 0, 1)));
   for (int i = 5; i < objects; i += 13)
     if (scene.contains("O" + std::to_string(i))) scene.remove("O" + std::to_string(i));
   scene.takeChanges();

@@ -145,31 +145,30 @@ BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Percep
   for (const auto& id : changes.added) reconsider(id);
 
   // Seeing that something is gone: the believed place in view, unoccluded, and the object
-  // not there, for gone_after updates in a row.
+  // not there, for gone_after updates in a row. The same pass lists what each agent believes
+  // elsewhere than it is (differing()).
+  differing_.clear();
   for (auto& [agent, objects] : beliefs_) {
     if (!present_.count(agent) || perceivesScene(agent)) continue;
-    for (auto& [id, b] : objects) {
-      if (!b.located || perceived.count({agent, id})) continue;
-      const bool there = b.agrees || scene_.entity(id).world_box.intersects(b.world_box);
-      if (there || !placeInView(agent, b)) {
-        b.misses = 0;
-        continue;
+    auto& differs = differing_[agent];
+    for (auto& held : objects) {
+      const EntityId& id = held.first;
+      Belief& b = held.second;
+      if (!b.located) continue;
+      if (!perceived.count({agent, id})) {
+        const bool there = b.agrees || scene_.entity(id).world_box.intersects(b.world_box);
+        if (there || !placeInView(agent, b)) {
+          b.misses = 0;
+        } else if (++b.misses >= settings_.gone_after) {
+          b.located = false;
+          b.agrees = false;
+          b.misses = 0;
+          out[agent].objects.insert(id);
+          continue;
+        }
       }
-      if (++b.misses >= settings_.gone_after) {
-        b.located = false;
-        b.agrees = false;
-        b.misses = 0;
-        out[agent].objects.insert(id);
-      }
+      if (!b.agrees && !knownToAll(id)) differs.push_back(&held);
     }
-  }
-  differing_.clear();
-  for (const auto& [agent, objects] : beliefs_) {
-    if (!present_.count(agent) || perceivesScene(agent)) continue;
-    auto& list = differing_[agent];
-    for (const auto& held : objects)
-      if (held.second.located && !held.second.agrees && scene_.contains(held.first) && !knownToAll(held.first))
-        list.push_back(&held);
   }
   return out;
 }

@@ -443,8 +443,9 @@ std::optional<RayScene::Hit> RayScene::cast(const Vec3& origin, const Vec3& dire
   RTCRayHit rh = makeRay(origin, direction, 0.0f);
   ++rays_;
   const float o[3] = {rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, d[3] = {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z};
-  // Each chunk keeps only a hit nearer than the nearest so far (Embree shortens tfar).
-  for (const Chunk* chunk : live_chunks_.size() > 1 ? chunksByDistance(origin) : live_chunks_)
+  // Each chunk keeps only a hit nearer than the nearest so far (Embree shortens tfar). One ray
+  // is not worth ordering the chunks for (castBatch orders them once per origin).
+  for (const Chunk* chunk : live_chunks_)
     if (mayMeet(*chunk, o, d, rh.ray.tfar)) rtcIntersect1(chunk->scene, &context.base, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
   const Instance* inst = rh.hit.instID[0] < by_geom_id_.size() ? by_geom_id_[rh.hit.instID[0]] : nullptr;

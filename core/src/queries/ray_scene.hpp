@@ -3,7 +3,7 @@
 // instance of a shared prototype. Moving an entity updates instance transforms only; a
 // prototype is built once per distinct shape. The instances are kept in square chunks of the
 // floor (kChunkMetres), each its own Embree scene: an update rebuilds the chunks it moved
-// something in, not a structure over every instance; a ray visits the chunks it crosses.
+// something in, not a structure over every instance; a ray visits only the chunks it may cross.
 
 #include <embree3/rtcore.h>
 

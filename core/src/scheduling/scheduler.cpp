@@ -86,6 +86,13 @@ bool fitsKind(sdk::ArgumentKind kind, EntityKind entity) {
   return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(entity);
 }
 
+void nearCandidates(const Scene& scene, const sdk::Locality& l, const sdk::Aabb& box, std::vector<const Entity*>& out) {
+  const double reach = l.margin + l.size_factor * std::max(box.largestDimension(), SpatialGrid::kLargest);
+  out.clear();
+  scene.grid().near(box.expanded(reach), out);
+  for (const auto& item : scene.grid().large()) out.push_back(item.entity);
+}
+
 bool Scheduler::fitsArgument(sdk::ArgumentKind kind, const EntityId& id) const {
   return scene_.contains(id) && fitsKind(kind, scene_.kind(id));
 }
@@ -285,12 +292,7 @@ std::set<Scheduler::Pair> Scheduler::pairsToEvaluate(const State& s, const Chang
         if (!scene_.contains(x)) continue;
         const Entity& ex = scene_.entity(x);
         if (!fitsKind(subject_side ? d.subject : d.object, ex.kind)) continue;
-        // Two boxes no larger than SpatialGrid::kLargest that are near as l says lie within
-        // this of each other.
-        const double reach = l.margin + l.size_factor * std::max(ex.world_box.largestDimension(), SpatialGrid::kLargest);
-        nearby.clear();
-        scene_.grid().near(ex.world_box.expanded(reach), nearby);
-        for (const auto& item : scene_.grid().large()) nearby.push_back(item.entity);
+        nearCandidates(scene_, l, ex.world_box, nearby);
         for (const Entity* ey : nearby) {
           const EntityId& y = ey->id;
           if (y == x || !fitsKind(subject_side ? d.object : d.subject, ey->kind)) continue;

@@ -51,6 +51,11 @@ inline bool nearBoxes(const sdk::Locality& l, const sdk::Aabb& a, const sdk::Aab
   return a.expanded(grow).intersects(b);
 }
 
+// The entities of @p scene that may be near @p box as @p l says (nearBoxes): the grid's
+// neighbours within the reach two boxes no larger than SpatialGrid::kLargest can have, and every
+// larger one; replaces @p out.
+void nearCandidates(const Scene& scene, const sdk::Locality& l, const sdk::Aabb& box, std::vector<const Entity*>& out);
+
 class Scheduler {
  public:
   // @p geometry is brought up to date (Geometry::sync) before each evaluation, here alone.

@@ -94,10 +94,7 @@ std::vector<Scheduler::Pair> Scheduler::nearChanged(const State& s, const Belief
       if (fitsKind(d.subject, kx) && fitsKind(d.object, ky)) keep(x, y);
       if (fitsKind(d.subject, ky) && fitsKind(d.object, kx)) keep(y, x);
     };
-    const double reach = l.margin + l.size_factor * std::max(bx.largestDimension(), SpatialGrid::kLargest);
-    nearby.clear();
-    scene_.grid().near(bx.expanded(reach), nearby);
-    for (const auto& item : scene_.grid().large()) nearby.push_back(item.entity);
+    nearCandidates(scene_, l, bx, nearby);
     for (const Entity* e : nearby)  // where the scene has them, if the agent believes so too
       if (beliefs_->agrees(agent, e->id)) pairWith(e->id, e->world_box, e->kind);
     for (const Beliefs::Held* held : beliefs_->differing(agent))
