@@ -364,6 +364,9 @@ TEST_CASE("strict JSON: a key given twice is refused with its path, deep nesting
   CHECK_THROWS_WITH(serve::parseMessage(std::string(100, '[') + std::string(100, ']')), Catch::Contains("deeper than 64"));
   CHECK(serve::parseMessage(R"({"a":{"k":1},"b":{"k":2},"c":[{"k":1},{"k":1}]})").size() == 3);  // same key, other objects
   CHECK_THROWS_AS(serve::parseMessage("{"), std::invalid_argument);
+  // A number beyond a double is malformed JSON (the same answer as any other), never another exception.
+  CHECK_THROWS_AS(serve::parseMessage(R"({"op":"update","agents":{"GIANT":{"joints":{"j":2e308}}}})"), std::invalid_argument);
+  CHECK_THROWS_WITH(serve::parseMessage(R"({"x":-2e308})"), Catch::Contains("2e308"));
 }
 
 TEST_CASE("resume_from, the token's scheme and its comparison, /health without the token", "[serve][hardening]") {

@@ -247,6 +247,9 @@ Json parseMessage(const std::string& text) {
     return Json::parse(text, check);
   } catch (const Json::parse_error& e) {
     throw std::invalid_argument(std::string("malformed JSON: ") + e.what());
+  } catch (const Json::out_of_range& e) {
+    // A number literal beyond a double (2e308) is a parse failure, not a value.
+    throw std::invalid_argument(std::string("malformed JSON: ") + e.what());
   }
 }
 
