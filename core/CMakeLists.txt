@@ -71,9 +71,9 @@ vantage_core_module(knowledge
   DEPENDS vantage_core_changes
   LIBRARIES SQLite::SQLite3 PkgConfig::SERD nlohmann_json::nlohmann_json Threads::Threads)
 vantage_core_module(config
-  SOURCES src/config/deployment.cpp src/config/scenario.cpp
+  SOURCES src/config/deployment.cpp src/config/scenario.cpp src/config/recording.cpp
   DEPENDS vantage_core_world
-  LIBRARIES yaml-cpp)
+  LIBRARIES yaml-cpp nlohmann_json::nlohmann_json)
 target_include_directories(vantage_core_config PRIVATE ${urdfdom_INCLUDE_DIRS})
 
 set(_modules process world queries beliefs scheduling loading knowledge config)

@@ -94,6 +94,7 @@ if(NOT VANTAGE_SANITIZE)
 endif()
 vantage_add_test(query_test query_test.cpp)
 vantage_add_test(journal_test journal_test.cpp)
+vantage_add_test(scene_restore_test scene_restore_test.cpp)
 target_link_libraries(journal_test PRIVATE SQLite::SQLite3)
 
 # Crash recovery drives the command line as a separate process that it kills.

@@ -317,7 +317,7 @@ TEST_CASE("journal: updates committed but perhaps not delivered are published ag
   CHECK(engine.journal()->recovery().delivered == 1);
   std::vector<FactUpdate> heard;
   engine.subscribeUpdates([&](const FactUpdate& u) { heard.push_back(u); });
-  scene(engine);
+  CHECK(engine.entityCount() == 3);  // the scene is restored: nothing is added again
   engine.move("CUP", sdk::testing::poseAt({0.3, 0, 0.8}));
   engine.step(5.0);
   REQUIRE(heard.size() == 2);
@@ -356,6 +356,14 @@ TEST_CASE("journal: a restarted engine recovers its models and history", "[journ
 
   Engine engine(Deployment{}, options);  // a new process: the journal, and nothing perceived yet
   CHECK(engine.journal()->recovery().updates == 2);
+  // The scene as it was at the last update, from the perception the journal recorded.
+  REQUIRE(engine.restoredScene());
+  CHECK(engine.restoredScene()->through == 2);
+  CHECK(engine.restoredScene()->steps == 2);
+  CHECK(engine.restoredScene()->entities == 5);
+  REQUIRE(engine.poseOf("CUP"));
+  CHECK(engine.poseOf("CUP")->translation().isApprox(Vec3(0.1, 0.2, 0.84)));
+  CHECK(engine.kindOf("ACHILE") == EntityKind::Human);
   for (const auto& [m, facts] : before) CHECK(describe(engine.facts(m)) == facts);
   const auto history = engine.history("JIDO", {"CUP", "isOn", "?x"});
   REQUIRE(history.size() == 2);
@@ -368,9 +376,10 @@ TEST_CASE("journal: a restarted engine recovers its models and history", "[journ
   then.model = "JIDO";
   CHECK(engine.ask(parseQuery("CUP isOn TABLE"), then).size() == 1);
 
-  // Perception reports the scene as it was: the first update changes nothing, and every fact
-  // keeps its since time.
-  scene(engine, {0.1, 0.2, 0.84});
+  // Re-adding what is there is refused: the restored scene holds it.
+  CHECK_THROWS_WITH(scene(engine, {0.1, 0.2, 0.84}), Catch::Contains("'ACHILE' is already in the scene"));
+  // The first update evaluates the restored scene: it changes nothing, and every fact keeps
+  // its since time.
   CHECK(engine.step(5.0).empty());
   for (const auto& [m, facts] : before) CHECK(describe(engine.facts(m)) == facts);
   // From then on it is a live engine, journaling after what it recovered.
@@ -393,9 +402,8 @@ TEST_CASE("journal: a restart that perceives a changed scene journals the differ
     first.step(0.0);
   }
   Engine engine(Deployment{}, options);
-  engine.addAgent(testing::robot("JIDO", {-1.0, 0, 0}));
-  engine.addObject(testing::box("TABLE", {1.2, 0.8, 0.05}, {0, 0, 0.725}, false));
-  // The cup is gone while the robot was down.
+  // The cup is gone while the robot was down: perception says so.
+  engine.remove("CUP");
   const auto changes = engine.step(3.0);
   CHECK(testing::changed(changes, Op::Remove, "JIDO", "CUP", "isOn", "TABLE"));
   CHECK(std::none_of(changes.begin(), changes.end(), [](const FactChange& c) { return c.op == Op::Add; }));
@@ -647,8 +655,11 @@ TEST_CASE("journal: compaction keeps facts, history and numbering across a resta
   };
   whole.subscribeUpdates(record(changes_whole));
   compacted.subscribeUpdates(record(changes_compacted));
-  tabletopMoves(whole, kSteps, 10, true);
-  tabletopMoves(compacted, kSteps, 10, true);
+  // The scene comes back from each file too (compaction keeps the recorded perception).
+  CHECK(whole.entityCount() == 5);
+  CHECK(compacted.entityCount() == 5);
+  tabletopMoves(whole, kSteps, 10, false);
+  tabletopMoves(compacted, kSteps, 10, false);
   REQUIRE(changes_compacted.size() == 10);
   CHECK(changes_compacted == changes_whole);
   CHECK(changes_compacted.front().front().rfind(std::to_string(kSteps + 1) + " ", 0) == 0);

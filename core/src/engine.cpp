@@ -4,6 +4,7 @@
 #include "vantage/bounds.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <thread>
@@ -17,6 +18,7 @@
 #include "loading/plugin_loader.hpp"
 #include "world/scene.hpp"
 #include "scheduling/scheduler.hpp"
+#include "config/recording.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage {
@@ -96,13 +98,22 @@ struct Engine::Impl {
   std::uint64_t update_count = 0;
   std::string tag;
   double last_time = 0.0;
+  core::PerceptionRecorder recorder;  // the perception since the last update, journaled with it
+  bool restoring = false;             // applying the journal's perception again: not recorded anew
+  std::optional<SceneRestore> restored;
 
   void configure(const Deployment& d, EngineOptions& options);
   void configureBeliefs(const Deployment& d);
   void openJournal(const EngineOptions& options);
   // Applies what the relations stated as one knowledge-base update: journaled, then
   // published. While replaying a recovered journal, leaves the restored models alone.
-  std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time);
+  // @p stepped: the scheduler stepped for it (perception applied, beliefs updated), so its
+  // perception is recorded as a step.
+  std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time, bool stepped = true);
+  // What the journal records of the scene with an update (SceneRecord).
+  SceneRecord sceneRecord(double time, bool stepped);
+  // Applies the journal's perception and beliefs again (Resume::Continue).
+  void restoreScene(Engine& engine);
   void publish(const FactUpdate& update);
   // Folds the journal file's updates into a snapshot once retention.snapshot_every of them
   // are held after the last one.
@@ -121,6 +132,85 @@ Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std:
   const double kept_mib = deployment.kept_views_mib.value_or(Deployment::kDefaultKeptViewsMiB);
   impl_->geometry.keptViews().setLimit(static_cast<std::size_t>(kept_mib * 1024 * 1024));
   impl_->openJournal(options);
+  // What an exported recording names as its deployment.
+  if (impl_->journal && !deployment.file.empty())
+    impl_->journal->setMeta("deployment", std::filesystem::absolute(deployment.file).lexically_normal().string());
+  if (impl_->journal && impl_->resume == EngineOptions::Resume::Continue && impl_->recovered_updates > 0)
+    impl_->restoreScene(*this);
+}
+
+namespace {
+using RecordJson = nlohmann::ordered_json;
+
+std::string beliefRecord(const core::Belief& b) {
+  RecordJson j{{"pose", core::poseRecord(b.pose)}, {"located", b.located}, {"perceived_at", b.perceived_at},
+               {"last_seen", b.last_seen}, {"misses", b.misses}};
+  if (b.kept_shape) j["shape"] = core::shapeRecord(*b.kept_shape);
+  return j.dump();
+}
+
+core::Belief readBelief(const std::string& text, const std::string& source, const MeshLimits& limits) {
+  const RecordJson j = RecordJson::parse(text, nullptr, false);
+  if (!j.is_object() || !j.contains("pose") || !j["located"].is_boolean() || !j["perceived_at"].is_number() ||
+      !j["last_seen"].is_number())
+    throw InputError(source, 0, "damaged journal: a belief record is not one: " + text.substr(0, 200));
+  core::Belief b;
+  b.pose = core::readRecordedPose(j["pose"].dump(), source);
+  b.located = j["located"].get<bool>();
+  b.perceived_at = j["perceived_at"].get<double>();
+  b.last_seen = j["last_seen"].get<double>();
+  if (j.contains("misses") && j["misses"].is_number_integer()) b.misses = j["misses"].get<int>();
+  if (j.contains("shape")) b.kept_shape = std::make_shared<const Shape>(core::readRecordedShape(j["shape"].dump(), source, limits));
+  return b;
+}
+}  // namespace
+
+void Engine::Impl::restoreScene(Engine& engine) {
+  const std::vector<RecordedStep> steps = journal->recordedPerception();
+  if (steps.empty()) return;
+  std::vector<std::string> texts;
+  texts.reserve(steps.size());
+  for (const auto& s : steps) texts.push_back(s.step);
+  // Read as a scenario's steps: a mesh or URDF file gone since is an error naming it.
+  const std::vector<ScenarioStep> parsed = core::readRecordedSteps(texts, journal->path(), mesh_limits);
+  restoring = true;
+  for (std::size_t i = 0; i < parsed.size(); ++i) {
+    try {
+      engine.apply(core::perceptionOf(parsed[i]));
+    } catch (const std::exception& e) {
+      restoring = false;
+      throw InputError(journal->path(), 0, "the perception recorded with update " + std::to_string(steps[i].update) +
+                                               " cannot be applied again: " + e.what());
+    }
+  }
+  restoring = false;
+  SceneRestore r;
+  r.through = journal->lastUpdate();
+  r.steps = steps.size();
+  if (beliefs) {
+    for (const auto& b : journal->recordedBeliefs()) {
+      if (!scene.contains(b.object) || sdk::isAgent(scene.kind(b.object))) continue;  // gone since: forgotten, as then
+      beliefs->restore(b.agent, b.object, readBelief(b.record, journal->path(), mesh_limits));
+      ++r.beliefs;
+    }
+  }
+  r.entities = scene.all().size();
+  restored = r;
+}
+
+SceneRecord Engine::Impl::sceneRecord(double time, bool stepped) {
+  SceneRecord record;
+  if (stepped) record.perception = recorder.take(time, tag).dump();
+  if (beliefs) {
+    std::set<std::pair<EntityId, EntityId>> pairs = beliefs->takeRecounted();
+    for (const auto& [agent, changed] : scheduler.takeBeliefChanges())
+      for (const auto& object : changed.objects) pairs.emplace(agent, object);
+    for (const auto& [agent, object] : pairs) {
+      const core::Belief* b = beliefs->of(agent, object);
+      record.beliefs.push_back({agent, object, b ? beliefRecord(*b) : std::string()});
+    }
+  }
+  return record;
 }
 
 void Engine::Impl::openJournal(const EngineOptions& options) {
@@ -161,10 +251,14 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
   }
 }
 
-std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time) {
+std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time, bool stepped) {
   const std::uint64_t number = ++update_count;
   last_time = time;
   if (resume == EngineOptions::Resume::Replay && number <= recovered_updates) {
+    // The journal holds this update's records already.
+    recorder.clear();
+    scheduler.takeBeliefChanges();
+    if (beliefs) beliefs->takeRecounted();
     // Folded into the snapshot: delivered, and its tag no longer kept.
     if (number < journal->firstInMemory()) return {};
     const FactUpdate& then = journal->updates()[number - journal->firstInMemory()];  // not trimmed before the first append
@@ -212,7 +306,7 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
     u.changes = kb->apply(base, agents, time);
   }
   if (journal) {
-    journal->append(u);  // durable before anyone hears of it
+    journal->append(u, sceneRecord(time, stepped));  // durable before anyone hears of it
     u.first_seq = journal->updates().back().first_seq;
   }
   publish(u);
@@ -750,6 +844,7 @@ void Engine::apply(const PerceptionUpdate& update) {
     if (!a.joints.empty()) scene.setJoints(a.id, a.joints);
     if (a.posture) scene.setPosture(a.id, *a.posture);
   }
+  if (impl_->journal && !impl_->restoring) impl_->recorder.add(update);
 }
 
 void Engine::inform(const EntityId& agent, const EntityId& object) {
@@ -759,6 +854,7 @@ void Engine::inform(const EntityId& agent, const EntityId& object) {
   if (!scene.contains(object) || sdk::isAgent(scene.kind(object)))
     throw UsageError("inform." + agent, "no object '" + object + "' in the scene (agents know where agents are)");
   if (impl_->beliefs) impl_->beliefs->inform(agent, object);
+  if (impl_->journal && !impl_->restoring) impl_->recorder.inform(agent, object);
 }
 
 bool Engine::perAgentBeliefs() const { return impl_->beliefs != nullptr; }
@@ -956,7 +1052,7 @@ std::vector<FactChange> Engine::assertFacts(const std::vector<FactRecord>& facts
                                       f.model + "', which is no agent in the scene");
     base.push_back({core::BaseChange::Op::Add, {f.subject, f.predicate, f.object, f.model, f.measurement}, source});
   }
-  return impl_->update(base, time);
+  return impl_->update(base, time, false);
 }
 
 int Engine::subscribe(Query query, std::string model, std::function<void(const AnswerChange&)> callback) {
@@ -978,6 +1074,7 @@ int Engine::subscribeUpdates(std::function<void(const FactUpdate&)> callback) {
 void Engine::setUpdateTag(std::string tag) { impl_->tag = std::move(tag); }
 std::uint64_t Engine::updateCount() const { return impl_->update_count; }
 const Journal* Engine::journal() const { return impl_->journal.get(); }
+const std::optional<SceneRestore>& Engine::restoredScene() const { return impl_->restored; }
 
 int Engine::subscribe(std::function<void(const FactChange&)> callback) {
   const int id = impl_->next_subscriber++;

@@ -327,6 +327,50 @@ int journalInfo(const std::string& path) {
   return 0;
 }
 
+// Whether @p path is a scenario (its `format:` line says so), not a deployment.
+bool isScenarioFile(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  for (int i = 0; i < 200 && std::getline(in, line); ++i)
+    if (line.rfind("format:", 0) == 0) return line.find("vantage-scenario/") != std::string::npos;
+  return false;
+}
+
+// The journal's perception steps as a scenario on standard output; read-only.
+int exportScenario(const std::string& path, std::string deployment) {
+  vantage::Journal journal(path, vantage::JournalSync::Full, vantage::JournalAccess::Inspect);
+  if (!journal.recovery().damage.empty())
+    throw vantage::InputError(path, 0, "damaged journal: " + journal.recovery().damage + " (nothing exported)");
+  const std::vector<vantage::RecordedStep> steps = journal.recordedPerception();
+  if (steps.empty())
+    throw vantage::InputError(path, 0, "the journal records no perception (written before Vantage recorded it, or no update yet)");
+  std::string note;
+  if (deployment.empty()) {
+    deployment = journal.meta("deployment");
+    // A scenario's `settings:` are no deployment file: the exported scenario cannot name them.
+    if (!deployment.empty() && isScenarioFile(deployment)) {
+      note = "# the session ran under the settings of the scenario " + deployment +
+             ", which a scenario cannot name: give vantage journal export-scenario --deployment FILE\n";
+      deployment.clear();
+    }
+  } else {
+    deployment = std::filesystem::absolute(deployment).lexically_normal().string();
+  }
+  std::cout << "# Perception recorded in " << path << ": " << steps.size() << " step(s), updates " << steps.front().update
+            << " to " << steps.back().update << ". vantage run replays it.\n"
+            << note << "format: vantage-scenario/1\nname: " << nlohmann::json(std::filesystem::path(path).stem().string()).dump()
+            << "\n";
+  if (!deployment.empty()) std::cout << "deployment: " << nlohmann::json(deployment).dump() << "\n";
+  std::cout << "steps:\n";
+  for (const auto& s : steps) {
+    // Labelled by the update it came before, which the journal and the live deltas name.
+    nlohmann::ordered_json step = nlohmann::ordered_json::parse(s.step);
+    step["label"] = std::to_string(s.update) + " " + step.value("label", std::string());
+    std::cout << "  - " << step.dump() << "\n";
+  }
+  return 0;
+}
+
 int check(const std::string& path, const std::vector<std::string>& plugin_paths) {
   const vantage::Scenario scenario = vantage::loadScenario(path);
   vantage::EngineOptions options;
@@ -444,7 +488,13 @@ int main(int argc, char** argv) {
 
   std::string journal_path;
   auto* journal_cmd = app.add_subcommand("journal", "check a journal and list its updates (read-only), or truncate it");
-  journal_cmd->add_option("JOURNAL", journal_path, "journal file")->required();
+  journal_cmd->add_option("JOURNAL", journal_path, "journal file");
+  std::string export_journal, export_deployment;
+  auto* export_cmd = journal_cmd->add_subcommand(
+      "export-scenario", "write the perception a journal recorded as a scenario that vantage run replays (standard output)");
+  export_cmd->add_option("JOURNAL", export_journal, "journal file")->required();
+  export_cmd->add_option("--deployment", export_deployment,
+                         "the deployment the scenario names (default: the one the session ran under)");
   std::optional<std::uint64_t> truncate_after;
   journal_cmd->add_option("--truncate-after", truncate_after,
                           "remove every update after this update number, keeping those up to it (the server stopped)");
@@ -493,6 +543,11 @@ int main(int argc, char** argv) {
     if (*run_cmd) return run(scenario, plugin_paths, run_options);
     if (*query_cmd) return query(scenario, plugin_paths, at, pattern, model, time, history, format);
     if (*divergences_cmd) return divergences(scenario, plugin_paths, at, agent, format);
+    if (*export_cmd) return exportScenario(export_journal, export_deployment);
+    if (*journal_cmd && journal_path.empty()) {
+      std::cerr << "vantage journal: give a JOURNAL file (or: vantage journal export-scenario JOURNAL)\n";
+      return 2;
+    }
     if (*journal_cmd && truncate_after) {
       const std::uint64_t removed = vantage::Journal::truncateAfter(journal_path, *truncate_after);
       std::cout << journal_path << ": removed " << removed << " update(s) after update " << *truncate_after

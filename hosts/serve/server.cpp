@@ -237,6 +237,8 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   void build();
   void accept();
   void runEngineStartup();
+  // What the journal restored of the scene at start (null: nothing), for /health and welcome.
+  Json sceneRestoredJson() const;
   void scheduleReplay();
 
   // Engine-thread handlers.
@@ -735,6 +737,10 @@ void Server::Impl::build() {
     if (j->lastUpdate() > 0)
       log("journal " + j->path() + ": recovered " + std::to_string(j->lastUpdate()) + " update(s); deltas resume after seq " +
           std::to_string(last_delta));
+    if (const auto& r = engine->restoredScene())
+      log("journal " + j->path() + ": scene restored through update " + std::to_string(r->through) + ": " +
+          std::to_string(r->entities) + " entities from " + std::to_string(r->steps) + " perception step(s), " +
+          std::to_string(r->beliefs) + " belief(s)");
   }
   engine->subscribeUpdates([this](const FactUpdate& u) { onUpdate(u); });
   std::random_device rd;
@@ -764,6 +770,16 @@ void Server::Impl::accept() {
 }
 
 void Server::Impl::runEngineStartup() {
+  if (engine->restoredScene()) {
+    // The journal's scene is the scenario's and what came after it: its steps do not run
+    // again. The restored facts are those of the restored scene; the next update goes on
+    // from both, as if the host had never stopped.
+    if (replay) {
+      log("scenario " + options.scenario + ": not replayed, the journal's scene continues it");
+      next_step = replay->size();
+    }
+    return;
+  }
   if (replay) {
     try {
       replay->run(0);
@@ -919,7 +935,8 @@ std::string Server::Impl::health(bool with_paths) const {
          {"relations", std::move(relations)},
          {"failures", engine->failures().size()},
          {"stopped", std::move(stopped)},
-         {"journal", engine->journal() != nullptr}};
+         {"journal", engine->journal() != nullptr},
+         {"scene_restored", sceneRestoredJson()}};
   // Subscriptions to models that do not exist (yet): a name that never appears stays visible.
   Json waiting = Json::object();
   const auto models = engine->models();
@@ -940,6 +957,12 @@ std::string Server::Impl::health(bool with_paths) const {
   return j.dump();
 }
 
+Json Server::Impl::sceneRestoredJson() const {
+  const auto& r = engine->restoredScene();
+  if (!r) return nullptr;
+  return {{"through_update", r->through}, {"steps", r->steps}, {"entities", r->entities}, {"beliefs", r->beliefs}};
+}
+
 void Server::Impl::attach(std::uint64_t id, const std::shared_ptr<Session>& session, Protocol protocol,
                           std::optional<std::uint64_t> resume_from) {
   Client& c = clients[id];
@@ -950,7 +973,7 @@ void Server::Impl::attach(std::uint64_t id, const std::shared_ptr<Session>& sess
     Json welcome{{"op", "welcome"}, {"protocol", kVantageProtocol}, {"server", "vantage"},
                  {"version", VANTAGE_VERSION_STRING}, {"server_id", server_id}, {"seq", last_delta},
                  {"time", engine->lastTime()}, {"models", engine->models()}, {"world_frame", options.frames.world},
-                 {"journal", engine->journal() != nullptr}};
+                 {"journal", engine->journal() != nullptr}, {"scene_restored", sceneRestoredJson()}};
     sendTo(c, text(welcome.dump()));
     if (resume_from) resume(c, *resume_from, Json(nullptr));
     return;

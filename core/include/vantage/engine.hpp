@@ -133,6 +133,14 @@ struct Divergence {
   std::string text() const;
 };
 
+/// What a restart brought back of the scene from its journal (EngineOptions::Resume::Continue).
+struct SceneRestore {
+  std::uint64_t through = 0;  ///< the last update whose perception was applied again
+  std::size_t steps = 0;      ///< recorded perception steps applied
+  std::size_t entities = 0;   ///< entities in the scene afterwards
+  std::size_t beliefs = 0;    ///< beliefs put back (`beliefs: per_agent`)
+};
+
 /// The situation-assessment engine. Not thread-safe: call it from one thread.
 class Engine {
  public:
@@ -239,6 +247,11 @@ class Engine {
   std::uint64_t updateCount() const;
   /// The journal, or nullptr without one.
   const Journal* journal() const;
+  /// What the journal gave back of the scene at start: with Resume::Continue, every
+  /// perception update it recorded is applied again and the agents' beliefs put back, so
+  /// the scene is as it was at the last update (its facts follow at the next one). Empty
+  /// without a journal, with Resume::Replay, or when the journal recorded no perception.
+  const std::optional<SceneRestore>& restoredScene() const;
 
   /// What the plugin loader did.
   const LoadReport& loadReport() const;

@@ -40,6 +40,27 @@ struct FactUpdate {
   bool replayed = false;
 };
 
+/// What an update records of the scene besides its facts: the perception applied before it,
+/// as one scenario step, and the beliefs it changed. A restart applies them again, so the
+/// scene comes back with its facts; `vantage journal export-scenario` writes the steps out.
+struct SceneRecord {
+  /// The perception applied since the update before, as a `vantage-scenario/1` step written
+  /// in JSON; "" when none was.
+  std::string perception;
+  struct Belief {
+    std::string agent, object;
+    std::string record;  ///< the belief, as the engine writes it; "" once it is gone
+  };
+  std::vector<Belief> beliefs;  ///< the beliefs the update changed
+};
+
+/// A step of the perception a journal recorded (SceneRecord::perception).
+struct RecordedStep {
+  std::uint64_t update = 0;  ///< the number of the update it came before
+  double time = 0.0;         ///< that update's scene time
+  std::string step;
+};
+
 /// The state a journal's updates up to one were folded into (see Journal::compact()).
 struct JournalSnapshot {
   std::uint64_t through = 0;      ///< number of the last update it folds in (0: no snapshot)
@@ -98,7 +119,15 @@ class Journal {
   /// Writes @p update as one transaction; when it returns, the update is durable. Its
   /// number must follow the last one. Throws std::runtime_error when the write fails (the
   /// journal is then unchanged).
-  void append(const FactUpdate& update);
+  void append(const FactUpdate& update, const SceneRecord& scene = {});
+  /// The perception recorded with the updates, oldest first: every step since the journal
+  /// began (compaction folds facts, never these). Throws InputError naming the file for a
+  /// record that fails its checksum.
+  std::vector<RecordedStep> recordedPerception() const;
+  /// Each belief as the last update that changed it left it (those gone left out), in the
+  /// order they were written. Throws InputError naming the file for a record that fails its
+  /// checksum.
+  std::vector<SceneRecord::Belief> recordedBeliefs() const;
   /// Records that every update up to @p number reached the subscribers; written with the next
   /// append, in its transaction (no extra commit).
   void markDelivered(std::uint64_t number) { delivered_ = number; }
@@ -165,6 +194,9 @@ class Journal {
   std::uint64_t delivered_ = 0;
   std::uint64_t written_delivered_ = 0;  // the value the file holds
   JournalAccess access_ = JournalAccess::Write;
+
+  bool scene_tables_ = false;  // the perception and belief tables exist (created at the first record)
+  bool hasSceneTables() const;
 
   void recover();
   // Reads the snapshot, if the file has one; "" or what is wrong with it.

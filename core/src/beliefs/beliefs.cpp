@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace vantage::core {
@@ -54,6 +55,19 @@ std::vector<EntityId> Beliefs::holders() const {
   std::vector<EntityId> out;
   for (const auto& kv : beliefs_) out.push_back(kv.first);
   return out;
+}
+
+void Beliefs::restore(const EntityId& agent, const EntityId& object, Belief b) {
+  const Entity& e = scene_.entity(object);
+  if (b.kept_shape) {
+    b.shape_revision = std::numeric_limits<std::uint64_t>::max();  // no revision of the scene's
+    b.world_box = worldBox(*b.kept_shape, localBox(*b.kept_shape), b.pose);
+  } else {
+    b.shape_revision = e.shape_revision;
+    b.world_box = worldBox(e.shape, e.local_box, b.pose);
+  }
+  b.agrees = equalsScene(b, e);
+  beliefs_[agent][object] = std::move(b);
 }
 
 void Beliefs::inform(const EntityId& agent, const EntityId& object) { informed_.emplace_back(agent, object); }
@@ -158,8 +172,9 @@ BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Percep
       if (!perceived.count({agent, id})) {
         const bool there = b.agrees || scene_.entity(id).world_box.intersects(b.world_box);
         if (there || !placeInView(agent, b)) {
+          if (b.misses != 0) recounted_.emplace(agent, id);
           b.misses = 0;
-        } else if (++b.misses >= settings_.gone_after) {
+        } else if (recounted_.emplace(agent, id), ++b.misses >= settings_.gone_after) {
           b.located = false;
           b.agrees = false;
           b.misses = 0;

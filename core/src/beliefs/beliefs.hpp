@@ -12,6 +12,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "queries/geometry.hpp"
@@ -78,6 +79,14 @@ class Beliefs {
   // The agents that hold beliefs, present or gone (a gone agent's beliefs wait for its return).
   std::vector<EntityId> holders() const;
 
+  // Puts back a belief a journal recorded (after a restart): @p belief's pose, shape
+  // (kept_shape, or the scene's when null), located and times; the rest follows from the scene.
+  void restore(const EntityId& agent, const EntityId& object, Belief belief);
+
+  // The beliefs whose count of empty sightings changed since the last call, which no
+  // BeliefChanges lists (nothing to evaluate anew), but a journal records.
+  std::set<std::pair<EntityId, EntityId>> takeRecounted() { return std::exchange(recounted_, {}); }
+
   // The agent is told where @p object is now: applied at the next update.
   void inform(const EntityId& agent, const EntityId& object);
   // Before the scene replaces @p id's shape: beliefs of the current one keep a copy.
@@ -105,6 +114,7 @@ class Beliefs {
   std::set<EntityId> present_;                              // agents in the scene at the last update
   std::map<EntityId, std::vector<const Held*>> differing_;  // per present agent, after update()
   std::vector<std::pair<EntityId, EntityId>> informed_;     // pending (agent, object)
+  std::set<std::pair<EntityId, EntityId>> recounted_;      // misses changed, until takeRecounted()
 };
 
 // The scene as one agent believes it: objects it located, at the poses and with the shapes it

@@ -7,6 +7,7 @@
 #include "config/deployment_parse.hpp"
 #include "world/mesh_loader.hpp"
 #include "config/yaml_support.hpp"
+#include "config/recording.hpp"
 
 namespace vantage {
 namespace {
@@ -19,6 +20,15 @@ class ScenarioParser {
  public:
   explicit ScenarioParser(const std::string& path)
       : r_(path), dir_(fs::path(path).parent_path().string()) {}
+  // For a recording's steps, named @p source: its paths are absolute, its limits given.
+  ScenarioParser(const std::string& source, const MeshLimits& limits) : r_(source), mesh_limits_(limits) {}
+
+  std::vector<ScenarioStep> parseSteps(const YAML::Node& steps) {
+    std::vector<ScenarioStep> out;
+    for (std::size_t i = 0; i < steps.size(); ++i) out.push_back(step(steps[i], "steps[" + std::to_string(i) + "]", i));
+    return out;
+  }
+  Shape parseShape(const YAML::Node& n) { return shape(n, "shape"); }
 
   Scenario parse() {
     const YAML::Node root = r_.load();
@@ -143,6 +153,7 @@ class ScenarioParser {
       return sdk::CylinderShape{r_.size(c[0], field + ".cylinder[0]"), r_.size(c[1], field + ".cylinder[1]")};
     }
     if (n["sphere"]) return sdk::SphereShape{r_.size(n["sphere"], field + ".sphere")};
+    if (n["mesh"].IsMap()) return inlineMesh(n["mesh"], field + ".mesh");
     const std::string given = r_.str(n["mesh"], field + ".mesh");
     if (const std::string problem = bounds::path(given); !problem.empty()) r_.fail(n["mesh"], field + ".mesh", "the path " + problem);
     const std::string file = resolve(given);
@@ -152,6 +163,40 @@ class ScenarioParser {
     } catch (const InputError& e) {
       r_.fail(n["mesh"], field + ".mesh", e.what());
     }
+  }
+
+  // `mesh: {vertices: [[x, y, z]...], triangles: [[i, j, k]...]}`, in the object's frame.
+  Shape inlineMesh(const YAML::Node& n, const std::string& field) const {
+    r_.checkKeys(n, field, {"vertices", "triangles"});
+    if (!n["vertices"] || !n["triangles"]) r_.fail(n, field, "an inline mesh gives 'vertices' and 'triangles'");
+    const YAML::Node v = n["vertices"], t = n["triangles"];
+    r_.expectSequence(v, field + ".vertices");
+    r_.expectSequence(t, field + ".triangles");
+    if (v.size() == 0 || t.size() == 0) r_.fail(n, field, "a mesh needs vertices and triangles");
+    if (t.size() > mesh_limits_.max_triangles)
+      r_.fail(t, field + ".triangles", std::to_string(t.size()) + " triangles: at most " +
+                                           std::to_string(mesh_limits_.max_triangles) + " (meshes.max_triangles)");
+    sdk::MeshShape mesh;
+    mesh.path = "inline";
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string f = field + ".vertices[" + std::to_string(i) + "]";
+      mesh.vertices.push_back(r_.vec3(v[i], f));
+      if (mesh.vertices.back().cwiseAbs().maxCoeff() > bounds::kMaxSize)
+        r_.fail(v[i], f, "a vertex lies within +-" + std::to_string(static_cast<int>(bounds::kMaxSize)) + " m of its origin");
+    }
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      const std::string f = field + ".triangles[" + std::to_string(i) + "]";
+      if (!t[i].IsSequence() || t[i].size() != 3) r_.fail(t[i], f, "expected 3 vertex indices");
+      std::array<std::uint32_t, 3> tri{};
+      for (std::size_t k = 0; k < 3; ++k) {
+        const double index = r_.number(t[i][k], f);
+        if (index < 0 || index >= static_cast<double>(mesh.vertices.size()) || index != std::floor(index))
+          r_.fail(t[i][k], f, "expected a vertex index below " + std::to_string(mesh.vertices.size()));
+        tri[k] = static_cast<std::uint32_t>(index);
+      }
+      mesh.triangles.push_back(tri);
+    }
+    return mesh;
   }
 
   ObjectSpec object(const YAML::Node& n, const std::string& field) {
@@ -432,7 +477,49 @@ class ScenarioParser {
   std::set<EntityId> ever_;  // every id declared, in the scene or in a step  // gaze and pointing targets named by entity, checked at the end
 };
 
+// A recording's text as YAML; a syntax error names its line.
+YAML::Node loadRecorded(const std::string& text, const std::string& source) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(source, e.mark.line + 1, "malformed record: " + e.msg);
+  }
+}
+
 }  // namespace
+
+namespace core {
+
+std::vector<ScenarioStep> readRecordedSteps(const std::vector<std::string>& steps, const std::string& source,
+                                            const MeshLimits& limits) {
+  if (steps.empty()) return {};
+  // One step per line, as in the scenario `vantage journal export-scenario` writes.
+  std::string text;
+  for (const auto& s : steps) text += "- " + s + "\n";
+  try {
+    return ScenarioParser(source, limits).parseSteps(loadRecorded(text, source));
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
+}
+
+Pose readRecordedPose(const std::string& text, const std::string& source) {
+  try {
+    return YamlReader(source).pose(loadRecorded(text, source), "pose");
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
+}
+
+Shape readRecordedShape(const std::string& text, const std::string& source, const MeshLimits& limits) {
+  try {
+    return ScenarioParser(source, limits).parseShape(loadRecorded(text, source));
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
+}
+
+}  // namespace core
 
 Scenario loadScenario(const std::string& path) {
   if (const auto why = YamlReader::fileProblem(path, "scenario file"); !why.empty()) throw InputError(path, 0, why);

@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -19,8 +20,9 @@ namespace {
 constexpr const char* kFormat = "vantage-journal/1";
 // SQLite's header fields that say what a database file is: "VTJL", and the schema's version.
 // Version 2 adds the snapshot; a version 1 file becomes version 2 when first compacted.
+// Version 3 adds the scene's records (perception and beliefs), made at the first append.
 constexpr std::int64_t kApplicationId = 0x56544a4c;
-constexpr std::int64_t kSchemaVersion = 2;
+constexpr std::int64_t kSchemaVersion = 3;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -47,6 +49,17 @@ CREATE TABLE IF NOT EXISTS snapshot_changes (
   model TEXT NOT NULL, subject TEXT NOT NULL, predicate TEXT NOT NULL, object TEXT NOT NULL,
   inferred INTEGER NOT NULL, source TEXT NOT NULL, premises TEXT NOT NULL,
   measurement TEXT NOT NULL, since REAL NOT NULL, checksum INTEGER NOT NULL);
+)sql";
+
+// What each update records of the scene (SceneRecord): kept whole by compaction but for the
+// beliefs later ones replaced.
+constexpr const char* kSceneSchema = R"sql(
+CREATE TABLE IF NOT EXISTS perception (
+  update_number INTEGER PRIMARY KEY, step TEXT NOT NULL, checksum INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS beliefs (
+  id INTEGER PRIMARY KEY, update_number INTEGER NOT NULL, agent TEXT NOT NULL, object TEXT NOT NULL,
+  record TEXT NOT NULL, checksum INTEGER NOT NULL);
+CREATE INDEX IF NOT EXISTS beliefs_by_pair ON beliefs (agent, object, id);
 )sql";
 
 // The text a record's checksum covers: every field, length-prefixed so that no two
@@ -138,6 +151,15 @@ std::int64_t updateChecksum(std::uint64_t number, double time, const std::string
   crc.add(number).add(time).add(tag).add(first_seq).add(count);
   for (auto c : row_checksums) crc.add(static_cast<std::uint64_t>(c));
   return crc.value();
+}
+
+std::int64_t perceptionChecksum(std::uint64_t update, const std::string& step) {
+  return Crc().add(update).add(step).value();
+}
+
+std::int64_t beliefChecksum(std::uint64_t update, const std::string& agent, const std::string& object,
+                            const std::string& record) {
+  return Crc().add(update).add(agent).add(object).add(record).value();
 }
 
 class Statement {
@@ -313,6 +335,7 @@ Journal::Journal(const std::string& path, JournalSync sync, JournalAccess access
         db_->exec("BEGIN IMMEDIATE;");
         db_->exec(kSchema);
         db_->exec(kSnapshotSchema);
+        db_->exec(kSceneSchema);
         db_->exec("PRAGMA application_id = " + std::to_string(kApplicationId) + ";");
         db_->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion) + ";");
         if (fresh) setMeta("format", kFormat);
@@ -507,7 +530,7 @@ std::string Journal::recoverSnapshot() {
   return "";
 }
 
-void Journal::append(const FactUpdate& update) {
+void Journal::append(const FactUpdate& update, const SceneRecord& scene) {
   if (access_ != JournalAccess::Write) throw std::runtime_error("journal " + path_ + " is open for inspection only");
   if (update.number != lastUpdate() + 1)
     throw std::runtime_error("journal " + path_ + ": update " + std::to_string(update.number) + " does not follow " +
@@ -532,6 +555,23 @@ void Journal::append(const FactUpdate& update) {
     record.bind(1, update.number).bind(2, update.time).bind(3, update.tag).bind(4, stored.first_seq).bind(5, count)
         .bind(6, updateChecksum(update.number, update.time, update.tag, stored.first_seq, count, sums));
     record.run();
+    if (!scene.perception.empty() || !scene.beliefs.empty()) {
+      if (!scene_tables_) {
+        db_->exec(kSceneSchema);
+        db_->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion) + ";");
+        scene_tables_ = true;
+      }
+      if (!scene.perception.empty()) {
+        Statement step(db_->handle, "INSERT INTO perception (update_number, step, checksum) VALUES (?,?,?)");
+        step.bind(1, update.number).bind(2, scene.perception).bind(3, perceptionChecksum(update.number, scene.perception));
+        step.run();
+      }
+      Statement belief(db_->handle,
+                       "INSERT INTO beliefs (update_number, agent, object, record, checksum) VALUES (?,?,?,?,?)");
+      for (const auto& b : scene.beliefs)
+        belief.bind(1, update.number).bind(2, b.agent).bind(3, b.object).bind(4, b.record)
+            .bind(5, beliefChecksum(update.number, b.agent, b.object, b.record)).run();
+    }
     Statement delivered(db_->handle, "INSERT INTO meta (key, value) VALUES ('delivered', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
     delivered.bind(1, std::to_string(delivered_)).run();
     db_->exec("COMMIT;");
@@ -594,6 +634,16 @@ void Journal::compact(std::vector<FactChange> state, std::optional<double> histo
     drop_changes.bind(1, next.last_seq).run();
     Statement drop_updates(db_->handle, "DELETE FROM updates WHERE number <= ?");
     drop_updates.bind(1, next.through).run();
+    // A belief a later folded update replaced is no state any truncation can go back to.
+    db_->exec(kSceneSchema);
+    scene_tables_ = true;
+    Statement drop_beliefs(db_->handle,
+                           "DELETE FROM beliefs WHERE update_number <= ?1 AND EXISTS (SELECT 1 FROM beliefs AS later "
+                           "WHERE later.agent = beliefs.agent AND later.object = beliefs.object AND later.id > beliefs.id "
+                           "AND later.update_number <= ?1)");
+    drop_beliefs.bind(1, next.through).run();
+    Statement drop_gone(db_->handle, "DELETE FROM beliefs WHERE update_number <= ? AND record = ''");
+    drop_gone.bind(1, next.through).run();
     Statement delivered(db_->handle, "INSERT INTO meta (key, value) VALUES ('delivered', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
     delivered.bind(1, std::to_string(delivered_)).run();
     db_->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion) + ";");
@@ -631,6 +681,12 @@ std::uint64_t Journal::truncateAfter(const std::string& path, std::uint64_t keep
     drop_changes.bind(1, keep_through).run();
     Statement drop_updates(db.handle, "DELETE FROM updates WHERE number > ?");
     drop_updates.bind(1, keep_through).run();
+    if (journal.hasSceneTables()) {
+      Statement drop_steps(db.handle, "DELETE FROM perception WHERE update_number > ?");
+      drop_steps.bind(1, keep_through).run();
+      Statement drop_beliefs(db.handle, "DELETE FROM beliefs WHERE update_number > ?");
+      drop_beliefs.bind(1, keep_through).run();
+    }
     Statement delivered(db.handle, "INSERT INTO meta (key, value) VALUES ('delivered', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
     delivered.bind(1, std::to_string(std::min(journal.delivered_, keep_through))).run();
     db.exec("COMMIT;");
@@ -640,6 +696,52 @@ std::uint64_t Journal::truncateAfter(const std::string& path, std::uint64_t keep
   }
   sqlite3_exec(db.handle, "PRAGMA wal_checkpoint(TRUNCATE);", nullptr, nullptr, nullptr);
   return last - keep_through;
+}
+
+bool Journal::hasSceneTables() const {
+  if (scene_tables_) return true;
+  Statement q(db_->handle, "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'perception'");
+  return q.step() && q.integer(0) > 0;
+}
+
+std::vector<RecordedStep> Journal::recordedPerception() const {
+  std::vector<RecordedStep> out;
+  if (!hasSceneTables()) return out;
+  Statement q(db_->handle, "SELECT update_number, step, checksum FROM perception WHERE update_number <= ? ORDER BY update_number");
+  q.bind(1, lastUpdate());
+  while (q.step()) {
+    RecordedStep r;
+    r.update = static_cast<std::uint64_t>(q.integer(0));
+    r.step = q.text(1);
+    if (perceptionChecksum(r.update, r.step) != q.integer(2))
+      throw InputError(path_, 0, "damaged journal: the perception recorded with update " + std::to_string(r.update) +
+                                     " fails its checksum");
+    out.push_back(std::move(r));
+  }
+  // Each step carries its update's time (`at`): folded updates are no longer in the file.
+  for (auto& r : out)
+    if (auto j = nlohmann::json::parse(r.step, nullptr, false); j.is_object() && j.contains("at") && j["at"].is_number())
+      r.time = j["at"].get<double>();
+  return out;
+}
+
+std::vector<SceneRecord::Belief> Journal::recordedBeliefs() const {
+  std::vector<SceneRecord::Belief> out;
+  if (!hasSceneTables()) return out;
+  // The last row of each pair, in the order they were written.
+  Statement q(db_->handle,
+              "SELECT update_number, agent, object, record, checksum FROM beliefs WHERE id IN (SELECT MAX(id) FROM "
+              "beliefs WHERE update_number <= ? GROUP BY agent, object) ORDER BY id");
+  q.bind(1, lastUpdate());
+  while (q.step()) {
+    const auto update = static_cast<std::uint64_t>(q.integer(0));
+    SceneRecord::Belief b{q.text(1), q.text(2), q.text(3)};
+    if (beliefChecksum(update, b.agent, b.object, b.record) != q.integer(4))
+      throw InputError(path_, 0, "damaged journal: a belief recorded with update " + std::to_string(update) +
+                                     " fails its checksum");
+    if (!b.record.empty()) out.push_back(std::move(b));
+  }
+  return out;
 }
 
 std::vector<FactChange> Journal::changes() const {

@@ -35,6 +35,8 @@ ScenarioReplay::ScenarioReplay(Scenario scenario, EngineOptions options)
     }
   }
   engine_ = std::make_unique<Engine>(deployment, std::move(options));
+  // A scene the journal restored is the scenario's scene and what came after it.
+  if (engine_->restoredScene()) return;
   for (const auto& a : scenario_.agents) engine_->addAgent(a);
   for (const auto& o : scenario_.objects) engine_->addObject(o);
 }

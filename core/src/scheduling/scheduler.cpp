@@ -554,6 +554,11 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
   }
   if (beliefs_) {
     const BeliefChanges changed = beliefs_->update(changes, perceptions(), time);
+    for (const auto& [agent, c] : changed) {
+      auto& kept = belief_changes_[agent];
+      kept.everything = kept.everything || c.everything;
+      kept.objects.insert(c.objects.begin(), c.objects.end());
+    }
     for (auto& [name, s] : states_) {
       if (!s.per_agent || !s.stopped.empty()) continue;
       distribute(s, changed, changes, time, out);

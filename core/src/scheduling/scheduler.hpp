@@ -10,6 +10,7 @@
 #include <set>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "beliefs/beliefs.hpp"
@@ -94,6 +95,8 @@ class Scheduler {
   // in each agent's model, what they state on that agent's belief. nullptr: every model is
   // computed on the scene.
   void setBeliefs(Beliefs* beliefs);
+  // The beliefs the steps since the last call changed, per agent (what a journal records).
+  BeliefChanges takeBeliefChanges() { return std::exchange(belief_changes_, {}); }
   // Whether @p relation is evaluated on each agent's belief.
   bool readsBeliefs(const std::string& relation) const;
   // Of the relations that read beliefs: the facts @p agent's model holds, and those it would
@@ -216,6 +219,7 @@ class Scheduler {
   std::vector<RuntimeFailure> failures_;
   std::unique_ptr<WorkerPool> pool_;
   Beliefs* beliefs_ = nullptr;
+  BeliefChanges belief_changes_;  // what the last step changed, until takeBeliefChanges()
   mutable std::optional<Watchdog> watchdog_;  // reports in-process overruns; made with the first deadline
 };
 
