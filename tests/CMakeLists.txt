@@ -144,6 +144,12 @@ add_test(NAME "serve: the Python perception client of docs/serve.md"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serve_python_test.sh $<TARGET_FILE:vantage> ${PROJECT_SOURCE_DIR})
 set_tests_properties("serve: the Python perception client of docs/serve.md" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 
+# A live session killed (SIGKILL) and restarted on its journal, then exported and replayed.
+add_test(NAME "serve: a session killed mid-stream restarts with its scene and beliefs, and its export replays to the same facts"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve_restart_test.py $<TARGET_FILE:vantage> ${PROJECT_SOURCE_DIR})
+set_tests_properties("serve: a session killed mid-stream restarts with its scene and beliefs, and its export replays to the same facts"
+                     PROPERTIES TIMEOUT 300)
+
 # A module sees only the headers of the modules it may use (core/CMakeLists.txt).
 add_test(NAME "layering: a core module cannot include the headers of one it may not use"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${CMAKE_CXX_COMPILER}

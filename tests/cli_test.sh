@@ -134,6 +134,19 @@ again=$("$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/j.db" --fo
   || fail "after truncation, the run did not resume after update 2"
 "$vantage" journal "$tmp/missing.db" --truncate-after 1 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/missing.db"* ]] \
   || fail "truncating a missing journal: $(cat "$tmp/err")"
+# The perception a run recorded, exported as a scenario: run again, the same facts at the same
+# steps (the steps are labelled by update number: the labels differ, nothing else).
+"$vantage" run "$root/examples/tabletop.yaml" --journal "$tmp/rec.db" --format jsonl > "$tmp/recorded" || fail "run --journal failed"
+"$vantage" journal export-scenario "$tmp/rec.db" > "$tmp/export.yaml" 2>"$tmp/err" || fail "export-scenario failed: $(cat "$tmp/err")"
+grep -q "^deployment: .*examples/deploy/tabletop.yaml" "$tmp/export.yaml" || fail "the export does not name the deployment"
+"$vantage" run "$tmp/export.yaml" --format jsonl > "$tmp/replayed" 2>"$tmp/err" || fail "the export does not run: $(cat "$tmp/err")"
+facts() { /usr/bin/python3 -c 'import json,sys
+for l in open(sys.argv[1]): c=json.loads(l); print(c["t"], c["op"], c["model"], c["subject"], c["predicate"], c["object"])' "$1"; }
+[[ -s $tmp/replayed ]] && diff <(facts "$tmp/recorded") <(facts "$tmp/replayed") > "$tmp/diff" \
+  || fail "the exported scenario replays to other facts: $(head -5 "$tmp/diff")"
+"$vantage" journal export-scenario "$tmp/missing.db" 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"$tmp/missing.db"*"no such journal"* ]] \
+  || fail "exporting a missing journal: $(cat "$tmp/err")"
+"$vantage" journal 2>"$tmp/err"; [[ $? -eq 2 && $(cat "$tmp/err") == *"give a JOURNAL"* ]] || fail "journal without a file: $(cat "$tmp/err")"
 # A journal of another scenario is refused, naming the journal; --journal-reset starts anew.
 sed 's/^name: .*/name: another-tabletop/; s/  - id: CUP$/  - id: MUG/' "$root/examples/tabletop.yaml" > "$tmp/other.yaml"
 sed -i 's/\bCUP\b/MUG/g' "$tmp/other.yaml"

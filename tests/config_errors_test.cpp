@@ -251,3 +251,41 @@ TEST_CASE("settings given again override key by key, and the later place is repo
   CHECK(empty.history->keep_updates == 50u);
   CHECK_FALSE(empty.history->keep_seconds);
 }
+
+TEST_CASE("a mesh given inline in a scenario is read as vantage.v1 takes it, and checked at its line", "[config]") {
+  namespace fs = std::filesystem;
+  const fs::path file = fs::temp_directory_path() / ("vantage_inline_mesh_" + std::to_string(::getpid()) + ".yaml");
+  auto scenario = [&](const std::string& mesh) {
+    std::ofstream(file) << "format: vantage-scenario/1\n"
+                           "objects:\n"
+                           "  - id: TETRA\n"
+                           "    shape: {mesh: " << mesh << "}\n"
+                           "    pose: {xyz: [0, 0, 0.8]}\n";
+    return file.string();
+  };
+  const Scenario s = loadScenario(scenario("{vertices: [[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], triangles: [[0, 1, 2]]}"));
+  REQUIRE(s.objects.size() == 1);
+  const auto& m = std::get<sdk::MeshShape>(s.objects[0].shape);
+  CHECK(m.vertices.size() == 3);
+  CHECK(m.triangles.size() == 1);
+  CHECK(m.vertices[1] == Vec3(0.1, 0, 0));
+  CHECK_NOTHROW(ScenarioReplay(s, testing::realPlugins()));
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"{vertices: [[0, 0, 0], [0.1, 0, 0]], triangles: [[0, 1, 2]]}", "objects[0].shape.mesh.triangles[0]: expected a vertex index below 2"},
+      {"{vertices: [[0, 0, 0]], triangles: [[0, 0]]}", "objects[0].shape.mesh.triangles[0]: expected 3 vertex indices"},
+      {"{vertices: [[0, 0, 1e9]], triangles: [[0, 0, 0]]}", "objects[0].shape.mesh.vertices[0]: a vertex lies within"},
+      {"{vertices: [[0, 0, 0]]}", "objects[0].shape.mesh: an inline mesh gives 'vertices' and 'triangles'"},
+      {"{points: []}", "unknown key 'points'"},
+  };
+  for (const auto& [mesh, says] : bad) {
+    INFO(mesh);
+    try {
+      loadScenario(scenario(mesh));
+      FAIL("accepted");
+    } catch (const InputError& e) {
+      CHECK(e.line() == 4);
+      CHECK_THAT(e.what(), Catch::Contains(says));
+    }
+  }
+  fs::remove(file);
+}

@@ -169,7 +169,7 @@ TEST_CASE("restore: the recording folds what came between two updates into one s
   CHECK(found);
 }
 
-TEST_CASE("restore: an inline mesh and a robot's joints come back; truncating the journal restores the scene at that update",
+TEST_CASE("restore: an inline mesh and a robot's joints come back, and truncating the journal restores the scene at that update",
           "[restore][journal]") {
   TempDir dir;
   const std::string journal = dir.file("robot.db");

@@ -1016,11 +1016,14 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
   if (options.compute_on_demand) {
     const double time = impl_->last_time;
     const core::ChangeSet changes = impl_->scene.takeChanges();
-    auto base = impl_->scheduler.step(changes, time);
+    // Perception reported since the last step first; nothing new, no step: a step would count
+    // the agents' sightings again (beliefs' gone_after counts updates).
+    std::vector<core::BaseChange> base;
+    if (!changes.empty()) base = impl_->scheduler.step(changes, time);
     auto answers = impl_->evaluateOnDemand(query, options.model, time);
     if (!changes.empty() || !answers.empty()) {
       base.insert(base.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
-      impl_->update(base, time);
+      impl_->update(base, time, !changes.empty());
     }
   }
   for (const auto& m : models) {
