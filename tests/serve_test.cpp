@@ -916,3 +916,79 @@ TEST_CASE("a scenario is replayed in scene time, and stopping closes clients wit
   std::filesystem::remove(journal.string() + "-wal");
   std::filesystem::remove(journal.string() + "-shm");
 }
+
+TEST_CASE("a fact's measurement says when it was taken, and a subscription may follow measurements at a bounded rate",
+          "[serve]") {
+  Live live;
+  WsClient c(live.port());
+  c.until("welcome");
+  c.request(tableScene(0.0), "scene");
+  auto located = [](const Json& facts) {
+    for (const auto& f : facts)
+      if (f["subject"] == "CUP" && f["predicate"] == "isLocatedAt") return f;
+    return Json();
+  };
+  // At the onset, the measurement is the onset's.
+  Json snap = c.request({{"op", "snapshot"}}, "s0");
+  Json at0 = located(snap["models"]["ACHILE"]);
+  REQUIRE(at0.is_object());
+  CHECK(at0["since"] == 0.0);
+  CHECK(at0["measured_at"] == 0.0);
+  const double bearing0 = at0["measurement"]["bearing"];
+
+  const Json sub = c.request({{"op", "subscribe"}, {"query", "CUP isLocatedAt ?where"}, {"model", "ACHILE"},
+                              {"measurements", {{"every", 0.3}}}},
+                             "feed");
+  REQUIRE(sub["op"] == "subscribed");
+  const int subscription = sub["subscription"];
+  // Bad feeds are refused whole, naming the field, and subscribe nothing.
+  for (const Json& bad : {Json{{"every", 0.001}}, Json{{"every", "often"}}, Json{{"rate", 1}}, Json(3)}) {
+    const Json r = c.request({{"op", "subscribe"}, {"query", "CUP isLocatedAt ?w"}, {"measurements", bad}}, "bad");
+    CHECK(r["op"] == "error");
+    CHECK(r["field"].get<std::string>().rfind("measurements", 0) == 0);
+  }
+
+  // The cup slides along the table, still in front: the fact stays, its measurement follows.
+  c.skipped().clear();
+  std::vector<std::chrono::steady_clock::time_point> arrivals;
+  std::vector<Json> feeds;
+  for (int i = 1; i <= 12; ++i) {
+    c.request({{"op", "update"}, {"time", 0.1 * i}, {"transforms", Json::array({stamped("CUP", 0.1, 0.1 - 0.04 * i, 0.8)})}},
+              "m" + std::to_string(i));
+    for (auto& m : c.skipped())
+      if (m["op"] == "measurements" && m["subscription"] == subscription) {
+        arrivals.push_back(std::chrono::steady_clock::now());
+        feeds.push_back(m);
+      }
+    c.skipped().clear();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  // The last change arrives even with nothing more perceived (within the bound, bounded wait).
+  const double end = 0.1 * 12;
+  for (int i = 0; i < 40 && (feeds.empty() || feeds.back()["time"] != end); ++i)
+    if (auto m = c.receive(std::chrono::milliseconds(100)); m && (*m)["op"] == "measurements") {
+      arrivals.push_back(std::chrono::steady_clock::now());
+      feeds.push_back(*m);
+    }
+  REQUIRE(feeds.size() >= 2);
+  CHECK(feeds.size() < 12);  // fewer than the updates: at most one per 0.3 s
+  for (std::size_t i = 1; i < arrivals.size(); ++i)
+    CHECK(std::chrono::duration<double>(arrivals[i] - arrivals[i - 1]).count() >= 0.25);
+  const Json last = feeds.back();
+  CHECK(last["time"] == end);
+  REQUIRE(last["answers"].size() == 1);
+  const Json fact = last["answers"][0]["facts"][0];
+  CHECK(fact["since"] == 0.0);  // the same fact since its onset
+  CHECK(fact["measured_at"] == end);
+  CHECK(fact["measurement"]["bearing"].get<double>() != Approx(bearing0));
+  // The snapshot says the same: the latest measurement, with its time.
+  snap = c.request({{"op", "snapshot"}}, "s1");
+  CHECK(located(snap["models"]["ACHILE"])["measured_at"] == end);
+  CHECK(located(snap["models"]["ACHILE"])["measurement"] == fact["measurement"]);
+  // The history keeps the onset's.
+  const Json history =
+      c.request({{"op", "history"}, {"model", "ACHILE"}, {"pattern", "CUP isLocatedAt ?w"}}, "h");
+  REQUIRE(history["intervals"].size() == 1);
+  CHECK(history["intervals"][0]["fact"]["measured_at"] == 0.0);
+  CHECK(history["intervals"][0]["fact"]["measurement"]["bearing"] == bearing0);
+}

@@ -468,6 +468,7 @@ Json factJson(const FactRecord& f) {
   Json m = Json::object();
   for (const auto& [key, value] : f.measurement) std::visit([&, k = key](const auto& v) { m[k] = v; }, value);
   j["measurement"] = std::move(m);
+  j["measured_at"] = f.measured_at;
   return j;
 }
 

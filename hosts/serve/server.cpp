@@ -191,6 +191,11 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Engine* engine = nullptr;
   std::size_t next_step = 0;
   std::optional<net::steady_timer> replay_timer;
+  std::optional<net::steady_timer> measurement_timer;  // armed for the next feed due
+  bool measurement_timer_armed = false;
+  // Sends each measurement feed that is due and whose answers' measurements changed; arms the
+  // timer for those that changed but are not due yet.
+  void flushMeasurements();
   std::chrono::steady_clock::time_point replay_start;
 
   struct Client {
@@ -201,6 +206,17 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
     std::map<int, std::string> query_models;       // vantage: our subscription id -> its model ("" any)
     int next_query = 1;
     std::map<std::uint32_t, std::uint32_t> channels;  // foxglove: subscription id -> channel id
+    // vantage: subscriptions that asked for their answers' latest measurements, at most every
+    // `every` seconds (wall clock).
+    struct MeasurementFeed {
+      Query query;
+      std::string model;
+      std::chrono::steady_clock::duration every{};
+      std::chrono::steady_clock::time_point last_sent{};
+      std::uint64_t seen_update = 0;  // the engine's update count when last looked at
+      std::string last_answers;       // as last sent
+    };
+    std::map<int, MeasurementFeed> feeds;
   };
   std::map<std::uint64_t, Client> clients;
   std::uint64_t next_client = 1;
@@ -274,6 +290,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   };
   std::map<std::string, SourceClock> source_clocks;
   static constexpr std::size_t kMaxSources = 1024;
+  static constexpr double kMinMeasurementPeriod = 0.05;  // seconds between two measurement messages
   // The scene time of an update stamped @p stamp by @p source, and that source's clock after
   // it in @p next; throws UpdateError on @p field for a stamp the source's clock refuses.
   double sceneTimeOf(const std::string& source, double stamp, const std::string& field, SourceClock& next) const;
@@ -1121,7 +1138,50 @@ void Server::Impl::publishScene() {
     if (auto frames = fox_scene.transformChanges(scene, time)) sendChannel(2, frames->dump(), time);
 }
 
+void Server::Impl::flushMeasurements() {
+  const auto now = std::chrono::steady_clock::now();
+  std::optional<std::chrono::steady_clock::time_point> next_due;
+  for (auto& [id, c] : clients)
+    for (auto& [local, feed] : c.feeds) {
+      if (feed.seen_update == engine->updateCount()) continue;  // nothing new since last looked at
+      const auto due = feed.last_sent + feed.every;
+      if (now < due) {
+        next_due = next_due ? std::min(*next_due, due) : due;
+        continue;
+      }
+      feed.seen_update = engine->updateCount();
+      const auto models = engine->models();
+      if (!feed.model.empty() && std::find(models.begin(), models.end(), feed.model) == models.end()) continue;
+      AskOptions o;
+      o.model = feed.model;
+      o.compute_on_demand = false;
+      Json answers = Json::array();
+      try {
+        for (const auto& a : engine->ask(feed.query, o)) answers.push_back(answerJson(a));
+      } catch (const std::exception&) {
+        continue;  // over the query limits: its answers say so when asked
+      }
+      std::string body = answers.dump();
+      if (body == feed.last_answers) continue;
+      feed.last_answers = std::move(body);
+      feed.last_sent = now;
+      Json j{{"op", "measurements"}, {"subscription", local}, {"seq", last_delta}, {"time", engine->lastTime()},
+             {"answers", std::move(answers)}};
+      sendTo(c, text(j.dump()));
+    }
+  if (next_due && !measurement_timer_armed && !stopping) {
+    if (!measurement_timer) measurement_timer.emplace(engine_context);
+    measurement_timer_armed = true;
+    measurement_timer->expires_at(*next_due);
+    measurement_timer->async_wait([this](beast::error_code ec) {
+      measurement_timer_armed = false;
+      if (!ec && !stopping) flushMeasurements();
+    });
+  }
+}
+
 void Server::Impl::afterEngineWork() {
+  flushMeasurements();
   advertiseModels();
   publishScene();
   for (const auto& model : models_changed) {
@@ -1342,6 +1402,17 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       const bool waiting = !model.empty() && std::find(models.begin(), models.end(), model) == models.end();
       if (waiting)
         if (const std::string problem = bounds::id(model); !problem.empty()) throw UpdateError("model", problem);
+      // Checked before anything is subscribed: a refused subscribe leaves nothing behind.
+      std::optional<double> every;
+      if (msg.contains("measurements")) {
+        const Json& m = msg["measurements"];
+        if (!m.is_object()) throw UpdateError("measurements", "expected {\"every\": seconds}");
+        for (const auto& [key, value] : m.items())
+          if (key != "every") throw UpdateError("measurements." + key, "unknown field (measurements has: every)");
+        every = finiteNumber(member(m, "every", "measurements", Json::value_t::number_float), "measurements.every");
+        if (*every < kMinMeasurementPeriod || *every > 3600.0)
+          throw UpdateError("measurements.every", "between 0.05 and 3600 seconds");
+      }
       const int local = c.next_query++;
       const int engine_id = engine->subscribe(q, model, [this, client_id, local](const AnswerChange& change) {
         auto it = clients.find(client_id);
@@ -1352,6 +1423,15 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       });
       c.queries[local] = engine_id;
       c.query_models[local] = model;
+      if (every) {
+        Client::MeasurementFeed feed;
+        feed.query = q;
+        feed.model = model;
+        feed.every = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(*every));
+        feed.seen_update = engine->updateCount();
+        feed.last_sent = std::chrono::steady_clock::now();
+        c.feeds[local] = std::move(feed);
+      }
       Json answers = Json::array();
       if (!waiting) {
         AskOptions o;
@@ -1359,6 +1439,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         o.compute_on_demand = false;
         for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
       }
+      if (auto feed = c.feeds.find(local); feed != c.feeds.end()) feed->second.last_answers = answers.dump();
       Json subscribed{{"op", "subscribed"}, {"subscription", local}, {"seq", last_delta}, {"answers", std::move(answers)}};
       if (waiting) {
         subscribed["waiting"] = true;
@@ -1371,6 +1452,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       auto it = sub.is_number_integer() ? c.queries.find(sub.get<int>()) : c.queries.end();
       if (it == c.queries.end()) throw UpdateError("subscription", "no subscription " + sub.dump() + " on this connection");
       engine->unsubscribe(it->second);
+      c.feeds.erase(it->first);
       c.query_models.erase(it->first);
       c.queries.erase(it);
       reply({{"op", "unsubscribed"}, {"subscription", sub}});
@@ -1545,6 +1627,7 @@ void Server::stop() {
     std::promise<void> told;
     net::post(s.engine_context, [impl = impl_.get(), &told] {
       if (impl->replay_timer) impl->replay_timer->cancel();
+      if (impl->measurement_timer) impl->measurement_timer->cancel();
       for (auto& [id, c] : impl->clients)
         if (auto session = c.session.lock()) session->close(websocket::close_code::going_away, "server stopping");
       told.set_value();

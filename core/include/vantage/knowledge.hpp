@@ -22,8 +22,13 @@ struct FactRecord {
   bool inferred = false;               ///< derived by a rule
   std::string source;                  ///< the relation that stated it, or the rule that derived it
   std::vector<std::string> premises;   ///< for inferred facts: the facts the rule used
-  sdk::Measurement measurement;        ///< what the relation measured
+  /// What the relation measured: in a change, at that change (an addition: at its onset); in
+  /// the current facts (Engine::facts, ask), its latest evaluation's, taken at `measured_at`.
+  sdk::Measurement measurement;
   double since = 0.0;                  ///< scene time from which it holds
+  /// Scene time of the evaluation that gave `measurement` (the relation re-evaluates the fact
+  /// whenever what it reads changes; a measurement is replaced only when it differs).
+  double measured_at = 0.0;
 
   bool operator<(const FactRecord& o) const {
     return std::tie(model, subject, predicate, object) < std::tie(o.model, o.subject, o.predicate, o.object);

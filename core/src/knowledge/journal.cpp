@@ -128,6 +128,7 @@ FactChange fromRow(const Row& r, double time) {
   f.premises = nlohmann::json::parse(r.premises).get<std::vector<std::string>>();
   f.measurement = core::measurementFromJson(nlohmann::ordered_json::parse(r.measurement));
   f.since = r.since;
+  f.measured_at = time;  // a change's measurement is taken at the change
   return c;
 }
 

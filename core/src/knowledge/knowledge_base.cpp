@@ -285,7 +285,7 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
   auto addBase = [&](const std::map<Triple, Base>& facts) {
     for (const auto& [t, b] : facts) {
       if (inert(t[1])) continue;
-      FactRecord r{model, t[0], t[1], t[2], false, b.relation, {}, b.measurement, b.since};
+      FactRecord r{model, t[0], t[1], t[2], false, b.relation, {}, b.measurement, b.since, b.measured_at};
       auto [it, fresh] = out.insert_or_assign(t, std::move(r));
       if (fresh) by_predicate[t[1]].push_back(&it->first);
     }
@@ -307,7 +307,7 @@ KnowledgeBase::Visible KnowledgeBase::closure(const std::string& model, const Vi
           Triple head;
           for (int k = 0; k < 3; ++k) head[k] = isVariable(rule.head[k]) ? binding.at(rule.head[k]) : rule.head[k];
           if (out.count(head)) return;
-          FactRecord r{model, head[0], head[1], head[2], true, rule.name, premises, {}, time};
+          FactRecord r{model, head[0], head[1], head[2], true, rule.name, premises, {}, time, time};
           if (auto p = previous.find(head); p != previous.end() && p->second.inferred) r.since = p->second.since;
           derived.emplace_back(head, std::move(r));
           return;
@@ -362,9 +362,12 @@ std::vector<FactChange> KnowledgeBase::apply(const std::vector<BaseChange>& chan
     const Triple t{c.fact.subject, c.fact.predicate, c.fact.object};
     auto& store = base_[c.fact.model];
     switch (c.op) {
-      case BaseChange::Op::Add: store[t] = Base{c.relation, c.fact.measurement, time}; break;
+      case BaseChange::Op::Add: store[t] = Base{c.relation, c.fact.measurement, time, time}; break;
       case BaseChange::Op::Update:
-        if (auto it = store.find(t); it != store.end()) it->second.measurement = c.fact.measurement;
+        if (auto it = store.find(t); it != store.end()) {
+          it->second.measurement = c.fact.measurement;
+          it->second.measured_at = time;
+        }
         break;
       case BaseChange::Op::Remove: store.erase(t); break;
     }
@@ -586,7 +589,7 @@ void KnowledgeBase::maintain(const std::string& model, const std::set<Triple>& c
       }
       continue;
     }
-    FactRecord r{model, t[0], t[1], t[2], false, {}, {}, {}, time};
+    FactRecord r{model, t[0], t[1], t[2], false, {}, {}, {}, time, time};
     if (const Base* base = baseOf(model, t)) {
       r.source = base->relation, r.measurement = base->measurement, r.since = base->since;
     } else {
@@ -623,12 +626,13 @@ void KnowledgeBase::applyDirect(const std::string& model, const std::vector<Dire
         visible.erase(v);
       }
     } else if (v == visible.end()) {
-      FactRecord r{model, t[0], t[1], t[2], false, base->relation, {}, base->measurement, base->since};
+      FactRecord r{model, t[0], t[1], t[2], false, base->relation, {}, base->measurement, base->since, base->measured_at};
       adds.push_back({FactChange::Op::Add, r, time});
       visible.emplace(t, std::move(r));
     } else {
       v->second.source = base->relation;
       v->second.measurement = base->measurement;
+      v->second.measured_at = base->measured_at;
     }
   }
 }
@@ -691,7 +695,7 @@ std::vector<FactChange> KnowledgeBase::reconcile(const std::vector<BaseChange>& 
   std::map<std::string, std::map<Triple, Base>> next;
   std::set<std::tuple<std::string, std::string, std::string>> stated_keys;  // model, subject, predicate
   for (const auto& c : stated) {
-    next[c.fact.model][{c.fact.subject, c.fact.predicate, c.fact.object}] = Base{c.relation, c.fact.measurement, time};
+    next[c.fact.model][{c.fact.subject, c.fact.predicate, c.fact.object}] = Base{c.relation, c.fact.measurement, time, time};
     stated_keys.insert({c.fact.model, c.fact.subject, c.fact.predicate});
   }
   for (const auto& [model, facts] : base_)
@@ -718,7 +722,8 @@ void KnowledgeBase::restore(const std::vector<FactChange>& journal, std::optiona
     Visible& model = visible_[c.fact.model];
     if (c.op == FactChange::Op::Add) {
       model[t] = c.fact;
-      if (!c.fact.inferred) base_[c.fact.model][t] = Base{c.fact.source, c.fact.measurement, c.fact.since};
+      if (!c.fact.inferred)
+        base_[c.fact.model][t] = Base{c.fact.source, c.fact.measurement, c.fact.since, c.fact.measured_at};
     } else {
       model.erase(t);
       if (auto b = base_.find(c.fact.model); b != base_.end()) b->second.erase(t);

@@ -74,6 +74,7 @@ class KnowledgeBase {
     std::string relation;
     sdk::Measurement measurement;
     double since = 0.0;
+    double measured_at = 0.0;  // of the measurement
   };
   using Visible = std::map<Triple, FactRecord>;
 

@@ -152,7 +152,10 @@ std::string toJsonLine(const FactChange& change, const std::string& step_label, 
     j["relation"] = f.source;
   }
   j["since"] = f.since;
-  if (!f.measurement.empty()) j["measurement"] = core::measurementToJson(f.measurement);
+  if (!f.measurement.empty()) {
+    j["measurement"] = core::measurementToJson(f.measurement);
+    j["measured_at"] = f.measured_at;
+  }
   return j.dump();
 }
 
