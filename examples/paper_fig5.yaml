@@ -26,14 +26,17 @@ agents:
     end_effectors: [panda_link8]
 objects:
   - id: PEDESTAL
+    color: [0.42, 0.43, 0.46]
     shape: {box: [0.3, 0.3, 0.75]}
     pose: {xyz: [-0.7, -0.3, 0.375]}
     movable: false
   - id: TABLE
+    color: [0.62, 0.47, 0.33]
     shape: {box: [1.2, 0.8, 0.05]}
     pose: {xyz: [0.0, 0.0, 0.725]}                   # top at 0.75 m
     movable: false
   - id: PINK_BOX
+    color: [0.96, 0.45, 0.71]                         # how viewers draw it (red, green, blue)
     shape: {box: [0.4, 0.4, 0.2]}
     pose: {xyz: [-0.04, 0.0, 0.85]}
 steps:
@@ -46,9 +49,9 @@ steps:
     label: "5.2"                                      # Achile lifts the pink box away
     remove: [PINK_BOX]
     add:
-      - {id: GREY_BOX, shape: {box: [0.1, 0.1, 0.1]}, pose: {xyz: [0.0, -0.06, 0.8]}}
-      - {id: GREY_TAPE, shape: {cylinder: [0.045, 0.04]}, pose: {xyz: [0.0, 0.07, 0.77]}}
-      - {id: ORANGE_BOX, shape: {box: [0.06, 0.06, 0.06]}, pose: {xyz: [0.0, -0.06, 0.88]}}
+      - {id: GREY_BOX, color: [0.6, 0.6, 0.62], shape: {box: [0.1, 0.1, 0.1]}, pose: {xyz: [0.0, -0.06, 0.8]}}
+      - {id: GREY_TAPE, color: [0.45, 0.45, 0.47], shape: {cylinder: [0.045, 0.04]}, pose: {xyz: [0.0, 0.07, 0.77]}}
+      - {id: ORANGE_BOX, color: [1.0, 0.55, 0.1], shape: {box: [0.06, 0.06, 0.06]}, pose: {xyz: [0.0, -0.06, 0.88]}}
     query:
       - {relation: reachable, agent: ACHILE, object: GREY_BOX}
       - {relation: reachable, agent: ACHILE, object: GREY_TAPE}
@@ -62,7 +65,7 @@ steps:
     label: "5.3"                                      # the orange box beside the others; the pink box is back
     move: {ORANGE_BOX: {xyz: [0.1, 0.0, 0.78]}}
     add:
-      - {id: PINK_BOX, shape: {box: [0.4, 0.4, 0.2]}, pose: {xyz: [0.0, 0.32, 0.85]}}
+      - {id: PINK_BOX, color: [0.96, 0.45, 0.71], shape: {box: [0.4, 0.4, 0.2]}, pose: {xyz: [0.0, 0.32, 0.85]}}
   - at: 6.0
     label: "5.4"                                      # the pink box covers them all
     move: {PINK_BOX: {xyz: [-0.04, 0.0, 0.85]}}

@@ -37,7 +37,7 @@ InputError failure(const std::string& name) {
 
 TEST_CASE("each bad input names its file and line and says what is wrong", "[config]") {
   const Expectation cases[] = {
-      {"bad/unknown_key.yaml", 5, "unknown key 'colour' (allowed: id, shape, pose, movable)"},
+      {"bad/unknown_key.yaml", 5, "unknown key 'colour' (allowed: id, shape, pose, movable, color)"},
       {"bad/unknown_id.yaml", 10, "unknown id 'GHOST'"},
       {"bad/wrong_type.yaml", 5, "objects[0].pose.xyz[1]: expected a number, got 'zero'"},
       {"bad/nan_pose.yaml", 5, "agents[0].pose.xyz[0]: '.nan' is not a finite number"},
@@ -250,6 +250,32 @@ TEST_CASE("settings given again override key by key, and the later place is repo
   empty.merge(over);
   CHECK(empty.history->keep_updates == 50u);
   CHECK_FALSE(empty.history->keep_seconds);
+}
+
+TEST_CASE("an object's colour is red, green and blue from 0 to 1, checked at its line", "[config]") {
+  namespace fs = std::filesystem;
+  const fs::path file = fs::temp_directory_path() / ("vantage_color_" + std::to_string(::getpid()) + ".yaml");
+  auto scenario = [&](const std::string& color) {
+    std::ofstream(file) << "format: vantage-scenario/1\n"
+                           "objects:\n"
+                           "  - id: MUG\n"
+                           "    shape: {box: [0.1, 0.1, 0.1]}\n"
+                           "    pose: {xyz: [0, 0, 0.8]}\n"
+                           "    color: " << color << "\n";
+    return file.string();
+  };
+  CHECK(*loadScenario(scenario("[1.0, 0.4, 0.7]")).objects[0].color == Vec3(1.0, 0.4, 0.7));
+  for (const auto& [color, says] : std::vector<std::pair<std::string, std::string>>{
+           {"[1.0, 0.4, 1.7]", "a colour is [red, green, blue], each from 0 to 1"}, {"[1, 0]", "expected a list of 3 numbers"}, {"pink", "expected a list of 3 numbers"}}) {
+    try {
+      loadScenario(scenario(color));
+      FAIL("accepted " << color);
+    } catch (const InputError& e) {
+      CHECK(e.line() == 6);
+      CHECK_THAT(e.what(), Catch::Contains("objects[0].color: " + says));
+    }
+  }
+  fs::remove(file);
 }
 
 TEST_CASE("a mesh given inline in a scenario is read as vantage.v1 takes it, and checked at its line", "[config]") {

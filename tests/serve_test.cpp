@@ -402,6 +402,12 @@ TEST_CASE("bad input gets an error naming the field, and a rejected update chang
       {{{"op", "update"}, {"agents", {{"ACHILE", {{"wave", true}}}}}}, "agents.ACHILE.wave", "unknown field"},
       {{{"op", "update"}, {"time", 0.5}, {"transforms", Json::array({stamped("CUP", 0, 0, 1)})}}, "time", "only goes forward"},
       {{{"op", "update"}, {"colour", "red"}}, "colour", "unknown field"},
+      {{{"op", "update"}, {"add", Json::array({[] {
+          Json b = boxAt("LAMP", 0, 0, 1, {0.1, 0.1, 0.1});
+          b["color"] = {1.0, 0.5, 2.0};
+          return b;
+        }()})}},
+       "add[0].color", "each from 0 to 1"},
       {{{"op", "update"}, {"transforms", Json::array({stamped("CUP", 1e6, 0, 1)})}}, "transforms[0].transform.translation",
        "outside the scene's bounds"},
   };

@@ -628,11 +628,14 @@ core::Entity prepareObject(const ObjectSpec& object, const std::string& field, c
     throw UpdateError(field + ".pose", "object '" + object.id + "': the pose " + p);
   if (const std::string p = bounds::shape(object.shape); !p.empty())
     throw UpdateError(field + ".shape", "object '" + object.id + "': " + p);
+  if (object.color && !((object.color->array() >= 0.0).all() && (object.color->array() <= 1.0).all()))
+    throw UpdateError(field + ".color", "object '" + object.id + "': a colour is red, green and blue, each from 0 to 1");
   core::Entity e;
   e.id = object.id;
   e.kind = EntityKind::Object;
   e.pose = object.pose;
   e.movable = object.movable;
+  e.color = object.color;
   e.shape = object.shape;
   if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty()) {
     try {
@@ -932,6 +935,7 @@ std::vector<EntityState> Engine::sceneState() const {
     s.pose = e.pose;
     s.shape = &e.shape;
     s.movable = e.movable;
+    s.color = e.color;
     s.box = e.world_box;
     s.revision = e.revision;
     s.shape_revision = e.shape_revision;

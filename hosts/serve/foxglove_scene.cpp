@@ -28,6 +28,18 @@ Json agentColor(std::size_t index, double alpha) {
   return color(c[0], c[1], c[2], alpha);
 }
 
+// An object's own colour, the same for an id in every session: a hue from a hash of the id,
+// saturated for what can move, muted for furniture.
+Json objectColor(const EntityId& id, bool movable) {
+  std::uint32_t h = 2166136261u;  // FNV-1a
+  for (unsigned char c : id) h = (h ^ c) * 16777619u;
+  const double hue = (h % 360) / 60.0, sat = movable ? 0.65 : 0.25, val = movable ? 0.90 : 0.62;
+  const double c = val * sat, x = c * (1 - std::abs(std::fmod(hue, 2.0) - 1)), m = val - c;
+  const int sector = static_cast<int>(hue) % 6;
+  const double rgb[6][3] = {{c, x, 0}, {x, c, 0}, {0, c, x}, {0, x, c}, {x, 0, c}, {c, 0, x}};
+  return color(rgb[sector][0] + m, rgb[sector][1] + m, rgb[sector][2] + m, 1.0);
+}
+
 Json entity(const std::string& id, const std::string& frame, double time, const std::vector<std::pair<std::string, std::string>>& meta) {
   Json metadata = Json::array();
   for (const auto& [k, v] : meta) metadata.push_back({{"key", k}, {"value", v}});
@@ -121,7 +133,7 @@ std::string partName(std::map<std::string, int>& seen, const std::string& name) 
 // What an entity's SceneEntities depend on (not its pose, which /tf carries): compared before
 // anything is built, so an unchanged mesh costs nothing.
 std::string signature(const EntityState& s) {
-  if (!sdk::isAgent(s.kind)) return std::to_string(s.shape_revision);
+  if (!sdk::isAgent(s.kind)) return std::to_string(s.shape_revision);  // a colour comes with the shape (add)
   std::string out;
   std::map<std::string, int> seen;
   for (const auto& part : s.parts) out += partName(seen, part.name) + "=" + shapeKey(part.shape.get()) + ";";
@@ -149,7 +161,7 @@ Built build(const EntityState& s, std::size_t agent_index, double time) {
   const char* kind = sdk::toString(s.kind);
   if (!sdk::isAgent(s.kind)) {
     Json e = entity(s.id, s.id, time, {{"kind", kind}, {"movable", s.movable ? "true" : "false"}});
-    addShape(e, *s.shape, s.movable ? color(0.80, 0.72, 0.55, 1.0) : color(0.55, 0.45, 0.35, 1.0));
+    addShape(e, *s.shape, s.color ? color(s.color->x(), s.color->y(), s.color->z(), 1.0) : objectColor(s.id, s.movable));
     const double top = s.box.max.z() - s.pose.translation().z() + 0.06;
     Json label_pose = identityPose();
     label_pose["position"]["z"] = top;
@@ -164,6 +176,23 @@ Built build(const EntityState& s, std::size_t agent_index, double time) {
     const std::string frame = FoxgloveScene::partFrame(s.id, name);
     Json e = entity(frame, frame, time, {{"kind", kind}, {"agent", s.id}, {"part", name}});
     addShape(e, *part.shape, s.kind == EntityKind::Human ? color(0.85, 0.70, 0.60, 1.0) : color(0.90, 0.90, 0.92, 1.0));
+    out.entities.push_back(std::move(e));
+  }
+  // A robot without an arm model (a sensor head, a mobile base): a column up to its camera and
+  // a head there, as a person has a body, so that it is seen where it is.
+  if (s.parts.empty() && s.kind == EntityKind::Robot) {
+    const Pose to_base = s.pose.inverse();
+    const Vec3 head = s.eyes ? Vec3(to_base * s.eyes->pose.translation()) : Vec3(0, 0, 1.2);
+    const double height = std::max(0.2, head.z() - 0.1);
+    const std::string frame = FoxgloveScene::partFrame(s.id, "body");
+    Json e = entity(frame, s.id, time, {{"kind", kind}, {"agent", s.id}, {"part", "body"}});
+    Json column = identityPose(), top = identityPose();
+    column["position"] = point({head.x(), head.y(), height / 2});
+    top["position"] = point(head);
+    const Json grey = color(0.62, 0.66, 0.72, 1.0);
+    e["cylinders"].push_back({{"pose", column}, {"size", point({0.24, 0.24, height})}, {"bottom_scale", 1.0},
+                              {"top_scale", 1.0}, {"color", grey}});
+    e["cubes"].push_back({{"pose", top}, {"size", point({0.16, 0.24, 0.14})}, {"color", color(0.35, 0.38, 0.44, 1.0)}});
     out.entities.push_back(std::move(e));
   }
   auto view = [&](const char* name, const std::optional<sdk::Viewpoint>& vp, double depth, double alpha) {

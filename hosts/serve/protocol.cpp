@@ -354,6 +354,7 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
         o.pose = pose;
         o.shape = parseShape(member(a, "shape", f, Json::value_t::object), join(f, "shape"), base_dir);
         if (a.contains("movable")) o.movable = member(a, "movable", f, Json::value_t::boolean).get<bool>();
+        if (a.contains("color")) o.color = parseVector(a["color"], join(f, "color"));
         out.update.add_objects.push_back({std::move(o), f});
       } else if (kind == "human" || kind == "robot") {
         AgentSpec s;

@@ -1493,6 +1493,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       for (const auto& e : engine->sceneState()) {
         Json j{{"id", e.id}, {"kind", sdk::toString(e.kind)}, {"movable", e.movable}, {"transform", transformJson(e.pose)},
                {"box", {{"min", {e.box.min.x(), e.box.min.y(), e.box.min.z()}}, {"max", {e.box.max.x(), e.box.max.y(), e.box.max.z()}}}}};
+        if (e.color) j["color"] = {e.color->x(), e.color->y(), e.color->z()};
         if (const auto* b = std::get_if<sdk::BoxShape>(e.shape)) j["shape"] = {{"box", {b->size.x(), b->size.y(), b->size.z()}}};
         else if (const auto* cyl = std::get_if<sdk::CylinderShape>(e.shape)) j["shape"] = {{"cylinder", {cyl->radius, cyl->height}}};
         else if (const auto* sp = std::get_if<sdk::SphereShape>(e.shape)) j["shape"] = {{"sphere", sp->radius}};

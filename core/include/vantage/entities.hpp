@@ -28,6 +28,8 @@ struct ObjectSpec {
   Shape shape;
   Pose pose = Pose::Identity();
   bool movable = true;  ///< false: furniture
+  /// How viewers draw it: red, green, blue in [0, 1]; absent, a colour of its own from its id.
+  std::optional<Vec3> color = std::nullopt;
 };
 
 /// A robot's camera: a link (or the base) plus an offset, with its fields.

@@ -29,6 +29,7 @@ struct EntityState {
   Pose pose = Pose::Identity();
   const Shape* shape = nullptr;  ///< an object's geometry in its own frame (agents: NoShape)
   bool movable = true;
+  std::optional<Vec3> color;     ///< an object's display colour (ObjectSpec::color), when given
   sdk::Aabb box;                 ///< world-aligned, of the whole entity
   std::uint64_t revision = 0;    ///< changes whenever anything about the entity changes
   std::uint64_t shape_revision = 0;  ///< changes when its geometry is replaced

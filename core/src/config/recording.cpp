@@ -55,6 +55,7 @@ Json agentRecord(const AgentSpec& a) {
 Json objectRecord(const ObjectSpec& o) {
   Json j{{"id", o.id}, {"shape", shapeRecord(o.shape)}, {"pose", poseRecord(o.pose)}};
   if (!o.movable) j["movable"] = false;
+  if (o.color) j["color"] = vec(*o.color);
   return j;
 }
 

@@ -200,7 +200,7 @@ class ScenarioParser {
   }
 
   ObjectSpec object(const YAML::Node& n, const std::string& field) {
-    r_.checkKeys(n, field, {"id", "shape", "pose", "movable"});
+    r_.checkKeys(n, field, {"id", "shape", "pose", "movable", "color"});
     ObjectSpec o;
     if (!n["id"]) r_.fail(n, field, "missing 'id'");
     o.id = r_.identifier(n["id"], field + ".id");
@@ -209,6 +209,11 @@ class ScenarioParser {
     if (!n["pose"]) r_.fail(n, field, "missing 'pose'");
     o.pose = r_.pose(n["pose"], field + ".pose");
     if (n["movable"]) o.movable = r_.boolean(n["movable"], field + ".movable");
+    if (n["color"]) {
+      o.color = r_.vec3(n["color"], field + ".color");
+      if (!(o.color->array() >= 0.0).all() || !(o.color->array() <= 1.0).all())
+        r_.fail(n["color"], field + ".color", "a colour is [red, green, blue], each from 0 to 1");
+    }
     return o;
   }
 

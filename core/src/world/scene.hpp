@@ -22,6 +22,7 @@ struct Entity {
   Pose pose = Pose::Identity();
   Shape shape;
   bool movable = true;
+  std::optional<Vec3> color;  // for display only
   sdk::AgentState agent;
   std::optional<AgentSpec> agent_spec;  // robots' URDF, camera, joints...
   std::shared_ptr<const RobotModel> robot;  // robots with a URDF
