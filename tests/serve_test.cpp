@@ -942,6 +942,7 @@ TEST_CASE("a fact's measurement says when it was taken, and a subscription may f
   CHECK(at0["measured_at"] == 0.0);
   const double bearing0 = at0["measurement"]["bearing"];
 
+  const auto subscribed_at = std::chrono::steady_clock::now();
   const Json sub = c.request({{"op", "subscribe"}, {"query", "CUP isLocatedAt ?where"}, {"model", "ACHILE"},
                               {"measurements", {{"every", 0.3}}}},
                              "feed");
@@ -956,30 +957,23 @@ TEST_CASE("a fact's measurement says when it was taken, and a subscription may f
 
   // The cup slides along the table, still in front: the fact stays, its measurement follows.
   c.skipped().clear();
-  std::vector<std::chrono::steady_clock::time_point> arrivals;
   std::vector<Json> feeds;
   for (int i = 1; i <= 12; ++i) {
     c.request({{"op", "update"}, {"time", 0.1 * i}, {"transforms", Json::array({stamped("CUP", 0.1, 0.1 - 0.04 * i, 0.8)})}},
               "m" + std::to_string(i));
     for (auto& m : c.skipped())
-      if (m["op"] == "measurements" && m["subscription"] == subscription) {
-        arrivals.push_back(std::chrono::steady_clock::now());
-        feeds.push_back(m);
-      }
+      if (m["op"] == "measurements" && m["subscription"] == subscription) feeds.push_back(m);
     c.skipped().clear();
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   // The last change arrives even with nothing more perceived (within the bound, bounded wait).
   const double end = 0.1 * 12;
   for (int i = 0; i < 40 && (feeds.empty() || feeds.back()["time"] != end); ++i)
-    if (auto m = c.receive(std::chrono::milliseconds(100)); m && (*m)["op"] == "measurements") {
-      arrivals.push_back(std::chrono::steady_clock::now());
-      feeds.push_back(*m);
-    }
+    if (auto m = c.receive(std::chrono::milliseconds(100)); m && (*m)["op"] == "measurements") feeds.push_back(*m);
   REQUIRE(feeds.size() >= 2);
-  CHECK(feeds.size() < 12);  // fewer than the updates: at most one per 0.3 s
-  for (std::size_t i = 1; i < arrivals.size(); ++i)
-    CHECK(std::chrono::duration<double>(arrivals[i] - arrivals[i - 1]).count() >= 0.25);
+  // At most one per 0.3 s of the time the feed ran (the client may read two at once).
+  const double ran = std::chrono::duration<double>(std::chrono::steady_clock::now() - subscribed_at).count();
+  CHECK(static_cast<double>(feeds.size()) <= 1.0 + ran / 0.3);
   const Json last = feeds.back();
   CHECK(last["time"] == end);
   REQUIRE(last["answers"].size() == 1);
