@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <random>
 #include <iostream>
 #include <thread>
 
@@ -132,7 +133,7 @@ TEST_CASE("false+ reports the least-penetrating posture: its blockers, its depth
   sdk::ReachOptions small;
   small.max_solves = 3;
   const auto quick = geometry.reach("PANDA", "BALL", small);
-  CHECK(quick.solves == 3);
+  CHECK(quick.solves == 3 + 1);  // the budget, and the last answer's posture tried on top of it
   CHECK(std::string(sdk::toString(quick.status)) == "false+");
 }
 
@@ -209,4 +210,59 @@ TEST_CASE("paper figure 5.2: the box under the orange box is false+ for the Pand
   CHECK(std::find(r.blockers.begin(), r.blockers.end(), "ORANGE_BOX") != r.blockers.end());
   scene.remove("ORANGE_BOX");
   CHECK(std::string(sdk::toString(ask(geometry, "PANDA", "GREY_BOX").status)) == "true");
+}
+
+TEST_CASE("context never changes an answer: entities outside the workspace, names and insertion order", "[reach][context]") {
+  // A standing person (1.75 m) and a box 40 cm in front of her at waist height, in free space;
+  // then the same person and box in 20 rooms: a Panda 1.6 m in front of her with a shelf
+  // behind it, boxes scattered beyond her reach, every id random, added in a random order.
+  std::mt19937 rng(1729);
+  auto name = [&](const char* prefix) {
+    std::string s = prefix;
+    for (int i = 0; i < 6; ++i) s += static_cast<char>('A' + rng() % 26);
+    return s;
+  };
+  Vec3 at(0.4, -0.1, 1.0);
+  auto answer = [&](bool context) {
+    Scene scene;
+    Geometry geometry(scene);
+    const std::string person = context ? name("P") : "HUMAN", target = context ? name("T") : "TARGET";
+    std::vector<Entity> entities{reach_truth::human(person, 1.75, false),
+                                 reach_truth::box(target, {0.05, 0.05, 0.05}, at)};
+    if (context) {
+      Entity robot = reach_truth::panda(name("R"), RobotModel::load(kPanda), {1.6, 0, 0.0});
+      robot.pose.linear() = Eigen::AngleAxisd(M_PI, Vec3::UnitZ()).toRotationMatrix();
+      entities.push_back(std::move(robot));
+      entities.push_back(reach_truth::box(name("S"), {0.4, 1.2, 1.8}, {2.1, 0, 0.9}, false));
+      std::uniform_real_distribution<double> angle(0, 2 * M_PI), radius(2.2, 4.0), size(0.05, 0.6);
+      for (int i = 0; i < 6; ++i) {
+        const double a = angle(rng), r = radius(rng), s = size(rng);
+        entities.push_back(reach_truth::box(name("B"), {s, s, s}, {r * std::cos(a), r * std::sin(a), s / 2}, rng() % 2));
+      }
+      std::shuffle(entities.begin(), entities.end(), rng);
+    }
+    for (auto& e : entities) scene.add(std::move(e));
+    geometry.sync();
+    const auto r = geometry.reach(person, target, 0.05);
+    UNSCOPED_INFO((context ? "room" : "free space") << ": " << sdk::toString(r.status) << " after " << r.solves
+                                                    << " solves, blockers " << ::Catch::Detail::stringify(r.blockers));
+    return std::string(sdk::toString(r.status));
+  };
+  const std::string alone = answer(false);
+  CHECK(alone == "true");  // 40 cm in front at waist height: within anyone's reach
+  for (int room = 0; room < 20; ++room) {
+    INFO("room " << room);
+    CHECK(answer(true) == alone);
+  }
+  // A grid of 18 targets 25-45 cm in front of her, across her shoulders, at two heights: each
+  // the same answer in free space and in two rooms.
+  for (double x : {0.25, 0.35, 0.45})
+    for (double y : {-0.15, 0.0, 0.15})
+      for (double z : {0.95, 1.25}) {
+        at = Vec3(x, y, z);
+        INFO("target at " << x << ", " << y << ", " << z);
+        const std::string free = answer(false);
+        CHECK(free == "true");
+        for (int room = 0; room < 2; ++room) CHECK(answer(true) == free);
+      }
 }

@@ -129,6 +129,13 @@ class ReachSearch::ObstacleField final : public Avoidance {
         return false;
       });
     }
+    // In an order of their geometry, not of their ids: the pushes add up the same whatever
+    // the entities are called or when they were added.
+    std::sort(obstacles_.begin(), obstacles_.end(), [](const Obstacle& a, const Obstacle& b) {
+      return std::lexicographical_compare(a.box.min.data(), a.box.min.data() + 3, b.box.min.data(), b.box.min.data() + 3) ||
+             (a.box.min == b.box.min &&
+              std::lexicographical_compare(a.box.max.data(), a.box.max.data() + 3, b.box.max.data(), b.box.max.data() + 3));
+    });
     for (const auto& proxy : chain.proxies) spheres_.push_back(std::make_shared<fcl::Sphered>(proxy.radius));
   }
 
@@ -356,10 +363,11 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     return s;
   };
 
-  for (std::size_t c = 0; c < candidates.size() && used < options.max_solves; ++c) {
+  int warm_solves = 0;  // warm starts tried, beyond the budget
+  for (std::size_t c = 0; c < candidates.size() && used < options.max_solves + warm_solves; ++c) {
     const KinematicChain& chain = *candidates[c];
-    // Each chain left gets an equal share of what remains of the budget.
-    const int share = (options.max_solves - used + static_cast<int>(candidates.size() - c) - 1) /
+    // Each chain left gets an equal share of what remains of the budget: every hand is tried.
+    const int share = (options.max_solves + warm_solves - used + static_cast<int>(candidates.size() - c) - 1) /
                       static_cast<int>(candidates.size() - c);
     const int limit = used + share;
     const ObstacleField field(*this, agent, chain, target);
@@ -367,13 +375,18 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     const Eigen::VectorXd comfort = comfortPosture(chain);
 
     // Seeds, in order: the last answer's posture, the comfortable one, approaches from the
-    // free sides (a run to a point beyond the target first), then random postures.
+    // free sides (a run to a point beyond the target first), then random postures. The last
+    // answer's is tried on top of the chain's share: a warm start never leaves a cold seed
+    // untried.
     std::vector<Eigen::VectorXd> seeds;
+    int warm = 0;
     {
       std::lock_guard lock(warm_mutex_);
       if (auto it = warm_starts_.find({agent_id, target, chain.end_effector}); it != warm_starts_.end() &&
-                                                                               it->second.size() == n)
+                                                                               it->second.size() == n) {
         seeds.push_back(it->second);
+        warm = 1;
+      }
     }
     seeds.push_back(comfort);
     const Vec3 root = (agent.pose * chain.root).translation();
@@ -383,7 +396,8 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     const Vec3 side = Vec3::UnitZ().cross(toward);
     const std::vector<Vec3> approaches{(Vec3::UnitZ() + toward).normalized(), Vec3::UnitZ(), toward, side, -side};
     std::size_t next_approach = 0;
-    std::mt19937_64 rng(fnv1a(agent_id + "\n" + target + "\n" + chain.end_effector));
+    // The random restarts depend on the chain alone, never on what the entities are called.
+    std::mt19937_64 rng(fnv1a(chain.end_effector));
 
     auto nextSeed = [&]() -> std::optional<Eigen::VectorXd> {
       if (!seeds.empty()) {
@@ -399,7 +413,9 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
       return randomPosture(chain, rng);
     };
 
+    bool meets_environment = false;  // the last posture considered collides with more than the agent
     auto consider = [&](const IkSolution& s) -> std::optional<sdk::Reach> {
+      meets_environment = false;
       const double distance = (forward(chain, agent.pose, s.q).tip.translation() - goal).norm();
       if (s.error > 0) {  // not within the tolerance
         if (!least.chain && distance < best.distance) {
@@ -409,6 +425,7 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
         return std::nullopt;
       }
       std::vector<EntityId> blockers = collisions(agent, chain, s.q, target);
+      meets_environment = std::any_of(blockers.begin(), blockers.end(), [&](const EntityId& b) { return b != agent.id; });
       if (blockers.empty()) {
         sdk::Reach r;
         r.status = sdk::Reach::Status::Reachable;
@@ -425,13 +442,17 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
       return std::nullopt;
     };
 
-    while (used < limit) {
+    warm_solves += warm;
+    const int chain_limit = limit + warm;
+    while (used < chain_limit) {
       const auto seed = nextSeed();
-      if (!seed || used >= limit) break;
+      if (!seed || used >= chain_limit) break;
       const IkSolution s = timed(chain, *seed, region, nullptr, 150);
       if (auto r = consider(s)) return *r;
-      // Within the tolerance but colliding: a collision-aware run from there.
-      if (s.error == 0 && !field.empty() && used < limit) {
+      // Within the tolerance but meeting the environment: a collision-aware run from there
+      // (the field pushes away from obstacles, not from the agent's own body: a posture that
+      // folds into itself alone is left for the next seed).
+      if (s.error == 0 && meets_environment && !field.empty() && used < chain_limit) {
         if (auto r = consider(timed(chain, s.q, region, &field, kRefineIterations))) return *r;
       }
     }
