@@ -266,3 +266,36 @@ TEST_CASE("context never changes an answer: entities outside the workspace, name
         for (int room = 0; room < 2; ++room) CHECK(answer(true) == free);
       }
 }
+
+TEST_CASE("a perceived body that overlaps the furniture a little is not blocked by that overlap", "[reach][context]") {
+  // Sitting at a table whose near edge the perceived torso (front at 9.6 cm) overlaps by 1.5 cm:
+  // a mug 25 cm in front of her on the table.
+  for (const double overlap : {0.0, 0.015, 0.025}) {
+    INFO("the torso " << overlap * 100 << " cm into the table");
+    Scene scene;
+    Geometry geometry(scene);
+    scene.add(reach_truth::human("HUMAN", 1.75, true));
+    const double edge = 0.11 * 1.75 / 2 - overlap;
+    addBox(scene, "TABLE", {0.8, 1.2, 0.04}, {edge + 0.4, 0, 0.70}, false);
+    addBox(scene, "MUG", {0.08, 0.08, 0.1}, {0.35, -0.1, 0.77});
+    const auto r = ask(geometry, "HUMAN", "MUG");
+    CHECK(std::string(sdk::toString(r.status)) == "true");
+    if (overlap > 0) {
+      REQUIRE(r.start_overlaps.size() == 1);
+      CHECK(r.start_overlaps[0].entity == "TABLE");
+      CHECK(r.start_overlaps[0].depth == Approx(overlap).margin(0.005));
+    } else {
+      CHECK(r.start_overlaps.empty());
+    }
+  }
+  // Beyond the tolerance (3 cm) the answer says why: the agent is inside the table.
+  Scene scene;
+  Geometry geometry(scene);
+  scene.add(reach_truth::human("HUMAN", 1.75, true));
+  addBox(scene, "TABLE", {0.8, 1.2, 0.04}, {0.11 * 1.75 / 2 - 0.08 + 0.4, 0, 0.70}, false);
+  addBox(scene, "MUG", {0.08, 0.08, 0.1}, {0.35, -0.1, 0.77});
+  const auto r = ask(geometry, "HUMAN", "MUG");
+  CHECK(std::string(sdk::toString(r.status)) == "false+");
+  CHECK(r.reason == "agent inside TABLE");
+  CHECK(r.blockers == std::vector<std::string>{"TABLE"});
+}

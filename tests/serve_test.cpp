@@ -968,8 +968,12 @@ TEST_CASE("a fact's measurement says when it was taken, and a subscription may f
   }
   // The last change arrives even with nothing more perceived (within the bound, bounded wait).
   const double end = 0.1 * 12;
-  for (int i = 0; i < 40 && (feeds.empty() || feeds.back()["time"] != end); ++i)
-    if (auto m = c.receive(std::chrono::milliseconds(100)); m && (*m)["op"] == "measurements") feeds.push_back(*m);
+  // (A timed-out read ends the connection: one bounded wait per message.)
+  for (int i = 0; i < 40 && (feeds.empty() || feeds.back()["time"] != end); ++i) {
+    const auto m = c.receive(std::chrono::seconds(10));
+    if (!m) break;
+    if ((*m)["op"] == "measurements") feeds.push_back(*m);
+  }
   REQUIRE(feeds.size() >= 2);
   // At most one per 0.3 s of the time the feed ran (the client may read two at once).
   const double ran = std::chrono::duration<double>(std::chrono::steady_clock::now() - subscribed_at).count();

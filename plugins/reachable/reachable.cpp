@@ -1,5 +1,7 @@
 #include "reachable.hpp"
 
+#include <cstdio>
+
 namespace vantage::plugins {
 
 sdk::RelationDescriptor Reachable::describe() {
@@ -26,6 +28,17 @@ void Reachable::evaluate(const sdk::EvaluationContext& context, const sdk::Entit
   sdk::Measurement m{{"distance", r.distance}, {"end_effector", r.end_effector}, {"blockers", r.blockers},
                      {"solved", r.solved},     {"solves", static_cast<double>(r.solves)}};
   if (r.status == sdk::Reach::Status::InCollision) m.emplace_back("depth", r.depth);
+  if (!r.reason.empty()) m.emplace_back("reason", r.reason);
+  if (!r.start_overlaps.empty()) {
+    // What the body overlapped before reaching (tolerated): `TABLE:0.015`, per entity.
+    std::vector<std::string> overlaps;
+    for (const auto& o : r.start_overlaps) {
+      char depth[32];
+      std::snprintf(depth, sizeof depth, "%.4f", o.depth);
+      overlaps.push_back(o.entity + ":" + depth);
+    }
+    m.emplace_back("start_overlap", overlaps);
+  }
   if (!r.posture.empty()) {
     // The posture found (or the least-penetrating one), so that a caller can execute,
     // display or check it: the chain's joints, their values, and the end effector's pose.

@@ -13,6 +13,9 @@ class Reachable final : public sdk::ParameterizedRelation<Reachable> {
              "m", 0.001, 1.0);
     p.integer("max_solves", &Reachable::max_solves_, 32,
               "the search's budget: inverse-kinematics runs per query before giving up (false+ or false-)", 1, 1000);
+    p.number("start_overlap", &Reachable::start_overlap_, 0.03,
+             "how far the agent's perceived body may already overlap furniture before it reaches, not counted as a collision",
+             "m", 0.0, 0.2);
   }
   void evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& object, const sdk::EntityId& agent,
                 sdk::FactSink& out) const override;
@@ -21,9 +24,11 @@ class Reachable final : public sdk::ParameterizedRelation<Reachable> {
   void configured() override {
     options_.tolerance = tolerance_;
     options_.max_solves = max_solves_;
+    options_.start_overlap = start_overlap_;
   }
   double tolerance_ = 0.05;
   int max_solves_ = 32;
+  double start_overlap_ = 0.03;
   sdk::ReachOptions options_;
 };
 

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 
 #include "queries/reach.hpp"
@@ -17,6 +18,7 @@ namespace {
 
 constexpr double kAvoidanceMargin = 0.03;  // links closer than this to an obstacle are pushed away
 constexpr int kRefineIterations = 80;      // of a collision-aware run from a colliding posture
+constexpr double kOverlapSlack = 0.005;     // deeper than its start by this much, a tolerated overlap is a contact
 
 bool collide(const std::shared_ptr<fcl::CollisionGeometry<double>>& a, const Pose& pa,
              const std::shared_ptr<fcl::CollisionGeometry<double>>& b, const Pose& pb) {
@@ -117,15 +119,21 @@ void ReachSearch::forEachCollisionShape(const Entity& e, F&& f) const {
 // push away from it of the chain's proxy spheres.
 class ReachSearch::ObstacleField final : public Avoidance {
  public:
-  ObstacleField(const ReachSearch& geometry, const Entity& agent, const KinematicChain& chain, const EntityId& target)
+  ObstacleField(const ReachSearch& geometry, const Entity& agent, const KinematicChain& chain, const EntityId& target,
+                const StartOverlaps& tolerated)
       : chain_(chain) {
     const Vec3 root = (agent.pose * chain.root).translation();
     const sdk::Aabb workspace{root.array() - (chain.reach + kAvoidanceMargin),
                               root.array() + (chain.reach + kAvoidanceMargin)};
     for (const auto& [id, e] : geometry.scene_.all()) {
       if (id == agent.id || id == target || !e.world_box.intersects(workspace)) continue;
+      // The links that already overlapped it are not pushed out of it.
+      std::set<std::size_t> spared;
+      for (std::size_t f = 0; f < chain.joints.size(); ++f)
+        for (const auto& g : chain.joints[f].geometry)
+          if (tolerated.count({id, g.link})) spared.insert(f);
       geometry.forEachCollisionShape(e, [&](auto shape, const Pose& pose, const sdk::Aabb& box) {
-        obstacles_.push_back({std::move(shape), pose, box});
+        obstacles_.push_back({std::move(shape), pose, box, spared});
         return false;
       });
     }
@@ -148,7 +156,7 @@ class ReachSearch::ObstacleField final : public Avoidance {
       if (proxy.frame >= count) continue;
       const Vec3 centre = frames[proxy.frame] * proxy.centre;
       for (const auto& o : obstacles_) {
-        if (boxDistance(o.box, centre) > proxy.radius + kAvoidanceMargin) continue;
+        if (o.spared.count(proxy.frame) || boxDistance(o.box, centre) > proxy.radius + kAvoidanceMargin) continue;
         Pose at = Pose::Identity();
         at.translation() = centre;
         // Apart: the distance and nearest points (closed form for primitives). Touching or
@@ -193,6 +201,7 @@ class ReachSearch::ObstacleField final : public Avoidance {
     std::shared_ptr<fcl::CollisionGeometry<double>> geometry;
     Pose pose;
     sdk::Aabb box;
+    std::set<std::size_t> spared;  // chain frames that overlapped it at the start
   };
   const KinematicChain& chain_;
   std::vector<Obstacle> obstacles_;
@@ -237,8 +246,27 @@ std::set<std::pair<std::string, std::string>> ReachSearch::selfContacts(const Ki
   return out;
 }
 
+ReachSearch::StartOverlaps ReachSearch::startOverlaps(const Entity& agent, const KinematicChain& chain,
+                                                      const Eigen::VectorXd& q) const {
+  StartOverlaps out;
+  const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
+  for (const auto& [id, e] : scene_.all()) {
+    if (id == agent.id || e.movable || sdk::isAgent(e.kind)) continue;
+    forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
+      for (const auto& link : links)
+        if (link.box.intersects(box))
+          if (const double d = contactDepth(link.geometry, link.pose, geometry, pose); d > 0) {
+            double& kept = out[{id, *link.link}];
+            kept = std::max(kept, d);
+          }
+      return false;
+    });
+  }
+  return out;
+}
+
 std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
-                                           const EntityId& target) const {
+                                           const EntityId& target, const StartOverlaps* tolerated) const {
   const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
   std::set<EntityId> blockers;
   const Vec3 tip = forward(chain, agent.pose, q).tip.translation();
@@ -250,8 +278,14 @@ std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const Kinemat
     if (!e.world_box.intersects(arm)) continue;  // nowhere near the posture's links
     bool hit = false;
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
-      for (const auto& link : links)
-        if (link.box.intersects(box) && collide(link.geometry, link.pose, geometry, pose)) return hit = true;
+      for (const auto& link : links) {
+        if (!link.box.intersects(box) || !collide(link.geometry, link.pose, geometry, pose)) continue;
+        if (tolerated)
+          if (auto t = tolerated->find({id, *link.link}); t != tolerated->end() &&
+                                                           contactDepth(link.geometry, link.pose, geometry, pose) <= t->second + kOverlapSlack)
+            continue;  // no deeper than the body already was before reaching
+        return hit = true;
+      }
       return false;
     });
     if (hit) blockers.insert(id);
@@ -363,6 +397,13 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     return s;
   };
 
+  // Furniture the body already overlaps before reaching: within the tolerance, said and not
+  // counted; beyond it, the chain is not searched and the answer says why.
+  std::map<EntityId, double> tolerated_overlaps;
+  std::optional<std::pair<EntityId, double>> inside;
+  auto noteOverlaps = [&](sdk::Reach& r) {
+    for (const auto& [id, depth] : tolerated_overlaps) r.start_overlaps.push_back({id, depth});
+  };
   int warm_solves = 0;  // warm starts tried, beyond the budget
   for (std::size_t c = 0; c < candidates.size() && used < options.max_solves + warm_solves; ++c) {
     const KinematicChain& chain = *candidates[c];
@@ -370,9 +411,25 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     const int share = (options.max_solves + warm_solves - used + static_cast<int>(candidates.size() - c) - 1) /
                       static_cast<int>(candidates.size() - c);
     const int limit = used + share;
-    const ObstacleField field(*this, agent, chain, target);
     const auto n = static_cast<Eigen::Index>(chain.joints.size());
     const Eigen::VectorXd comfort = comfortPosture(chain);
+    // The body as perceived, before it moves: every joint at its zero (arms hanging, torso
+    // upright), within its limits.
+    Eigen::VectorXd rest(n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      rest[i] = std::clamp(0.0, chain.joints[static_cast<std::size_t>(i)].lower, chain.joints[static_cast<std::size_t>(i)].upper);
+    const StartOverlaps overlaps = startOverlaps(agent, chain, rest);
+    bool too_deep = false;
+    for (const auto& [key, depth] : overlaps) {
+      if (depth > options.start_overlap) {
+        if (!inside || depth > inside->second) inside = std::pair(key.first, depth);
+        too_deep = true;
+      } else {
+        tolerated_overlaps[key.first] = std::max(tolerated_overlaps[key.first], depth);
+      }
+    }
+    if (too_deep) continue;
+    const ObstacleField field(*this, agent, chain, target, overlaps);
 
     // Seeds, in order: the last answer's posture, the comfortable one, approaches from the
     // free sides (a run to a point beyond the target first), then random postures. The last
@@ -424,12 +481,13 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
         }
         return std::nullopt;
       }
-      std::vector<EntityId> blockers = collisions(agent, chain, s.q, target);
+      std::vector<EntityId> blockers = collisions(agent, chain, s.q, target, &overlaps);
       meets_environment = std::any_of(blockers.begin(), blockers.end(), [&](const EntityId& b) { return b != agent.id; });
       if (blockers.empty()) {
         sdk::Reach r;
         r.status = sdk::Reach::Status::Reachable;
         r.distance = distance;
+        noteOverlaps(r);
         return finish(r, chain, s.q);
       }
       // The least-penetrating posture explains the false+; a posture that only meets the
@@ -464,7 +522,21 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     r.distance = least.distance;
     r.blockers = least.blockers;
     r.depth = least.depth;
+    noteOverlaps(r);
     return finish(r, *least.chain, least.q);
+  }
+  if (inside) {
+    // No chain could be searched: the body is in the furniture before it moves.
+    sdk::Reach r;
+    r.status = sdk::Reach::Status::InCollision;
+    r.solved = true;
+    r.solves = used;
+    r.distance = (goal - agent.pose.translation()).norm();
+    r.blockers = {inside->first};
+    r.depth = inside->second;
+    r.reason = "agent inside " + inside->first;
+    noteOverlaps(r);
+    return r;
   }
   best.status = sdk::Reach::Status::TooFar;
   best.solves = used;

@@ -29,10 +29,14 @@ class ReachSearch {
   sdk::Reach reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const;
   // The chains an agent reaches with (cached per body model).
   const std::vector<KinematicChain>& chainsOf(const Entity& agent) const;
+  // Furniture a chain's links overlap at its starting posture: (entity, link) -> depth.
+  using StartOverlaps = std::map<std::pair<EntityId, std::string>, double>;
+  StartOverlaps startOverlaps(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q) const;
   // What the chain at posture @p q collides with: entities of the environment (all but
-  // @p agent and @p target) and @p agent itself for self-collisions.
+  // @p agent and @p target) and @p agent itself for self-collisions. A link's contact with
+  // furniture it overlapped at the start (@p tolerated) counts only where it goes deeper.
   std::vector<EntityId> collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
-                                   const EntityId& target) const;
+                                   const EntityId& target, const StartOverlaps* tolerated = nullptr) const;
   // How deep the chain at posture @p q goes into @p blockers (the deepest contact, metres;
   // @p agent among them for self-collisions).
   double penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,

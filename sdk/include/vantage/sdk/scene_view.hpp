@@ -116,6 +116,10 @@ struct ReachOptions {
   /// search stops at the first collision-free posture; `false+` means the budget ran out
   /// with colliding postures only.
   int max_solves = 32;
+  /// How far the agent's body may already overlap furniture (`movable: false`) before it
+  /// reaches (a perceived body is noisy, metres): that overlap is no collision, only contacts
+  /// the reaching motion adds are. Beyond it the answer is `false+` with a reason.
+  double start_overlap = 0.03;
 };
 
 /// The answer to "can this agent reach that object?" (paper formula 4).
@@ -140,6 +144,16 @@ struct Reach {
   std::vector<double> posture;
   /// Where that posture puts the end effector's reference point, in the world frame.
   Pose end_effector_pose = Pose::Identity();
+  /// Furniture the agent's body overlapped before reaching, within ReachOptions::start_overlap,
+  /// and by how much: tolerated, and said.
+  struct Overlap {
+    EntityId entity;
+    double depth = 0.0;  ///< metres
+  };
+  std::vector<Overlap> start_overlaps;
+  /// Why a `false+` needed no search ("agent inside TABLE": its body overlaps the furniture by
+  /// more than the tolerance); "" otherwise.
+  std::string reason;
 };
 
 /// Printable value of a reach status as it appears in facts ("true", "false+", "false-").
