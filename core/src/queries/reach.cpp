@@ -252,11 +252,12 @@ ReachSearch::StartOverlaps ReachSearch::startOverlaps(const Entity& agent, const
   const std::vector<PlacedLink> links = placedLinks(agent, chain, q);
   for (const auto& [id, e] : scene_.all()) {
     if (id == agent.id || e.movable || sdk::isAgent(e.kind)) continue;
+    const EntityId& entity = id;  // a structured binding is not captured by a lambda in C++17
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
       for (const auto& link : links)
         if (link.box.intersects(box))
           if (const double d = contactDepth(link.geometry, link.pose, geometry, pose); d > 0) {
-            double& kept = out[{id, *link.link}];
+            double& kept = out[{entity, *link.link}];
             kept = std::max(kept, d);
           }
       return false;
@@ -277,11 +278,12 @@ std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const Kinemat
     if (id == agent.id || id == target) continue;
     if (!e.world_box.intersects(arm)) continue;  // nowhere near the posture's links
     bool hit = false;
+    const EntityId& entity = id;  // a structured binding is not captured by a lambda in C++17
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
       for (const auto& link : links) {
         if (!link.box.intersects(box) || !collide(link.geometry, link.pose, geometry, pose)) continue;
         if (tolerated)
-          if (auto t = tolerated->find({id, *link.link}); t != tolerated->end() &&
+          if (auto t = tolerated->find({entity, *link.link}); t != tolerated->end() &&
                                                            contactDepth(link.geometry, link.pose, geometry, pose) <= t->second + kOverlapSlack)
             continue;  // no deeper than the body already was before reaching
         return hit = true;
