@@ -18,16 +18,8 @@ namespace fs = std::filesystem;
 using Op = FactChange::Op;
 
 namespace {
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("vantage-journal-" + std::to_string(::getpid()) + "-" +
-                                        std::to_string(reinterpret_cast<std::uintptr_t>(this)));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string file(const std::string& name) const { return (path / name).string(); }
+struct TempDir : testing::TempDir {
+  TempDir() : testing::TempDir("vantage-journal") {}
 };
 
 FactChange change(Op op, std::string s, std::string p, std::string o, std::string model, double t) {

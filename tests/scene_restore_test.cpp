@@ -6,6 +6,7 @@
 
 #include <filesystem>
 
+#include "config/recording.hpp"
 #include "test_support.hpp"
 #include "vantage/error.hpp"
 #include "vantage/journal.hpp"
@@ -15,19 +16,11 @@ using namespace vantage;
 namespace fs = std::filesystem;
 
 namespace {
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("vantage-restore-" + std::to_string(::getpid()) + "-" +
-                                        std::to_string(reinterpret_cast<std::uintptr_t>(this)));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string file(const std::string& name) const { return (path / name).string(); }
+struct TempDir : testing::TempDir {
+  TempDir() : testing::TempDir("vantage-restore") {}
 };
 
-// Every model's facts (without their since times, which a restart's extra update keeps).
+// Every model's facts, as subject predicate object.
 std::map<std::string, std::vector<std::string>> knowledge(const Engine& e) {
   std::map<std::string, std::vector<std::string>> out;
   for (const auto& m : e.models())
@@ -35,17 +28,9 @@ std::map<std::string, std::vector<std::string>> knowledge(const Engine& e) {
   return out;
 }
 
-// A scenario step's perception, through the embedding API (what a perception client sends).
+// A scenario step's perception, as a perception client sends it: one update, then its informs.
 void admit(Engine& e, const ScenarioStep& s) {
-  for (const auto& id : s.remove) e.remove(id);
-  for (const auto& a : s.add_agents) e.addAgent(a);
-  for (const auto& o : s.add_objects) e.addObject(o);
-  for (const auto& [id, pose] : s.moves) e.move(id, pose);
-  for (const auto& u : s.agents) {
-    if (u.gaze_set && !u.gaze_entity.empty()) e.setGazeAt(u.id, u.gaze_entity);
-    else if (u.gaze_set) e.setGaze(u.id, u.gaze);
-    if (u.pointing_set) e.setPointing(u.id, u.pointing);
-  }
+  e.apply(core::perceptionOf(s));
   for (const auto& [agent, objects] : s.informs)
     for (const auto& o : objects) e.inform(agent, o);
 }

@@ -1,7 +1,11 @@
 #pragma once
 // Helpers shared by the cross-cutting tests.
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -9,6 +13,21 @@
 #include "vantage/sdk/testing/scene_builder.hpp"
 
 namespace vantage::testing {
+
+// A folder of its own under the temporary directory, removed with it.
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const std::string& prefix = "vantage-test") {
+    path = std::filesystem::temp_directory_path() /
+           (prefix + "-" + std::to_string(::getpid()) + "-" + std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
 
 inline bool hasFact(const std::vector<FactRecord>& facts, const std::string& s, const std::string& p,
                     const std::string& o) {

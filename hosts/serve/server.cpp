@@ -1141,6 +1141,7 @@ void Server::Impl::publishScene() {
 void Server::Impl::flushMeasurements() {
   const auto now = std::chrono::steady_clock::now();
   std::optional<std::chrono::steady_clock::time_point> next_due;
+  std::optional<std::vector<std::string>> models;  // read once, when a feed is due
   for (auto& [id, c] : clients)
     for (auto& [local, feed] : c.feeds) {
       if (feed.seen_update == engine->updateCount()) continue;  // nothing new since last looked at
@@ -1150,8 +1151,8 @@ void Server::Impl::flushMeasurements() {
         continue;
       }
       feed.seen_update = engine->updateCount();
-      const auto models = engine->models();
-      if (!feed.model.empty() && std::find(models.begin(), models.end(), feed.model) == models.end()) continue;
+      if (!models) models = engine->models();
+      if (!feed.model.empty() && std::find(models->begin(), models->end(), feed.model) == models->end()) continue;
       AskOptions o;
       o.model = feed.model;
       o.compute_on_demand = false;
