@@ -111,7 +111,8 @@ TEST_CASE("collision checks: the environment but the target, and non-adjacent li
   q[3] = -0.5;
   CHECK(geometry.collisions(scene.entity("JIDO"), chain, q, "").empty());  // upright, nothing around
   // Links 5 and 7 touch as drawn: a rest contact, not a self-collision.
-  CHECK(chain.touching_at_rest.count({"panda_link5", "panda_link7"}) == 1);
+  CHECK(std::isinf(chain.allowedContact("panda_link5", "panda_link7")));
+  CHECK(std::isinf(chain.allowedContact("panda_link7", "panda_link5")));
   // Folded at the elbow and turned back on itself: the wrist (link 7) meets link 2.
   Eigen::VectorXd folded(7);
   folded << -0.831341, 0.891231, 2.20972, -3.03677, -0.0109572, 0.260696, 1.66277;

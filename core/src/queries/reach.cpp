@@ -19,6 +19,7 @@ namespace {
 constexpr double kAvoidanceMargin = 0.03;  // links closer than this to an obstacle are pushed away
 constexpr int kRefineIterations = 80;      // of a collision-aware run from a colliding posture
 constexpr double kOverlapSlack = 0.005;     // deeper than its start by this much, a tolerated overlap is a contact
+constexpr double kSelfSpare = 0.01;         // a limb pressing on its own body is pushed back this short of its allowance
 
 bool collide(const std::shared_ptr<fcl::CollisionGeometry<double>>& a, const Pose& pa,
              const std::shared_ptr<fcl::CollisionGeometry<double>>& b, const Pose& pb) {
@@ -71,7 +72,7 @@ void addProxies(KinematicChain& chain, std::size_t frame, const ChainGeometry& g
       Vec3 local = box.center();
       local[a] = box.min[a] + size[a] * (i + 0.5) / na;
       local[b] = box.min[b] + size[b] * (j + 0.5) / nb;
-      chain.proxies.push_back({frame, g.offset * local, cover});
+      chain.proxies.push_back({frame, g.offset * local, cover, g.link});
     }
 }
 }  // namespace
@@ -97,13 +98,36 @@ std::vector<ReachSearch::PlacedLink> ReachSearch::placedLinks(const Entity& agen
   return links;
 }
 
-namespace {
-// Two links of one chain that can collide with each other: two or more joints apart, not
-// touching at rest, their boxes overlapping.
-bool selfPair(const KinematicChain& chain, const ReachSearch::PlacedLink& a, const ReachSearch::PlacedLink& b) {
-  return b.frame >= a.frame + 2 && a.box.intersects(b.box) && !chain.touching_at_rest.count({*a.link, *b.link});
+std::optional<double> ReachSearch::selfCollision(const Entity& agent, const KinematicChain& chain,
+                                                 const std::vector<PlacedLink>& links, bool first) const {
+  std::optional<double> deepest;
+  // A contact the body allows up to a depth counts beyond it; any other counts at once.
+  auto meet = [&](const PlacedLink& link, const std::string& part, const std::shared_ptr<fcl::CollisionGeometry<double>>& g,
+                  const Pose& pose) {
+    if (!collide(link.geometry, link.pose, g, pose)) return false;
+    const double allowed = chain.allowedContact(*link.link, part);
+    const double depth = (allowed > 0 || !first) ? contactDepth(link.geometry, link.pose, g, pose) : 0.0;
+    if (allowed > 0 && depth <= allowed) return false;
+    deepest = std::max(deepest.value_or(0.0), depth);
+    return first;
+  };
+  // Links of the chain two or more joints apart (neighbours meet at their joint).
+  for (std::size_t a = 0; a < links.size(); ++a)
+    for (std::size_t b = a + 1; b < links.size(); ++b)
+      if (links[b].frame >= links[a].frame + 2 && links[a].box.intersects(links[b].box) &&
+          std::isfinite(chain.allowedContact(*links[a].link, *links[b].link)) &&
+          meet(links[a], *links[b].link, links[b].geometry, links[b].pose))
+        return deepest;
+  // The parts of the body that stay put while the chain moves.
+  if (agent.body && !chain.still_parts.empty())
+    for (const auto& part : agent.body->collision_parts) {
+      if (!chain.still_parts.count(part.name)) continue;
+      const sdk::Aabb box = worldBox(*part.shape, part.local_box, part.pose);
+      for (const auto& link : links)
+        if (link.box.intersects(box) && meet(link, part.name, shapes_.of(part.shape), part.pose)) return deepest;
+    }
+  return deepest;
 }
-}  // namespace
 
 template <class F>
 void ReachSearch::forEachCollisionShape(const Entity& e, F&& f) const {
@@ -122,6 +146,7 @@ class ReachSearch::ObstacleField final : public Avoidance {
   ObstacleField(const ReachSearch& geometry, const Entity& agent, const KinematicChain& chain, const EntityId& target,
                 const StartOverlaps& tolerated)
       : chain_(chain) {
+    const sdk::Aabb target_box = geometry.scene_.entity(target).world_box;
     const Vec3 root = (agent.pose * chain.root).translation();
     const sdk::Aabb workspace{root.array() - (chain.reach + kAvoidanceMargin),
                               root.array() + (chain.reach + kAvoidanceMargin)};
@@ -133,7 +158,11 @@ class ReachSearch::ObstacleField final : public Avoidance {
         for (const auto& g : chain.joints[f].geometry)
           if (tolerated.count({id, g.link})) spared.insert(f);
       geometry.forEachCollisionShape(e, [&](auto shape, const Pose& pose, const sdk::Aabb& box) {
-        obstacles_.push_back({std::move(shape), pose, box, spared});
+        // What the target stands on or lies over: the arm comes to it from above.
+        const bool supports = target_box.min.z() >= box.max.z() - 0.01 && target_box.max.x() > box.min.x() &&
+                              target_box.min.x() < box.max.x() && target_box.max.y() > box.min.y() &&
+                              target_box.min.y() < box.max.y();
+        obstacles_.push_back({std::move(shape), pose, box, spared, {}, supports});
         return false;
       });
     }
@@ -145,9 +174,31 @@ class ReachSearch::ObstacleField final : public Avoidance {
               std::lexicographical_compare(a.box.max.data(), a.box.max.data() + 3, b.box.max.data(), b.box.max.data() + 3));
     });
     for (const auto& proxy : chain.proxies) spheres_.push_back(std::make_shared<fcl::Sphered>(proxy.radius));
+    if (!chain.avoids_itself) return;
+    // The agent's own body: the parts that stay put (a person's legs) like the environment,
+    // the chain's links two or more joints back as they move (the torso and the head for the
+    // arm), each only for the links it may not be passed through by.
+    auto allowedEverywhere = [&](const std::string& part, std::size_t frame) {
+      return std::all_of(chain.joints[frame].geometry.begin(), chain.joints[frame].geometry.end(),
+                         [&](const ChainGeometry& g) { return std::isinf(chain.allowedContact(g.link, part)); });
+    };
+    if (agent.body)
+      for (const auto& part : agent.body->collision_parts) {
+        if (!chain.still_parts.count(part.name)) continue;
+        std::set<std::size_t> spared;
+        for (std::size_t f = 0; f < chain.joints.size(); ++f)
+          if (allowedEverywhere(part.name, f)) spared.insert(f);
+        obstacles_.push_back({geometry.shapes_.of(part.shape), part.pose, worldBox(*part.shape, part.local_box, part.pose),
+                              spared, part.name, false});
+      }
+    for (std::size_t f = 0; f < chain.joints.size(); ++f)
+      for (const auto& g : chain.joints[f].geometry) {
+        const sdk::Aabb local = localBox(*g.shape);
+        moving_.push_back({f, geometry.shapes_.of(g.shape), g.offset, g.offset * local.center(), 0.5 * local.size().norm(), g.link});
+      }
   }
 
-  bool empty() const { return obstacles_.empty(); }
+  bool empty() const { return obstacles_.empty() && moving_.empty(); }
 
   void pushes(const Pose* frames, std::size_t count, std::vector<Push>& out) const override {
     out.clear();
@@ -156,39 +207,67 @@ class ReachSearch::ObstacleField final : public Avoidance {
       if (proxy.frame >= count) continue;
       const Vec3 centre = frames[proxy.frame] * proxy.centre;
       for (const auto& o : obstacles_) {
-        if (o.spared.count(proxy.frame) || boxDistance(o.box, centre) > proxy.radius + kAvoidanceMargin) continue;
+        const double within = pushedWithin(o.own_part, proxy.link);
+        if (o.spared.count(proxy.frame) || boxDistance(o.box, centre) > proxy.radius + within) continue;
         Pose at = Pose::Identity();
         at.translation() = centre;
-        // Apart: the distance and nearest points (closed form for primitives). Touching or
-        // penetrating: the contact's depth and normal, so the push grows with the depth.
-        fcl::DistanceRequestd request(true);
-        request.gjk_solver_type = fcl::GST_LIBCCD;
-        fcl::DistanceResultd result;
-        fcl::distance(spheres_[k].get(), at, o.geometry.get(), o.pose, request, result);
-        double d = result.min_distance;
-        Vec3 direction = result.nearest_points[0] - result.nearest_points[1];
-        if (!(d > 1e-6)) {
-          fcl::CollisionRequestd contact_request(4, true);
-          contact_request.gjk_solver_type = fcl::GST_LIBCCD;
-          fcl::CollisionResultd contact;
-          fcl::collide(spheres_[k].get(), at, o.geometry.get(), o.pose, contact_request, contact);
-          d = 0;
-          direction = Vec3::Zero();
-          for (std::size_t c = 0; c < contact.numContacts(); ++c) {
-            const auto& point = contact.getContact(c);
-            if (!std::isfinite(point.penetration_depth) || !point.normal.allFinite()) continue;
-            if (-point.penetration_depth < d || direction.isZero()) {
-              d = -point.penetration_depth;
-              direction = -point.normal;  // the normal points from the sphere into the obstacle
-            }
-          }
+        auto [d, direction] = separation(*spheres_[k], at, *o.geometry, o.pose, centre - o.box.center());
+        if (!std::isfinite(d) || d >= within) continue;
+        // A link in what supports the target leaves it through its top, the target's side: out
+        // of the nearest face it could end under the table with the hand above it.
+        if (o.supports && d < 0 && centre.z() < o.box.max.z() + proxy.radius) {
+          direction = Vec3::UnitZ();
+          d = std::min(d, centre.z() - proxy.radius - o.box.max.z());
         }
-        if (!std::isfinite(d) || d >= kAvoidanceMargin) continue;
-        if (!direction.allFinite() || direction.norm() < 1e-9) direction = centre - o.box.center();
-        if (direction.norm() < 1e-9) direction = Vec3::UnitZ();
-        out.push_back({proxy.frame, centre, direction.normalized(), kAvoidanceMargin - d});
+        out.push_back({proxy.frame, 0, centre, direction, within - d});
+      }
+      // Links of the chain itself, moved only by the joints between the two.
+      for (const auto& m : moving_) {
+        if (proxy.frame < m.frame + 2 || m.frame >= count || !std::isfinite(chain_.allowedContact(m.link, proxy.link)))
+          continue;
+        const Pose pose = frames[m.frame] * m.offset;
+        const double within = pushedWithin(m.link, proxy.link);
+        if ((frames[m.frame] * m.centre - centre).norm() > m.radius + proxy.radius + within) continue;
+        Pose at = Pose::Identity();
+        at.translation() = centre;
+        const auto [d, direction] = separation(*spheres_[k], at, *m.geometry, pose, centre - pose.translation());
+        if (!std::isfinite(d) || d >= within) continue;
+        out.push_back({proxy.frame, m.frame + 1, centre, direction, within - d});
       }
     }
+  }
+
+  // The signed distance from a proxy sphere to a geometry and the unit direction that takes
+  // the sphere away. Apart: the distance and nearest points (closed form for primitives).
+  // Touching or penetrating: the contact's depth and normal, so the push grows with the depth.
+  // @p fallback: the direction when the geometry gives none.
+  static std::pair<double, Vec3> separation(const fcl::CollisionGeometry<double>& sphere, const Pose& at,
+                                            const fcl::CollisionGeometry<double>& g, const Pose& pose, Vec3 fallback) {
+    fcl::DistanceRequestd request(true);
+    request.gjk_solver_type = fcl::GST_LIBCCD;
+    fcl::DistanceResultd result;
+    fcl::distance(&sphere, at, &g, pose, request, result);
+    double d = result.min_distance;
+    Vec3 direction = result.nearest_points[0] - result.nearest_points[1];
+    if (!(d > 1e-6)) {
+      fcl::CollisionRequestd contact_request(4, true);
+      contact_request.gjk_solver_type = fcl::GST_LIBCCD;
+      fcl::CollisionResultd contact;
+      fcl::collide(&sphere, at, &g, pose, contact_request, contact);
+      d = 0;
+      direction = Vec3::Zero();
+      for (std::size_t c = 0; c < contact.numContacts(); ++c) {
+        const auto& point = contact.getContact(c);
+        if (!std::isfinite(point.penetration_depth) || !point.normal.allFinite()) continue;
+        if (-point.penetration_depth < d || direction.isZero()) {
+          d = -point.penetration_depth;
+          direction = -point.normal;  // the normal points from the sphere into the obstacle
+        }
+      }
+    }
+    if (!direction.allFinite() || direction.norm() < 1e-9) direction = fallback;
+    if (!direction.allFinite() || direction.norm() < 1e-9) direction = Vec3::UnitZ();
+    return {d, direction.normalized()};
   }
 
   // Whether @p p lies inside an obstacle's box (an approach from there makes no sense).
@@ -202,9 +281,27 @@ class ReachSearch::ObstacleField final : public Avoidance {
     Pose pose;
     sdk::Aabb box;
     std::set<std::size_t> spared;  // chain frames that overlapped it at the start
+    std::string own_part;          // of the agent's body, or empty
+    bool supports = false;         // the target rests on it or lies above it
+  };
+  // Within how far of @p part (of the agent's own body, or empty) the proxy of @p link is
+  // pushed: the margin, or where the body allows a contact, short of the allowed depth.
+  double pushedWithin(const std::string& part, const std::string& link) const {
+    const double allowed = part.empty() ? 0.0 : chain_.allowedContact(part, link);
+    return allowed > 0 ? kSelfSpare - allowed : kAvoidanceMargin;
+  }
+  // A link of the chain, for the links two or more joints after it.
+  struct MovingObstacle {
+    std::size_t frame;
+    std::shared_ptr<fcl::CollisionGeometry<double>> geometry;
+    Pose offset;   // in the frame
+    Vec3 centre;   // of its bounding sphere, in the frame
+    double radius;
+    std::string link;
   };
   const KinematicChain& chain_;
   std::vector<Obstacle> obstacles_;
+  std::vector<MovingObstacle> moving_;
   std::vector<std::shared_ptr<fcl::CollisionGeometry<double>>> spheres_;
 };
 
@@ -225,7 +322,10 @@ const std::vector<KinematicChain>& ReachSearch::chainsOf(const Entity& agent) co
     for (const auto& ee : agent.agent_spec->end_effectors) chains.push_back(robotChain(*agent.robot, ee));
   }
   for (auto& chain : chains) {
-    for (const auto& pair : selfContacts(chain, comfortPosture(chain))) chain.touching_at_rest.insert(pair);
+    // A person's allowed contacts come from anatomy (humanArms); a robot's from its drawing.
+    if (agent.kind != EntityKind::Human)
+      for (const auto& pair : selfContacts(chain, comfortPosture(chain)))
+        chain.allowed_contact[pair] = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < chain.joints.size(); ++i)
       for (const auto& g : chain.joints[i].geometry) addProxies(chain, i, g);
   }
@@ -254,12 +354,12 @@ ReachSearch::StartOverlaps ReachSearch::startOverlaps(const Entity& agent, const
     if (id == agent.id || e.movable || sdk::isAgent(e.kind)) continue;
     const EntityId& entity = id;  // a structured binding is not captured by a lambda in C++17
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
+      // A touching contact (depth 0: a torso against the table's edge) is kept too.
       for (const auto& link : links)
-        if (link.box.intersects(box))
-          if (const double d = contactDepth(link.geometry, link.pose, geometry, pose); d > 0) {
-            double& kept = out[{entity, *link.link}];
-            kept = std::max(kept, d);
-          }
+        if (link.box.intersects(box) && collide(link.geometry, link.pose, geometry, pose)) {
+          double& kept = out[{entity, *link.link}];
+          kept = std::max(kept, contactDepth(link.geometry, link.pose, geometry, pose));
+        }
       return false;
     });
   }
@@ -292,14 +392,8 @@ std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const Kinemat
     });
     if (hit) blockers.insert(id);
   }
-  // Self-collision between links that are not neighbours in the chain.
-  for (std::size_t a = 0; a < links.size() && !blockers.count(agent.id); ++a)
-    for (std::size_t b = a + 1; b < links.size(); ++b)
-      if (selfPair(chain, links[a], links[b]) &&
-          collide(links[a].geometry, links[a].pose, links[b].geometry, links[b].pose)) {
-        blockers.insert(agent.id);
-        break;
-      }
+  // The agent's own body, where its anatomy (or a robot's rest contacts) does not allow it.
+  if (selfCollision(agent, chain, links, true)) blockers.insert(agent.id);
   return {blockers.begin(), blockers.end()};
 }
 
@@ -309,10 +403,7 @@ double ReachSearch::penetration(const Entity& agent, const KinematicChain& chain
   double depth = 0;
   for (const auto& id : blockers) {
     if (id == agent.id) {
-      for (std::size_t a = 0; a < links.size(); ++a)
-        for (std::size_t b = a + 1; b < links.size(); ++b)
-          if (selfPair(chain, links[a], links[b]))
-            depth = std::max(depth, contactDepth(links[a].geometry, links[a].pose, links[b].geometry, links[b].pose));
+      depth = std::max(depth, selfCollision(agent, chain, links, false).value_or(0.0));
       continue;
     }
     forEachCollisionShape(scene_.entity(id), [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
@@ -364,8 +455,7 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
   }
   if (candidates.empty()) return best;
   std::stable_sort(candidates.begin(), candidates.end(), [&](const KinematicChain* a, const KinematicChain* b) {
-    return (goal - (agent.pose * a->root).translation()).squaredNorm() <
-           (goal - (agent.pose * b->root).translation()).squaredNorm();
+    return (goal - agent.pose * a->anchor).squaredNorm() < (goal - agent.pose * b->anchor).squaredNorm();
   });
 
   best.solved = true;
@@ -404,7 +494,8 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
   std::map<EntityId, double> tolerated_overlaps;
   std::optional<std::pair<EntityId, double>> inside;
   auto noteOverlaps = [&](sdk::Reach& r) {
-    for (const auto& [id, depth] : tolerated_overlaps) r.start_overlaps.push_back({id, depth});
+    for (const auto& [id, depth] : tolerated_overlaps)
+      if (depth > 0) r.start_overlaps.push_back({id, depth});  // a touch is not an overlap
   };
   int warm_solves = 0;  // warm starts tried, beyond the budget
   for (std::size_t c = 0; c < candidates.size() && used < options.max_solves + warm_solves; ++c) {
@@ -458,23 +549,31 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     // The random restarts depend on the chain alone, never on what the entities are called.
     std::mt19937_64 rng(fnv1a(chain.end_effector));
 
-    auto nextSeed = [&]() -> std::optional<Eigen::VectorXd> {
+    // A seed, and whether it is an approach's posture (the hand before the target, on a free
+    // side): the run from there is collision-aware, so that the arm comes in over what the
+    // target stands on instead of through it.
+    struct Seed {
+      Eigen::VectorXd q;
+      bool approach = false;
+    };
+    auto nextSeed = [&]() -> std::optional<Seed> {
       if (!seeds.empty()) {
         Eigen::VectorXd s = seeds.front();
         seeds.erase(seeds.begin());
-        return s;
+        return Seed{std::move(s), false};
       }
       while (next_approach < approaches.size()) {
         const Vec3 before = goal + approaches[next_approach++] * (tolerance + 0.15);
         if (field.blocked(before)) continue;
-        return timed(chain, comfort, IkGoal{before, 0.5 * tolerance}, nullptr, 150).q;
+        return Seed{timed(chain, comfort, IkGoal{before, 0.5 * tolerance}, nullptr, 150).q, true};
       }
-      return randomPosture(chain, rng);
+      return Seed{randomPosture(chain, rng), false};
     };
 
     bool meets_environment = false;  // the last posture considered collides with more than the agent
+    bool folds = false;              // the last posture considered collides with the agent itself
     auto consider = [&](const IkSolution& s) -> std::optional<sdk::Reach> {
-      meets_environment = false;
+      meets_environment = folds = false;
       const double distance = (forward(chain, agent.pose, s.q).tip.translation() - goal).norm();
       if (s.error > 0) {  // not within the tolerance
         if (!least.chain && distance < best.distance) {
@@ -485,6 +584,7 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
       }
       std::vector<EntityId> blockers = collisions(agent, chain, s.q, target, &overlaps);
       meets_environment = std::any_of(blockers.begin(), blockers.end(), [&](const EntityId& b) { return b != agent.id; });
+      folds = std::count(blockers.begin(), blockers.end(), agent.id) > 0;
       if (blockers.empty()) {
         sdk::Reach r;
         r.status = sdk::Reach::Status::Reachable;
@@ -507,12 +607,14 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     while (used < chain_limit) {
       const auto seed = nextSeed();
       if (!seed || used >= chain_limit) break;
-      const IkSolution s = timed(chain, *seed, region, nullptr, 150);
+      const bool aware = seed->approach && !field.empty();
+      const IkSolution s = timed(chain, seed->q, region, aware ? &field : nullptr, 150);
       if (auto r = consider(s)) return *r;
-      // Within the tolerance but meeting the environment: a collision-aware run from there
-      // (the field pushes away from obstacles, not from the agent's own body: a posture that
-      // folds into itself alone is left for the next seed).
-      if (s.error == 0 && meets_environment && !field.empty() && used < chain_limit) {
+      // Within the tolerance but meeting the environment, or a person's own body: a
+      // collision-aware run from there (the field pushes away from obstacles and from the
+      // parts of a person's body the arm may not pass through; a robot's posture that folds
+      // into itself alone is left for the next seed).
+      if (s.error == 0 && (meets_environment || (folds && chain.avoids_itself)) && !field.empty() && used < chain_limit) {
         if (auto r = consider(timed(chain, s.q, region, &field, kRefineIterations))) return *r;
       }
     }

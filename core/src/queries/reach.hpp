@@ -10,6 +10,7 @@
 #include <atomic>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <tuple>
@@ -29,7 +30,7 @@ class ReachSearch {
   sdk::Reach reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const;
   // The chains an agent reaches with (cached per body model).
   const std::vector<KinematicChain>& chainsOf(const Entity& agent) const;
-  // Furniture a chain's links overlap at its starting posture: (entity, link) -> depth.
+  // Furniture a chain's links overlap or touch at its starting posture: (entity, link) -> depth (0: touching).
   using StartOverlaps = std::map<std::pair<EntityId, std::string>, double>;
   StartOverlaps startOverlaps(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q) const;
   // What the chain at posture @p q collides with: entities of the environment (all but
@@ -41,7 +42,8 @@ class ReachSearch {
   // @p agent among them for self-collisions).
   double penetration(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                      const std::vector<EntityId>& blockers) const;
-  // Pairs of a chain's links (two or more joints apart) that collide at posture @p q.
+  // Pairs of a chain's links (two or more joints apart) that collide at posture @p q: a
+  // robot's contacts as drawn.
   std::set<std::pair<std::string, std::string>> selfContacts(const KinematicChain& chain, const Eigen::VectorXd& q) const;
   // IK solves run since construction, and the time spent in them.
   std::uint64_t ikSolves() const { return ik_solves_.load(); }
@@ -53,6 +55,11 @@ class ReachSearch {
 
  private:
   class ObstacleField;
+  // The deepest contact of the chain's links (placed at a posture) with the agent's own body,
+  // its other links and its still parts, beyond what the chain allows; none when there is
+  // none. With @p first, stops at the first such contact.
+  std::optional<double> selfCollision(const Entity& agent, const KinematicChain& chain,
+                                      const std::vector<PlacedLink>& links, bool first) const;
   // The chain's link geometry at posture @p q.
   std::vector<PlacedLink> placedLinks(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q) const;
   // Calls f(geometry, pose, world box) for each collision shape of @p e (an agent's body

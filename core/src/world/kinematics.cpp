@@ -2,8 +2,10 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
+#include <tuple>
 
 namespace vantage::core {
 namespace {
@@ -67,7 +69,7 @@ IkSolution solveTowards(const KinematicChain& chain, const Pose& agent, const Ve
     lower[i] = j.lower;
     upper[i] = j.upper;
     comfort[i] = j.comfort;
-    inverse_weight[i] = 1.0 / j.weight;
+    inverse_weight[i] = j.upper > j.lower ? 1.0 / j.weight : 0.0;  // a joint held still takes no share of the motion
   }
   q = seed.cwiseMax(lower).cwiseMin(upper);
   IkSolution s;
@@ -115,7 +117,7 @@ IkSolution solveTowards(const KinematicChain& chain, const Pose& agent, const Ve
     Vector secondary = (pushes.empty() ? 0.1 : 0.02) * (comfort - q);
     for (const auto& push : pushes) {
       const Vec3 move = push.direction * (3.0 * push.amount);
-      for (Eigen::Index i = 0; i <= static_cast<Eigen::Index>(push.frame) && i < n; ++i)
+      for (auto i = static_cast<Eigen::Index>(push.first_joint); i <= static_cast<Eigen::Index>(push.frame) && i < n; ++i)
         secondary[i] += column(i, push.point).dot(move);
     }
     // Inside the pull radius the goal constrains nothing (it is a region, not a point): the
@@ -146,6 +148,12 @@ IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal&
                       max_iterations);
 }
 
+double KinematicChain::allowedContact(const std::string& a, const std::string& b) const {
+  if (auto it = allowed_contact.find({a, b}); it != allowed_contact.end()) return it->second;
+  if (auto it = allowed_contact.find({b, a}); it != allowed_contact.end()) return it->second;
+  return 0.0;
+}
+
 Eigen::VectorXd comfortPosture(const KinematicChain& chain) {
   Eigen::VectorXd q(static_cast<Eigen::Index>(chain.joints.size()));
   for (std::size_t i = 0; i < chain.joints.size(); ++i) q[static_cast<Eigen::Index>(i)] = chain.joints[i].comfort;
@@ -173,28 +181,73 @@ std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {
     auto cylinder = [](double r, double length) { return std::make_shared<const Shape>(sdk::CylinderShape{r, length}); };
     const std::string s = side > 0 ? "l_" : "r_";
     const double torso = p.shoulder - p.hip;
-    joint("torso_yaw", Pose::Identity(), Vec3::UnitZ(), -40, 40, 0);
-    joint("torso_lean", Pose::Identity(), Vec3::UnitY(), -10, 50, 0);  // positive: leaning forward
+    // Standing, the trunk turns and leans forward (bends at the hips) when the arm falls
+    // short. Seated at a table it stays upright and facing the table: the working areas of
+    // Barnes and Farley (normal: the forearm swept from the elbow; maximum: the arm extended
+    // from the shoulder) are the arm's alone, and what lies beyond them is not reached from the
+    // seat.
+    if (p.sitting) {
+      joint("torso_yaw", Pose::Identity(), Vec3::UnitZ(), 0, 0, 0);
+      joint("torso_lean", Pose::Identity(), Vec3::UnitY(), 0, 0, 0);
+    } else {
+      joint("torso_yaw", Pose::Identity(), Vec3::UnitZ(), -40, 40, 0);
+      joint("torso_lean", Pose::Identity(), Vec3::UnitY(), -10, 50, 0);  // positive: leaning forward
+    }
     // People reach with the arm first and bend or turn the torso when the arm falls short.
     c.joints[0].weight = c.joints[1].weight = 4.0;
-    c.joints.back().geometry = {
-        {"torso", std::make_shared<const Shape>(sdk::BoxShape{Vec3(0.11 * h, 0.2 * h, torso)}), at(Vec3(0, 0, 0.5 * torso))},
-        {"head", std::make_shared<const Shape>(sdk::SphereShape{p.head_radius}), at(Vec3(0, 0, p.head_centre - p.hip))}};
+    // The torso as the arm meets it: rounded at the sides (a cross-section of a box between two
+    // cylinders, the torso's depth their diameter), the chest as wide as the perceived
+    // body's torso (0.2 h), the waist below it narrower (0.17 h; chest and waist breadths in
+    // Pheasant's tables), where a hanging elbow tucks in. A box's corners would stand 4 cm
+    // out of a real chest, where the upper arm swings in front of it.
+    const double depth = 0.11 * h, chest = 0.55 * torso, waist = torso - chest;
+    auto& torso_geometry = c.joints.back().geometry;
+    for (const auto& [width, length, centre] : {std::tuple{0.2 * h, chest, waist + 0.5 * chest},
+                                                 std::tuple{0.17 * h, waist, 0.5 * waist}}) {
+      const double flat = width - depth;  // between the two rounded sides
+      torso_geometry.push_back({"torso", std::make_shared<const Shape>(sdk::BoxShape{Vec3(depth, flat, length)}),
+                                at(Vec3(0, 0, centre))});
+      for (const int edge : {1, -1})
+        torso_geometry.push_back({"torso", cylinder(0.5 * depth, length), at(Vec3(0, edge * 0.5 * flat, centre))});
+    }
+    torso_geometry.push_back(
+        {"head", std::make_shared<const Shape>(sdk::SphereShape{p.head_radius}), at(Vec3(0, 0, p.head_centre - p.hip))});
     // Shoulder: flexion (forward raise), abduction (sideways raise), rotation about the arm.
     joint(s + "shoulder_flexion", at(Vec3(0, side * p.half_shoulders, torso)), -Vec3::UnitY(), -50, 180, 30);
     joint(s + "shoulder_abduction", Pose::Identity(), side * Vec3::UnitX(), -30, 150, 10);
     joint(s + "shoulder_rotation", Pose::Identity(), Vec3::UnitZ(), -90, 90, 0);
-    c.joints.back().geometry = {{s + "upper_arm", cylinder(0.025 * h, p.upper_arm), at(Vec3(0, 0, -0.5 * p.upper_arm))}};
-    // The shoulder sits on the torso's corner: the upper arm's end brushes the torso as it
-    // swings in front of the chest, which a real shoulder does. The forearm is checked.
-    c.touching_at_rest.insert({"torso", s + "upper_arm"});
+    const double upper_arm_radius = 0.025 * h, forearm_radius = 0.02 * h;
+    c.joints.back().geometry = {{s + "upper_arm", cylinder(upper_arm_radius, p.upper_arm), at(Vec3(0, 0, -0.5 * p.upper_arm))}};
     joint(s + "elbow", at(Vec3(0, 0, -p.upper_arm)), -Vec3::UnitY(), 0, 150, 70);
-    c.joints.back().geometry = {{s + "forearm", cylinder(0.02 * h, p.forearm), at(Vec3(0, 0, -0.5 * p.forearm))}};
+    c.joints.back().geometry = {{s + "forearm", cylinder(forearm_radius, p.forearm), at(Vec3(0, 0, -0.5 * p.forearm))}};
+    // The body's own contacts (docs/relations.md, reachable): the arm's flesh gives way where
+    // it presses on the chest, the head or the legs, its bone does not. A limb may go into
+    // those parts by up to its own radius (its bone, the cylinder's axis, stays outside);
+    // deeper, the arm passes through the body. The upper arm and the forearm are neighbours at
+    // the elbow, which folds them against each other within its limit. The other arm is not
+    // an obstacle: it is not held where it was perceived, it moves with the torso and out of
+    // the way. The hand is the end effector and closes around what it reaches.
+    // The torso meets the thighs at the hip, where it leans (within its limits): never a
+    // collision.
+    const std::string other = side > 0 ? "r_" : "l_";
+    for (const std::string& side_prefix : {s, other})
+      for (const std::string part : {"thigh", "shin", "foot"})
+        c.allowed_contact[{"torso", side_prefix + part}] = std::numeric_limits<double>::infinity();
+    for (const auto& [limb, radius] : {std::pair{s + "upper_arm", upper_arm_radius}, std::pair{s + "forearm", forearm_radius}}) {
+      for (const std::string part : {"torso", "head"}) c.allowed_contact[{part, limb}] = radius;
+      for (const std::string& side_prefix : {s, other})
+        for (const std::string part : {"thigh", "shin", "foot"}) {
+          c.still_parts.insert(side_prefix + part);
+          c.allowed_contact[{side_prefix + part, limb}] = radius;
+        }
+    }
     joint(s + "wrist_rotation", at(Vec3(0, 0, -p.forearm)), Vec3::UnitZ(), -80, 80, 0);  // pronation
     joint(s + "wrist_flexion", Pose::Identity(), -Vec3::UnitY(), -70, 70, 0);
     joint(s + "wrist_deviation", Pose::Identity(), Vec3::UnitX(), -30, 30, 0);
     // Where a hand grasps: the palm's centre, between the fingers' roots and the wrist. The hand
     // is the end effector, not an obstacle: it closes around what it reaches.
+    c.avoids_itself = true;
+    c.anchor = Vec3(0, side * p.half_shoulders, p.seat + torso);
     c.tip = at(Vec3(0, 0, -0.35 * p.hand));
     c.reach = std::hypot(torso, p.half_shoulders) + p.upper_arm + p.forearm + 0.35 * p.hand;
     arms.push_back(std::move(c));
@@ -249,6 +302,7 @@ KinematicChain robotChain(const RobotModel& model, const std::string& end_effect
   }
   c.tip = pending;
   c.reach = reach;
+  c.anchor = c.root.translation();
   return c;
 }
 

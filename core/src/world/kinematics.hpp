@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 
+#include <map>
 #include <memory>
 #include <random>
 #include <set>
@@ -38,18 +39,32 @@ struct KinematicChain {
   std::vector<Joint> joints;
   Pose tip = Pose::Identity();   // from the last frame to the end-effector point
   double reach = 0;              // no posture puts the tip farther than this from the root
+  Vec3 anchor = Vec3::Zero();    // in the agent's frame, where the arm starts (a person's shoulder): the nearest is tried first
   // Spheres along the links' geometry, for the obstacle-avoidance term (see Avoidance): each
   // moves with frame `frame`, its centre given in that frame.
   struct Proxy {
     std::size_t frame = 0;
     Vec3 centre = Vec3::Zero();
     double radius = 0;
+    std::string link;  // the link whose geometry it covers
   };
   std::vector<Proxy> proxies;
-  // Pairs of links whose geometry already touches in the rest posture (as their meshes are
-  // drawn, the Panda's links 5 and 7 do): like a MoveIt setup's "default" pairs, never a
-  // self-collision.
-  std::set<std::pair<std::string, std::string>> touching_at_rest;
+  // Contacts between parts of the agent's own body that are not a self-collision, up to a
+  // depth (metres; infinity: any contact), keyed by the two parts' names in either order: two
+  // links of the chain, or a link and one of `still_parts`. A robot's pairs are the links
+  // that touch as drawn in its rest posture (a MoveIt setup's "default" pairs: the Panda's
+  // links 5 and 7); a person's come from anatomy (humanArms): a limb may press into the
+  // torso, the head or the legs until its bone would reach their surface.
+  std::map<std::pair<std::string, std::string>, double> allowed_contact;
+  // Parts of the agent's perceived body that stay where they are while the chain moves and
+  // that its links must not pass through (a person's thighs, shins and feet).
+  std::set<std::string> still_parts;
+  // Whether the avoidance term keeps the chain's links off its own body too (a person keeps
+  // the arm off the chest while reaching across it; a robot arm's reaching postures seldom
+  // fold into themselves, and the distance to its link meshes costs more).
+  bool avoids_itself = false;
+  // How deep a contact between parts @p a and @p b may go (0 when no contact is allowed).
+  double allowedContact(const std::string& a, const std::string& b) const;
 };
 
 // Chains the solver takes: at most this many joints.
@@ -83,6 +98,7 @@ class Avoidance {
  public:
   struct Push {
     std::size_t frame = 0;
+    std::size_t first_joint = 0;  // the joints that may move the point away: first_joint..frame
     Vec3 point = Vec3::Zero();
     Vec3 direction = Vec3::UnitZ();
     double amount = 0;
