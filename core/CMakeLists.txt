@@ -47,7 +47,7 @@ vantage_core_module(world
   LIBRARIES assimp::assimp ${urdfdom_LIBRARIES})
 target_include_directories(vantage_core_world PRIVATE ${urdfdom_INCLUDE_DIRS})
 vantage_core_module(queries
-  SOURCES src/queries/geometry.cpp src/queries/collision.cpp src/queries/reach.cpp src/queries/reach_truth.cpp
+  SOURCES src/queries/geometry.cpp src/queries/collision.cpp src/queries/reach.cpp src/queries/reach_truth.cpp src/queries/reach_areas.cpp
           src/queries/ray_scene.cpp src/queries/visibility/sampling.cpp src/queries/visibility/kept_views.cpp
           src/queries/visibility/pixel_grid.cpp src/queries/visibility/visibility.cpp
   DEPENDS vantage_core_world

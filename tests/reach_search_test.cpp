@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "queries/geometry.hpp"
+#include "queries/reach_areas.hpp"
 #include "queries/reach_truth.hpp"
 
 using namespace vantage;
@@ -298,4 +299,68 @@ TEST_CASE("a perceived body that overlaps the furniture a little is not blocked 
   CHECK(std::string(sdk::toString(r.status)) == "false+");
   CHECK(r.reason == "agent inside TABLE");
   CHECK(r.blockers == std::vector<std::string>{"TABLE"});
+}
+
+namespace {
+std::string describe(const reach_areas::Outcome& o) {
+  std::ostringstream s;
+  s << o.family << " " << o.height << " m" << (o.family == "sitting" ? ", table " + std::to_string(o.gap) + " m away" : "")
+    << ", " << reach_areas::toString(o.area) << " area, target " << o.target.transpose() << " ("
+    << reach_areas::toString(o.context) << "): " << sdk::toString(o.answer.status) << " after " << o.answer.solves
+    << " solves, blockers " << ::Catch::Detail::stringify(o.answer.blockers) << " depth " << o.answer.depth;
+  return s.str();
+}
+}  // namespace
+
+TEST_CASE("anthropometry: a standing person reaches the normal working area in front of her, alone or in a room",
+          "[reach][anthropometry]") {
+  reach_areas::Options options;  // 1.55 to 1.95 m
+  options.panda_urdf = kPanda;
+  std::map<std::pair<double, std::string>, std::string> alone;  // the answer per target, alone
+  for (const auto context : {reach_areas::Context::Alone, reach_areas::Context::Furnished}) {
+    const auto outcomes = reach_areas::standing(options, context);
+    const auto t = reach_areas::tally(outcomes, reach_areas::Area::Normal);
+    std::cout << "standing, " << reach_areas::toString(context) << ": " << t.reachable << "/" << t.cases << " true\n";
+    CHECK(t.cases == 5 * 100);
+    for (const auto& o : outcomes) {
+      if (o.answer.status != sdk::Reach::Status::Reachable) UNSCOPED_INFO(describe(o));
+      std::ostringstream key;
+      key << o.target.transpose();
+      auto [it, first] = alone.emplace(std::pair(o.height, key.str()), sdk::toString(o.answer.status));
+      if (!first && it->second != sdk::toString(o.answer.status)) UNSCOPED_INFO("differs from alone: " << describe(o));
+      CHECK(it->second == sdk::toString(o.answer.status));  // the same answer in the room
+    }
+    CHECK(t.reachable >= 0.995 * t.cases);
+  }
+}
+
+TEST_CASE("anthropometry: seated at a table, the normal and maximum areas are reached, nothing beyond them",
+          "[reach][anthropometry]") {
+  reach_areas::Options options;  // 1.55 to 1.95 m, the torso 5 to 20 cm from the table, targets every 5 cm
+  options.panda_urdf = kPanda;
+  std::map<std::tuple<double, double, std::string>, std::string> alone;  // the answer per target, alone
+  for (const auto context : {reach_areas::Context::Alone, reach_areas::Context::Furnished}) {
+    const auto outcomes = reach_areas::sitting(options, context);
+    const auto normal = reach_areas::tally(outcomes, reach_areas::Area::Normal);
+    const auto maximum = reach_areas::tally(outcomes, reach_areas::Area::Maximum);
+    const auto beyond = reach_areas::tally(outcomes, reach_areas::Area::Beyond);
+    std::cout << "sitting, " << reach_areas::toString(context) << ": normal " << normal.reachable << "/" << normal.cases
+              << ", maximum " << maximum.reachable << "/" << maximum.cases << " (false+ " << maximum.false_plus
+              << "), beyond " << beyond.reachable << "/" << beyond.cases << " true\n";
+    for (const auto& o : outcomes) {
+      const bool reached = o.answer.status == sdk::Reach::Status::Reachable;
+      if (reached == (o.area == reach_areas::Area::Beyond)) UNSCOPED_INFO(describe(o));
+      std::ostringstream key;
+      key << o.target.transpose();
+      auto [it, first] = alone.emplace(std::tuple(o.height, o.gap, key.str()), sdk::toString(o.answer.status));
+      if (!first && it->second != sdk::toString(o.answer.status)) UNSCOPED_INFO("differs from alone: " << describe(o));
+      CHECK(it->second == sdk::toString(o.answer.status));  // the same answer in the room
+    }
+    CHECK(normal.cases >= 500);
+    CHECK(maximum.cases >= 1000);
+    CHECK(beyond.cases >= 1000);
+    CHECK(normal.reachable >= 0.995 * normal.cases);
+    CHECK(maximum.reachable >= 0.98 * maximum.cases);
+    CHECK(beyond.reachable == 0);  // not from the seat
+  }
 }

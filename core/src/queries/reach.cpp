@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <random>
 
@@ -382,6 +383,9 @@ std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const Kinemat
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
       for (const auto& link : links) {
         if (!link.box.intersects(box) || !collide(link.geometry, link.pose, geometry, pose)) continue;
+        if (chain.soft_contact > 0 && !e.movable && !sdk::isAgent(e.kind) &&
+            contactDepth(link.geometry, link.pose, geometry, pose) <= chain.soft_contact)
+          continue;  // resting on the furniture, not through it (an object pressed on would move)
         if (tolerated)
           if (auto t = tolerated->find({entity, *link.link}); t != tolerated->end() &&
                                                            contactDepth(link.geometry, link.pose, geometry, pose) <= t->second + kOverlapSlack)
@@ -443,7 +447,8 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
   // The chains that may get there, the nearest first; the others give false- at once.
   std::vector<const KinematicChain*> candidates;
   for (const auto& chain : chains) {
-    const double beyond = (goal - (agent.pose * chain.root).translation()).norm() - chain.reach;
+    const double beyond = std::max((goal - (agent.pose * chain.root).translation()).norm() - chain.reach,
+                                   (goal - agent.pose * chain.anchor).norm() - chain.anchor_reach);
     if (beyond > tolerance) {
       if (beyond < best.distance) {
         best.distance = beyond;  // the chain stretched straight towards it gets this close
@@ -479,9 +484,9 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     return r;
   };
   auto timed = [&](const KinematicChain& chain, const Eigen::VectorXd& seed, const IkGoal& g, const Avoidance* avoid,
-                   int iterations) {
+                   int iterations, const Eigen::VectorXd* preferred = nullptr) {
     const auto started = std::chrono::steady_clock::now();
-    IkSolution s = solveIk(chain, agent.pose, g, seed, avoid, iterations);
+    IkSolution s = solveIk(chain, agent.pose, g, seed, avoid, iterations, preferred);
     ik_nanoseconds_ += static_cast<std::uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - started).count());
     ++ik_solves_;
@@ -497,21 +502,32 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
     for (const auto& [id, depth] : tolerated_overlaps)
       if (depth > 0) r.start_overlaps.push_back({id, depth});  // a touch is not an overlap
   };
+  // Each chain's search, set up once: its start overlaps, its obstacle field, its seeds.
+  struct Seed {
+    Eigen::VectorXd q;
+    bool aware = false;  // run collision-aware from the start: the arm comes in over what the
+                         // target stands on instead of through it
+    bool keep = false;   // pull towards the seed itself, not the comfortable posture
+  };
+  struct ChainRun {
+    const KinematicChain* chain = nullptr;
+    StartOverlaps overlaps;
+    std::unique_ptr<ObstacleField> field;
+    Eigen::VectorXd comfort;
+    std::vector<Seed> seeds;     // the fixed seeds not yet tried, in order
+    std::vector<Vec3> approaches;  // points before the target on its free sides, not yet tried
+    std::mt19937_64 rng;
+  };
+  std::vector<ChainRun> runs;
   int warm_solves = 0;  // warm starts tried, beyond the budget
-  for (std::size_t c = 0; c < candidates.size() && used < options.max_solves + warm_solves; ++c) {
-    const KinematicChain& chain = *candidates[c];
-    // Each chain left gets an equal share of what remains of the budget: every hand is tried.
-    const int share = (options.max_solves + warm_solves - used + static_cast<int>(candidates.size() - c) - 1) /
-                      static_cast<int>(candidates.size() - c);
-    const int limit = used + share;
-    const auto n = static_cast<Eigen::Index>(chain.joints.size());
-    const Eigen::VectorXd comfort = comfortPosture(chain);
+  for (const KinematicChain* chain : candidates) {
+    const auto n = static_cast<Eigen::Index>(chain->joints.size());
     // The body as perceived, before it moves: every joint at its zero (arms hanging, torso
     // upright), within its limits.
     Eigen::VectorXd rest(n);
     for (Eigen::Index i = 0; i < n; ++i)
-      rest[i] = std::clamp(0.0, chain.joints[static_cast<std::size_t>(i)].lower, chain.joints[static_cast<std::size_t>(i)].upper);
-    const StartOverlaps overlaps = startOverlaps(agent, chain, rest);
+      rest[i] = std::clamp(0.0, chain->joints[static_cast<std::size_t>(i)].lower, chain->joints[static_cast<std::size_t>(i)].upper);
+    StartOverlaps overlaps = startOverlaps(agent, *chain, rest);
     bool too_deep = false;
     for (const auto& [key, depth] : overlaps) {
       if (depth > options.start_overlap) {
@@ -522,56 +538,46 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
       }
     }
     if (too_deep) continue;
-    const ObstacleField field(*this, agent, chain, target, overlaps);
-
-    // Seeds, in order: the last answer's posture, the comfortable one, approaches from the
-    // free sides (a run to a point beyond the target first), then random postures. The last
-    // answer's is tried on top of the chain's share: a warm start never leaves a cold seed
-    // untried.
-    std::vector<Eigen::VectorXd> seeds;
-    int warm = 0;
+    ChainRun run;
+    run.chain = chain;
+    run.field = std::make_unique<ObstacleField>(*this, agent, *chain, target, overlaps);
+    run.overlaps = std::move(overlaps);
+    run.comfort = comfortPosture(*chain);
+    // Seeds, in order: the last answer's posture (tried on top of the budget: a warm start
+    // never leaves a cold seed untried), the comfortable one, the chain's reaching postures,
+    // then approaches from the free sides (a run to a point before the target first).
     {
       std::lock_guard lock(warm_mutex_);
-      if (auto it = warm_starts_.find({agent_id, target, chain.end_effector}); it != warm_starts_.end() &&
-                                                                               it->second.size() == n) {
-        seeds.push_back(it->second);
-        warm = 1;
+      if (auto it = warm_starts_.find({agent_id, target, chain->end_effector}); it != warm_starts_.end() &&
+                                                                                it->second.size() == n) {
+        run.seeds.push_back({it->second, false});
+        ++warm_solves;
       }
     }
-    seeds.push_back(comfort);
-    const Vec3 root = (agent.pose * chain.root).translation();
-    Vec3 toward = root - goal;
+    run.seeds.push_back({run.comfort, false});
+    for (const auto& q : chain->postures)
+      if (q.size() == n) run.seeds.push_back({q, false, true});
+    Vec3 toward = (agent.pose * chain->root).translation() - goal;
     toward.z() = 0;
     toward = toward.norm() > 1e-6 ? Vec3(toward.normalized()) : Vec3::UnitX();
     const Vec3 side = Vec3::UnitZ().cross(toward);
-    const std::vector<Vec3> approaches{(Vec3::UnitZ() + toward).normalized(), Vec3::UnitZ(), toward, side, -side};
-    std::size_t next_approach = 0;
+    for (const Vec3& d : std::vector<Vec3>{(Vec3::UnitZ() + toward).normalized(), Vec3::UnitZ(), toward, side, -side}) {
+      const Vec3 before = goal + d * (tolerance + 0.15);
+      if (!run.field->blocked(before)) run.approaches.push_back(before);
+    }
     // The random restarts depend on the chain alone, never on what the entities are called.
-    std::mt19937_64 rng(fnv1a(chain.end_effector));
+    run.rng.seed(fnv1a(chain->end_effector));
+    runs.push_back(std::move(run));
+  }
+  const int budget = options.max_solves + warm_solves;
 
-    // A seed, and whether it is an approach's posture (the hand before the target, on a free
-    // side): the run from there is collision-aware, so that the arm comes in over what the
-    // target stands on instead of through it.
-    struct Seed {
-      Eigen::VectorXd q;
-      bool approach = false;
-    };
-    auto nextSeed = [&]() -> std::optional<Seed> {
-      if (!seeds.empty()) {
-        Eigen::VectorXd s = seeds.front();
-        seeds.erase(seeds.begin());
-        return Seed{std::move(s), false};
-      }
-      while (next_approach < approaches.size()) {
-        const Vec3 before = goal + approaches[next_approach++] * (tolerance + 0.15);
-        if (field.blocked(before)) continue;
-        return Seed{timed(chain, comfort, IkGoal{before, 0.5 * tolerance}, nullptr, 150).q, true};
-      }
-      return Seed{randomPosture(chain, rng), false};
-    };
-
-    bool meets_environment = false;  // the last posture considered collides with more than the agent
-    bool folds = false;              // the last posture considered collides with the agent itself
+  // One seed of one chain: the run from it, and a collision-aware run from where it ends if
+  // that posture is within the tolerance but meets the environment, or a person's own body
+  // (a robot's posture that folds into itself alone is left for the next seed).
+  auto attempt = [&](ChainRun& run, const Seed& seed) -> std::optional<sdk::Reach> {
+    const KinematicChain& chain = *run.chain;
+    const ObstacleField& field = *run.field;
+    bool meets_environment = false, folds = false;
     auto consider = [&](const IkSolution& s) -> std::optional<sdk::Reach> {
       meets_environment = folds = false;
       const double distance = (forward(chain, agent.pose, s.q).tip.translation() - goal).norm();
@@ -582,7 +588,7 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
         }
         return std::nullopt;
       }
-      std::vector<EntityId> blockers = collisions(agent, chain, s.q, target, &overlaps);
+      std::vector<EntityId> blockers = collisions(agent, chain, s.q, target, &run.overlaps);
       meets_environment = std::any_of(blockers.begin(), blockers.end(), [&](const EntityId& b) { return b != agent.id; });
       folds = std::count(blockers.begin(), blockers.end(), agent.id) > 0;
       if (blockers.empty()) {
@@ -595,30 +601,47 @@ sdk::Reach ReachSearch::reach(const EntityId& agent_id, const EntityId& target, 
       // The least-penetrating posture explains the false+; a posture that only meets the
       // environment explains it better than one that also folds into the agent itself.
       const double depth = penetration(agent, chain, s.q, blockers);
-      const bool folded = std::count(blockers.begin(), blockers.end(), agent.id) > 0;
       const bool least_folded = least.chain && std::count(least.blockers.begin(), least.blockers.end(), agent.id) > 0;
-      if (!least.chain || std::tuple(folded, depth, blockers.size()) < std::tuple(least_folded, least.depth, least.blockers.size()))
+      if (!least.chain || std::tuple(folds, depth, blockers.size()) < std::tuple(least_folded, least.depth, least.blockers.size()))
         least = {&chain, s.q, std::move(blockers), depth, distance};
       return std::nullopt;
     };
+    const bool aware = seed.aware && !field.empty();
+    const Eigen::VectorXd* preferred = seed.keep ? &seed.q : nullptr;
+    const IkSolution s = timed(chain, seed.q, region, aware ? &field : nullptr, 150, preferred);
+    if (auto r = consider(s)) return r;
+    if (s.error == 0 && (meets_environment || (folds && chain.avoids_itself)) && !field.empty() && used < budget)
+      return consider(timed(chain, s.q, region, &field, kRefineIterations, preferred));
+    return std::nullopt;
+  };
 
-    warm_solves += warm;
-    const int chain_limit = limit + warm;
-    while (used < chain_limit) {
-      const auto seed = nextSeed();
-      if (!seed || used >= chain_limit) break;
-      const bool aware = seed->approach && !field.empty();
-      const IkSolution s = timed(chain, seed->q, region, aware ? &field : nullptr, 150);
-      if (auto r = consider(s)) return *r;
-      // Within the tolerance but meeting the environment, or a person's own body: a
-      // collision-aware run from there (the field pushes away from obstacles and from the
-      // parts of a person's body the arm may not pass through; a robot's posture that folds
-      // into itself alone is left for the next seed).
-      if (s.error == 0 && (meets_environment || (folds && chain.avoids_itself)) && !field.empty() && used < chain_limit) {
-        if (auto r = consider(timed(chain, s.q, region, &field, kRefineIterations))) return *r;
+  // The chains take turns, one seed each: first their fixed seeds and approaches, then
+  // random restarts, until the budget is spent. No hand waits for the other to give up.
+  for (bool fixed_left = true; fixed_left && used < budget;) {
+    fixed_left = false;
+    for (auto& run : runs) {
+      if (used >= budget) break;
+      std::optional<Seed> seed;
+      if (!run.seeds.empty()) {
+        seed = std::move(run.seeds.front());
+        run.seeds.erase(run.seeds.begin());
+      } else if (!run.approaches.empty()) {
+        const Vec3 before = run.approaches.front();
+        run.approaches.erase(run.approaches.begin());
+        seed = Seed{timed(*run.chain, run.comfort, IkGoal{before, 0.5 * tolerance}, nullptr, 150).q, true};
+        if (used >= budget) break;
+      } else {
+        continue;
       }
+      fixed_left = true;
+      if (auto r = attempt(run, *seed)) return *r;
     }
   }
+  while (used < budget && !runs.empty())
+    for (auto& run : runs) {
+      if (used >= budget) break;
+      if (auto r = attempt(run, Seed{randomPosture(*run.chain, run.rng), false})) return *r;
+    }
 
   if (least.chain) {
     sdk::Reach r;

@@ -10,6 +10,8 @@
 namespace vantage::core {
 namespace {
 constexpr double kDeg = M_PI / 180.0;
+// The soft tissue over a forearm's bones where it rests on an edge: about a centimetre.
+constexpr double kFleshDepth = 0.01;
 
 Pose motion(const KinematicChain::Joint& j, double q) {
   Pose m = Pose::Identity();
@@ -56,7 +58,7 @@ namespace {
 // of it (and no link needs pushing away).
 IkSolution solveTowards(const KinematicChain& chain, const Pose& agent, const Vec3& centre, double pull_radius,
                         double done_distance, double region_radius, const Eigen::VectorXd& seed,
-                        const Avoidance* avoidance, int max_iterations) {
+                        const Avoidance* avoidance, int max_iterations, const Eigen::VectorXd* preferred) {
   // Fixed-capacity matrices: no allocation inside the iterations.
   using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxChainJoints, 1>;
   using Jacobian = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxChainJoints>;
@@ -68,7 +70,7 @@ IkSolution solveTowards(const KinematicChain& chain, const Pose& agent, const Ve
     const auto& j = chain.joints[static_cast<std::size_t>(i)];
     lower[i] = j.lower;
     upper[i] = j.upper;
-    comfort[i] = j.comfort;
+    comfort[i] = preferred ? (*preferred)[i] : j.comfort;
     inverse_weight[i] = j.upper > j.lower ? 1.0 / j.weight : 0.0;  // a joint held still takes no share of the motion
   }
   q = seed.cwiseMax(lower).cwiseMin(upper);
@@ -138,14 +140,14 @@ IkSolution solveTowards(const KinematicChain& chain, const Pose& agent, const Ve
 IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& target, double tolerance,
                    const Eigen::VectorXd& seed) {
   // Converge well inside the tolerance.
-  return solveTowards(chain, agent, target, 0.0, 0.1 * tolerance, 0.0, seed, nullptr, 150);
+  return solveTowards(chain, agent, target, 0.0, 0.1 * tolerance, 0.0, seed, nullptr, 150, nullptr);
 }
 
 IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal& goal, const Eigen::VectorXd& seed,
-                   const Avoidance* avoidance, int max_iterations) {
+                   const Avoidance* avoidance, int max_iterations, const Eigen::VectorXd* preferred) {
   // Pulled to well inside the region, so that the null-space tasks have room to move it.
   return solveTowards(chain, agent, goal.centre, 0.6 * goal.radius, 0.8 * goal.radius, goal.radius, seed, avoidance,
-                      max_iterations);
+                      max_iterations, preferred);
 }
 
 double KinematicChain::allowedContact(const std::string& a, const std::string& b) const {
@@ -246,10 +248,25 @@ std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {
     joint(s + "wrist_deviation", Pose::Identity(), Vec3::UnitX(), -30, 30, 0);
     // Where a hand grasps: the palm's centre, between the fingers' roots and the wrist. The hand
     // is the end effector, not an obstacle: it closes around what it reaches.
+    // Trunk (yaw, lean), shoulder (flexion, abduction, rotation), elbow, wrist (rotation,
+    // flexion, deviation), in degrees, the rotations mirrored for the other side: the elbow
+    // raised out to the side with the forearm across in front of the body; the elbow raised in
+    // front with the hand coming down; the elbow low and back with the forearm rising over a
+    // table's edge close to the body.
+    const double m = -side;
+    for (const std::array<double, 9>& degrees : {std::array<double, 9>{0, 0, 45, 60, 75 * m, 115, 25 * m, 45, 0},
+                                                 std::array<double, 9>{0, 0, 60, 15, 85 * m, 115, 5 * m, 20, 28 * m},
+                                                 std::array<double, 9>{0, 0, -15, 15, 25 * m, 125, 0, 10, 0}}) {
+      Eigen::VectorXd q(9);
+      for (int i = 0; i < 9; ++i) q[i] = degrees[static_cast<std::size_t>(i)] * kDeg;
+      c.postures.push_back(q);
+    }
     c.avoids_itself = true;
+    c.soft_contact = kFleshDepth;
     c.anchor = Vec3(0, side * p.half_shoulders, p.seat + torso);
     c.tip = at(Vec3(0, 0, -0.35 * p.hand));
     c.reach = std::hypot(torso, p.half_shoulders) + p.upper_arm + p.forearm + 0.35 * p.hand;
+    if (p.sitting) c.anchor_reach = p.upper_arm + p.forearm + 0.35 * p.hand;  // the trunk stays: the arm alone
     arms.push_back(std::move(c));
   }
   return arms;

@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 
+#include <limits>
 #include <map>
 #include <memory>
 #include <random>
@@ -40,6 +41,7 @@ struct KinematicChain {
   Pose tip = Pose::Identity();   // from the last frame to the end-effector point
   double reach = 0;              // no posture puts the tip farther than this from the root
   Vec3 anchor = Vec3::Zero();    // in the agent's frame, where the arm starts (a person's shoulder): the nearest is tried first
+  double anchor_reach = std::numeric_limits<double>::infinity();  // no posture puts the tip farther than this from the anchor
   // Spheres along the links' geometry, for the obstacle-avoidance term (see Avoidance): each
   // moves with frame `frame`, its centre given in that frame.
   struct Proxy {
@@ -63,6 +65,14 @@ struct KinematicChain {
   // the arm off the chest while reaching across it; a robot arm's reaching postures seldom
   // fold into themselves, and the distance to its link meshes costs more).
   bool avoids_itself = false;
+  // Postures the search starts from after the comfortable one, before approaches and random
+  // restarts: the ways a person holds the arm to reach over a table (elbow raised in front,
+  // elbow out to the side, arm extended). Empty for robots.
+  std::vector<Eigen::VectorXd> postures;
+  // How far a link may press into furniture (`movable: false`) without it counting as a
+  // collision: a person's flesh gives way where a forearm rests on a table's edge (a robot's
+  // links: 0). An object pressed on would move: any contact with one counts.
+  double soft_contact = 0;
   // How deep a contact between parts @p a and @p b may go (0 when no contact is allowed).
   double allowedContact(const std::string& a, const std::string& b) const;
 };
@@ -116,8 +126,11 @@ IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const Vec3& t
 // region, by a margin of its radius) and, with @p avoidance, once no link needs pushing
 // either. Avoidance acts in the null space of the tip's task, so it never pulls the tip away
 // from the goal. At most @p max_iterations steps. Deterministic; every q within limits.
+// The null-space term pulls towards @p preferred (default: the chain's comfortable posture):
+// a run from one of the chain's reaching postures keeps its character.
 IkSolution solveIk(const KinematicChain& chain, const Pose& agent, const IkGoal& goal, const Eigen::VectorXd& seed,
-                   const Avoidance* avoidance = nullptr, int max_iterations = 150);
+                   const Avoidance* avoidance = nullptr, int max_iterations = 150,
+                   const Eigen::VectorXd* preferred = nullptr);
 
 // The posture the chain's comfort values give.
 Eigen::VectorXd comfortPosture(const KinematicChain& chain);
