@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "queries/reach_areas.hpp"
 #include "queries/reach_truth.hpp"
 #include "vantage/engine.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
@@ -57,6 +58,58 @@ double queriesPerSecond(const std::string& urdf, unsigned threads, unsigned seed
   for (const auto& a : answers) ++mix[a.bindings.at("?v")];
   return static_cast<double>(answers.size()) / seconds;
 }
+// The anthropometric families (reach_areas), with a person's body modelled by anatomy and,
+// for comparison in the same run, as a robot's (contacts from the rest posture).
+void workingAreas(const std::string& panda_urdf, unsigned seed, bool smoke, std::ostringstream& md) {
+  using namespace core::reach_areas;
+  md << "\nReachability of people on working areas from anthropometry (normal: within the elbow-grip length "
+        "of the elbow at the side; maximum: within the shoulder-grip length of the shoulder; beyond: past a long arm "
+        "and the tolerance), each family alone and in a furnished room:\n\n"
+     << "| body model | family | context | normal: true | maximum: true (false+) | beyond: true | solves p50 / p90 / max "
+        "| query ms p50 / p90 / max |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const auto model : {core::ReachSearch::PersonModel::RestContacts, core::ReachSearch::PersonModel::Anatomy}) {
+    const char* model_name = model == core::ReachSearch::PersonModel::Anatomy ? "anatomy" : "rest contacts";
+    Options options;
+    options.panda_urdf = panda_urdf;
+    options.seed = seed;
+    options.person_model = model;
+    if (smoke) {
+      options.heights = {1.55, 1.95};
+      options.table_gaps = {0.05, 0.2};
+      options.grid = 0.1;
+    }
+    for (const bool seated : {false, true})
+      for (const auto context : {Context::Alone, Context::Furnished}) {
+        const auto outcomes = seated ? sitting(options, context) : standing(options, context);
+        const auto normal = tally(outcomes, Area::Normal), maximum = tally(outcomes, Area::Maximum),
+                   beyond = tally(outcomes, Area::Beyond);
+        std::vector<double> solves, ms;
+        for (const auto& o : outcomes) {
+          if (o.area == Area::Beyond) continue;  // cheap false- answers would hide the searches' cost
+          solves.push_back(o.answer.solves);
+          ms.push_back(o.seconds * 1e3);
+        }
+        const std::string family = seated ? "sitting at a table" : "standing";
+        std::cout << "reach areas, " << model_name << ", " << family << ", " << toString(context) << ": normal true "
+                  << normal.reachable << "/" << normal.cases << " (" << fixed(100 * normal.recall(), 1) << "%)";
+        if (seated)
+          std::cout << ", maximum true " << maximum.reachable << "/" << maximum.cases << ", beyond true " << beyond.reachable
+                    << "/" << beyond.cases;
+        std::cout << "; solves p50 " << fixed(quantile(solves, 0.5), 0) << ", query p50 " << fixed(quantile(ms, 0.5), 2)
+                  << " ms, p90 " << fixed(quantile(ms, 0.9), 2) << " ms, max " << fixed(quantile(ms, 1.0), 1) << " ms\n";
+        md << "| " << model_name << " | " << family << " | " << toString(context) << " | " << normal.reachable << " / "
+           << normal.cases << " (" << fixed(100 * normal.recall(), 1) << " %) | "
+           << (seated ? std::to_string(maximum.reachable) + " / " + std::to_string(maximum.cases) + " (" +
+                            std::to_string(maximum.false_plus) + ")"
+                      : std::string("-"))
+           << " | " << (seated ? std::to_string(beyond.reachable) + " / " + std::to_string(beyond.cases) : std::string("-"))
+           << " | " << fixed(quantile(solves, 0.5), 0) << " / " << fixed(quantile(solves, 0.9), 0) << " / "
+           << fixed(quantile(solves, 1.0), 0) << " | " << fixed(quantile(ms, 0.5), 2) << " / " << fixed(quantile(ms, 0.9), 2)
+           << " / " << fixed(quantile(ms, 1.0), 1) << " |\n";
+      }
+  }
+}
 }  // namespace
 
 ReachSearchFigures runReachSearchBench(const std::string& panda_urdf, unsigned seed, int cases, std::ostringstream& md) {
@@ -94,6 +147,7 @@ ReachSearchFigures runReachSearchBench(const std::string& panda_urdf, unsigned s
        << fixed(quantile(free_ms, 0.5), 3) << " / " << fixed(quantile(free_ms, 0.9), 3) << " / "
        << fixed(quantile(free_ms, 1.0), 2) << " | " << fixed(quantile(sealed_ms, 0.5), 1) << " |\n";
   }
+  workingAreas(panda_urdf, seed, cases < 10, md);
   out.recall = free_cases ? static_cast<double>(free_true) / free_cases : 0;
   out.panda_median_ms = quantile(panda_free_ms, 0.5);
   out.panda_p90_ms = quantile(panda_free_ms, 0.9);

@@ -81,6 +81,8 @@ class Geometry final : public sdk::GeometryQueries {
 
   // The reach search's parts, for tests and the bench (see reach.hpp).
   const ReachSearch& reachSearch() const { return reach_; }
+  // How people's bodies are modelled in reach queries (ReachSearch::PersonModel).
+  void setPersonModel(ReachSearch::PersonModel model) { reach_.setPersonModel(model); }
   const std::vector<KinematicChain>& chainsOf(const Entity& agent) const { return reach_.chainsOf(agent); }
   std::vector<EntityId> collisions(const Entity& agent, const KinematicChain& chain, const Eigen::VectorXd& q,
                                    const EntityId& target) const {

@@ -309,7 +309,8 @@ class ReachSearch::ObstacleField final : public Avoidance {
 const std::vector<KinematicChain>& ReachSearch::chainsOf(const Entity& agent) const {
   std::string key;
   if (agent.kind == EntityKind::Human) {
-    key = "human " + std::to_string(agent.agent.height) + (agent.agent.posture == sdk::Posture::Sitting ? " sitting" : "");
+    key = "human " + std::to_string(agent.agent.height) + (agent.agent.posture == sdk::Posture::Sitting ? " sitting" : "") +
+          (person_model_ == PersonModel::RestContacts ? " rest contacts" : "");
   } else {
     key = "robot " + agent.id + " " + (agent.robot ? agent.robot->file() : "");
   }
@@ -323,8 +324,15 @@ const std::vector<KinematicChain>& ReachSearch::chainsOf(const Entity& agent) co
     for (const auto& ee : agent.agent_spec->end_effectors) chains.push_back(robotChain(*agent.robot, ee));
   }
   for (auto& chain : chains) {
+    if (agent.kind == EntityKind::Human && person_model_ == PersonModel::RestContacts) {
+      chain.allowed_contact.clear();
+      chain.still_parts.clear();
+      chain.postures.clear();
+      chain.avoids_itself = false;
+      chain.soft_contact = 0;
+    }
     // A person's allowed contacts come from anatomy (humanArms); a robot's from its drawing.
-    if (agent.kind != EntityKind::Human)
+    if (agent.kind != EntityKind::Human || person_model_ == PersonModel::RestContacts)
       for (const auto& pair : selfContacts(chain, comfortPosture(chain)))
         chain.allowed_contact[pair] = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < chain.joints.size(); ++i)

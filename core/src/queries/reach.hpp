@@ -26,6 +26,14 @@ class ReachSearch {
  public:
   ReachSearch(const Scene& scene, const CollisionShapes& shapes) : scene_(scene), shapes_(shapes) {}
 
+  // How a person's own body is modelled: by anatomy (the default: self-contacts allowed per
+  // part pair, the legs checked, the arm kept off the body, reaching postures among the
+  // seeds, the flesh resting on furniture), or, for comparison in the bench, as a robot's
+  // is: the links that touch in the comfortable posture never collide, no other contact is
+  // allowed. Set before the first query.
+  enum class PersonModel { Anatomy, RestContacts };
+  void setPersonModel(PersonModel model) { person_model_ = model; }
+
   // The search for a collision-free posture.
   sdk::Reach reach(const EntityId& agent, const EntityId& target, const sdk::ReachOptions& options) const;
   // The chains an agent reaches with (cached per body model).
@@ -69,6 +77,7 @@ class ReachSearch {
 
   const Scene& scene_;
   const CollisionShapes& shapes_;
+  PersonModel person_model_ = PersonModel::Anatomy;
   mutable std::mutex chains_mutex_;
   mutable std::map<std::string, std::vector<KinematicChain>> chains_;  // by body model key; never erased
   mutable std::mutex warm_mutex_;

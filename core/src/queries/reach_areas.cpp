@@ -86,7 +86,10 @@ std::shared_ptr<const RobotModel> robotOf(const Options& options) {
 // target for each question: no answer is a warm start of the one before.
 class Session {
  public:
-  Session(Context context, Names& names) : context_(context), names_(names), geometry_(scene_) {}
+  Session(Context context, Names& names, ReachSearch::PersonModel model)
+      : context_(context), names_(names), geometry_(scene_) {
+    geometry_.setPersonModel(model);
+  }
   Scene& scene() { return scene_; }
   std::string name(const char* prefix, const char* plain) {
     return context_ == Context::Furnished ? names_(prefix) : plain + std::to_string(counter_++);
@@ -124,7 +127,7 @@ std::vector<Outcome> standing(const Options& options, Context context) {
   const auto robot = robotOf(options);
   for (const double h : options.heights) {
     const double torso_front = 0.055 * h, half_breadth = 0.115 * h;  // biacromial breadth 0.23 h
-    Session session(context, names);
+    Session session(context, names, options.person_model);
     const std::string person = session.name("P", "PERSON");
     session.build({reach_truth::human(person, h, false)}, robot, 1.4, false);
     for (const double ahead : {0.15, 0.25, 0.35, 0.45})
@@ -155,7 +158,7 @@ std::vector<Outcome> sitting(const Options& options, Context context) {
     const double beyond = (1 + kLongArm) * maximum + options.reach.tolerance;
     for (const double gap : options.table_gaps) {
       const double edge = 0.055 * h + gap;
-      Session session(context, names);
+      Session session(context, names, options.person_model);
       const std::string person = session.name("P", "PERSON");
       session.build({reach_truth::human(person, h, true),
                      reach_truth::box(session.name("D", "TABLE"), {kTableDepth, kTableWidth, kTableThickness},

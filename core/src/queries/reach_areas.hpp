@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "queries/reach.hpp"
 #include "world/scene.hpp"
 #include "vantage/sdk/scene_view.hpp"
 
@@ -40,6 +41,7 @@ struct Options {
   double grid = 0.05;                // spacing of the sitting targets on the table
   std::uint64_t seed = 1;            // of the furnished rooms' names and order
   sdk::ReachOptions reach;
+  ReachSearch::PersonModel person_model = ReachSearch::PersonModel::Anatomy;
 };
 
 struct Outcome {
