@@ -387,11 +387,12 @@ std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const Kinemat
     if (id == agent.id || id == target) continue;
     if (!e.world_box.intersects(arm)) continue;  // nowhere near the posture's links
     bool hit = false;
-    const EntityId& entity = id;  // a structured binding is not captured by a lambda in C++17
+    const EntityId& entity = id;  // structured bindings are not captured by a lambda in C++17
+    const bool furniture = !e.movable && !sdk::isAgent(e.kind);
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
       for (const auto& link : links) {
         if (!link.box.intersects(box) || !collide(link.geometry, link.pose, geometry, pose)) continue;
-        if (chain.soft_contact > 0 && !e.movable && !sdk::isAgent(e.kind) &&
+        if (chain.soft_contact > 0 && furniture &&
             contactDepth(link.geometry, link.pose, geometry, pose) <= chain.soft_contact)
           continue;  // resting on the furniture, not through it (an object pressed on would move)
         if (tolerated)
