@@ -222,7 +222,7 @@ std::vector<KinematicChain> humanArms(const sdk::AgentState& state) {
     c.joints.back().geometry = {{s + "upper_arm", cylinder(upper_arm_radius, p.upper_arm), at(Vec3(0, 0, -0.5 * p.upper_arm))}};
     joint(s + "elbow", at(Vec3(0, 0, -p.upper_arm)), -Vec3::UnitY(), 0, 150, 70);
     c.joints.back().geometry = {{s + "forearm", cylinder(forearm_radius, p.forearm), at(Vec3(0, 0, -0.5 * p.forearm))}};
-    // The body's own contacts (docs/relations.md, reachable): the arm's flesh gives way where
+    // The body's own contacts (the table in plugins/reachable/README.md): the arm's flesh gives way where
     // it presses on the chest, the head or the legs, its bone does not. A limb may go into
     // those parts by up to its own radius (its bone, the cylinder's axis, stays outside);
     // deeper, the arm passes through the body. The upper arm and the forearm are neighbours at
