@@ -310,13 +310,22 @@ std::string describe(const reach_areas::Outcome& o) {
     << " solves, blockers " << ::Catch::Detail::stringify(o.answer.blockers) << " depth " << o.answer.depth;
   return s.str();
 }
+
+// The first answer for a person and target (asked alone) is the one every other context must give.
+void checkSameAsAlone(std::map<std::string, std::string>& alone, const reach_areas::Outcome& o) {
+  std::ostringstream key;
+  key << o.height << " " << o.gap << " " << o.target.transpose();
+  auto [it, first] = alone.emplace(key.str(), sdk::toString(o.answer.status));
+  if (!first && it->second != sdk::toString(o.answer.status)) UNSCOPED_INFO("differs from alone: " << describe(o));
+  CHECK(it->second == sdk::toString(o.answer.status));
+}
 }  // namespace
 
 TEST_CASE("anthropometry: a standing person reaches the normal working area in front of her, alone or in a room",
           "[reach][anthropometry]") {
   reach_areas::Options options;  // 1.55 to 1.95 m
   options.panda_urdf = kPanda;
-  std::map<std::pair<double, std::string>, std::string> alone;  // the answer per target, alone
+  std::map<std::string, std::string> alone;  // the answer per person and target, alone
   for (const auto context : {reach_areas::Context::Alone, reach_areas::Context::Furnished}) {
     const auto outcomes = reach_areas::standing(options, context);
     const auto t = reach_areas::tally(outcomes, reach_areas::Area::Normal);
@@ -324,11 +333,7 @@ TEST_CASE("anthropometry: a standing person reaches the normal working area in f
     CHECK(t.cases == 5 * 100);
     for (const auto& o : outcomes) {
       if (o.answer.status != sdk::Reach::Status::Reachable) UNSCOPED_INFO(describe(o));
-      std::ostringstream key;
-      key << o.target.transpose();
-      auto [it, first] = alone.emplace(std::pair(o.height, key.str()), sdk::toString(o.answer.status));
-      if (!first && it->second != sdk::toString(o.answer.status)) UNSCOPED_INFO("differs from alone: " << describe(o));
-      CHECK(it->second == sdk::toString(o.answer.status));  // the same answer in the room
+      checkSameAsAlone(alone, o);
     }
     CHECK(t.reachable >= 0.995 * t.cases);
   }
@@ -338,7 +343,7 @@ TEST_CASE("anthropometry: seated at a table, the normal and maximum areas are re
           "[reach][anthropometry]") {
   reach_areas::Options options;  // 1.55 to 1.95 m, the torso 5 to 20 cm from the table, targets every 5 cm
   options.panda_urdf = kPanda;
-  std::map<std::tuple<double, double, std::string>, std::string> alone;  // the answer per target, alone
+  std::map<std::string, std::string> alone;  // the answer per person, table and target, alone
   for (const auto context : {reach_areas::Context::Alone, reach_areas::Context::Furnished}) {
     const auto outcomes = reach_areas::sitting(options, context);
     const auto normal = reach_areas::tally(outcomes, reach_areas::Area::Normal);
@@ -350,11 +355,7 @@ TEST_CASE("anthropometry: seated at a table, the normal and maximum areas are re
     for (const auto& o : outcomes) {
       const bool reached = o.answer.status == sdk::Reach::Status::Reachable;
       if (reached == (o.area == reach_areas::Area::Beyond)) UNSCOPED_INFO(describe(o));
-      std::ostringstream key;
-      key << o.target.transpose();
-      auto [it, first] = alone.emplace(std::tuple(o.height, o.gap, key.str()), sdk::toString(o.answer.status));
-      if (!first && it->second != sdk::toString(o.answer.status)) UNSCOPED_INFO("differs from alone: " << describe(o));
-      CHECK(it->second == sdk::toString(o.answer.status));  // the same answer in the room
+      checkSameAsAlone(alone, o);
     }
     CHECK(normal.cases >= 500);
     CHECK(maximum.cases >= 1000);
@@ -363,4 +364,31 @@ TEST_CASE("anthropometry: seated at a table, the normal and maximum areas are re
     CHECK(maximum.reachable >= 0.98 * maximum.cases);
     CHECK(beyond.reachable == 0);  // not from the seat
   }
+}
+
+TEST_CASE("a person's own body: contacts anatomy allows, and an arm through the body", "[reach][anatomy]") {
+  // The left arm of a standing 1.75 m person, elbow bent 90 degrees forward; joints: trunk yaw
+  // and lean, shoulder flexion, abduction (negative: inwards), rotation, elbow, wrist x3.
+  auto blockers = [](ReachSearch::PersonModel model, double abduction_deg, bool sitting = false) {
+    Scene scene;
+    Geometry geometry(scene);
+    geometry.setPersonModel(model);
+    scene.add(reach_truth::human("HUMAN", 1.75, sitting));
+    geometry.sync();
+    const Entity& person = scene.entity("HUMAN");
+    const KinematicChain& left = geometry.chainsOf(person).at(0);
+    REQUIRE(left.end_effector == "left_hand");
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(9);
+    q[3] = abduction_deg * M_PI / 180;
+    q[5] = M_PI / 2;
+    return geometry.collisions(person, left, q, "");
+  };
+  const auto anatomy = ReachSearch::PersonModel::Anatomy, rest = ReachSearch::PersonModel::RestContacts;
+  CHECK(blockers(anatomy, 0).empty());  // at the side, clear of the waist
+  // Drawn in by 10 degrees, the upper arm presses on the waist by less than its radius: a
+  // contact the body allows, and a collision where no contact is allowed.
+  CHECK(blockers(anatomy, -10).empty());
+  CHECK(blockers(rest, -10) == std::vector<std::string>{"HUMAN"});
+  // Drawn in by 30 degrees, the arm passes through the waist.
+  CHECK(blockers(anatomy, -30) == std::vector<std::string>{"HUMAN"});
 }

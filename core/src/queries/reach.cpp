@@ -392,13 +392,13 @@ std::vector<EntityId> ReachSearch::collisions(const Entity& agent, const Kinemat
     forEachCollisionShape(e, [&](const auto& geometry, const Pose& pose, const sdk::Aabb& box) {
       for (const auto& link : links) {
         if (!link.box.intersects(box) || !collide(link.geometry, link.pose, geometry, pose)) continue;
-        if (chain.soft_contact > 0 && furniture &&
-            contactDepth(link.geometry, link.pose, geometry, pose) <= chain.soft_contact)
-          continue;  // resting on the furniture, not through it (an object pressed on would move)
+        // How deep the contact may go: the flesh resting on furniture (an object pressed on
+        // would move), and no deeper than the body already was before reaching.
+        double allowed = furniture ? chain.soft_contact : 0.0;
         if (tolerated)
-          if (auto t = tolerated->find({entity, *link.link}); t != tolerated->end() &&
-                                                           contactDepth(link.geometry, link.pose, geometry, pose) <= t->second + kOverlapSlack)
-            continue;  // no deeper than the body already was before reaching
+          if (auto t = tolerated->find({entity, *link.link}); t != tolerated->end())
+            allowed = std::max(allowed, t->second + kOverlapSlack);
+        if (allowed > 0 && contactDepth(link.geometry, link.pose, geometry, pose) <= allowed) continue;
         return hit = true;
       }
       return false;

@@ -90,7 +90,6 @@ class Session {
       : context_(context), names_(names), geometry_(scene_) {
     geometry_.setPersonModel(model);
   }
-  Scene& scene() { return scene_; }
   std::string name(const char* prefix, const char* plain) {
     return context_ == Context::Furnished ? names_(prefix) : plain + std::to_string(counter_++);
   }
