@@ -329,6 +329,28 @@ int listenOn(int port, int& fd) {
 }
 }  // namespace
 
+TEST_CASE("hardening: an importer process stuck before its first answer is replaced once, and the import goes on", "[hardening][meshes]") {
+  const auto dir = std::filesystem::temp_directory_path() / ("vantage_hardening_stuck_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  MeshLimits limits = with({"ply"});
+  limits.memory_bytes = (1ull << 30) + 3;  // a budget of its own: the first import here starts a process
+  const std::uint64_t starts = core::meshImporterStarts(), replaced = core::meshImportersReplaced();
+  core::stallNextMeshImporter();
+  CHECK(core::loadMesh(freshMesh(dir, 0), 1.0, limits).vertices[2].y() == 1);
+  CHECK(core::meshImportersReplaced() == replaced + 1);
+  CHECK(core::meshImporterStarts() == starts + 2);
+  // The replacement serves the next imports as any importer does.
+  CHECK(core::loadMesh(freshMesh(dir, 1), 1.0, limits).vertices[2].y() == 2);
+  CHECK(core::meshImporterStarts() == starts + 2);
+  // A slow import is not stuck: one that spins until its CPU limit is ended by that limit,
+  // not replaced.
+  MeshLimits brief = limits;
+  brief.cpu_seconds = 0.3;
+  CHECK_THAT(meshError("slow_triangles.dae", brief), Catch::Contains("used up its CPU time"));
+  CHECK(core::meshImportersReplaced() == replaced + 1);
+  std::filesystem::remove_all(dir);
+}
+
 TEST_CASE("hardening: one importer process serves imports until one of them ends it", "[hardening][meshes]") {
   const auto dir = std::filesystem::temp_directory_path() / ("vantage_hardening_importer_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);

@@ -47,6 +47,10 @@ class Child {
   /// Whether the child has not ended yet (one that has is reaped: finish() returns its status).
   bool running();
 
+  /// The CPU time the child has used so far (user and system, from /proc), in seconds; a
+  /// negative value when it cannot be read. A child that waits on a lock uses none.
+  double cpuSeconds() const;
+
   /// Ends the child: killed first (SIGKILL) when @p kill, then reaped. Returns its wait
   /// status; a second call returns the same.
   int finish(bool kill);

@@ -358,6 +358,11 @@ RawMesh decodeAnswer(const std::string& path, const std::string& answer) {
 }
 
 std::atomic<std::uint64_t> importer_starts{0};
+std::atomic<std::uint64_t> importers_replaced{0};
+std::atomic<bool> stall_next_importer{false};
+
+// How long an importer may use no CPU while its answer is due before it counts as stuck.
+constexpr std::chrono::seconds kStuckAfter{5};
 
 // One importer process, forked at the first import and kept for the next ones: a fork and a
 // fresh heap per file cost more than most imports (assimp's OBJ reader fills a 16 MiB line
@@ -393,13 +398,39 @@ class ImportProcess {
       }
     }
     const double seconds = 2 * limits.cpu_seconds + 5;
-    const auto deadline = Child::Clock::now() + std::chrono::duration_cast<Child::Clock::duration>(std::chrono::duration<double>(seconds));
+    const auto budget = std::chrono::duration_cast<Child::Clock::duration>(std::chrono::duration<double>(seconds));
+    auto deadline = Child::Clock::now() + budget;
+    // A process that uses no CPU at all while its answer is due is stuck, not slow (one forked
+    // while another of the host's threads held a lock it needs, say): it is replaced once, and
+    // the request asked again. A slow import uses CPU, and its own limit ends it.
+    bool replaced = false;
+    double cpu_seen = child_->cpuSeconds();
+    auto cpu_moved = Child::Clock::now();
     std::string answer;
     std::size_t size = 0;
     try {
       while (size == 0 || answer.size() < size) {
-        const Child::Read read = child_->readSome(answer, deadline);
-        if (read == Child::Read::Late) throw InputError(path, 0, doing + "the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s");
+        const auto now = Child::Clock::now();
+        const Child::Read read = child_->readSome(answer, std::min(deadline, now + std::chrono::seconds(1)));
+        if (read == Child::Read::Late) {
+          if (Child::Clock::now() >= deadline)
+            throw InputError(path, 0, doing + "the import did not finish in " + std::to_string(static_cast<int>(seconds)) + " s");
+          const double cpu = child_->cpuSeconds();
+          if (cpu < 0 || cpu != cpu_seen) {
+            cpu_seen = cpu;
+            cpu_moved = Child::Clock::now();
+          } else if (!replaced && answer.empty() && Child::Clock::now() - cpu_moved >= kStuckAfter) {
+            stop();
+            start(path, limits);
+            if (!send(request)) throw InputError(path, 0, "cannot start the mesh importer: it ended before reading the request");
+            ++importers_replaced;
+            replaced = true;
+            deadline = Child::Clock::now() + budget;
+            cpu_seen = child_->cpuSeconds();
+            cpu_moved = Child::Clock::now();
+          }
+          continue;
+        }
         if (read == Child::Read::Closed) throw InputError(path, 0, doing + describeEnd(child_->finish(false)));
         size = answerSize(path, limits, answer);
       }
@@ -421,7 +452,13 @@ class ImportProcess {
     try {
       const int requests = channel[1];
       const std::uint64_t budget = limits.memory_bytes;
-      child_.emplace([requests, budget](int answers) { serveImports(requests, answers, budget); }, child_limits);
+      const bool stall = stall_next_importer.exchange(false);
+      child_.emplace(
+          [requests, budget, stall](int answers) {
+            while (stall) ::pause();
+            serveImports(requests, answers, budget);
+          },
+          child_limits);
     } catch (const std::system_error& e) {
       ::close(channel[0]);
       ::close(channel[1]);
@@ -523,6 +560,10 @@ std::string digest(const std::string& bytes) {
 std::uint64_t meshImports() { return imports.load(); }
 
 std::uint64_t meshImporterStarts() { return importer_starts.load(); }
+
+std::uint64_t meshImportersReplaced() { return importers_replaced.load(); }
+
+void stallNextMeshImporter() { stall_next_importer = true; }
 
 sdk::MeshShape decodeImporterAnswer(const std::string& path, const MeshLimits& limits, const std::string& answer) {
   const std::size_t size = answerSize(path, limits, answer);

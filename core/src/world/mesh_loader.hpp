@@ -25,6 +25,12 @@ std::uint64_t meshImports();
 // How many importer processes this process has started: one serves every import until it
 // crashes, overruns a limit or is given another memory budget.
 std::uint64_t meshImporterStarts();
+// How many importer processes were found stuck (no CPU used for 5 s while an answer was due)
+// and replaced, their request asked again of a new one.
+std::uint64_t meshImportersReplaced();
+// For tests: the next importer process started waits forever before reading its first
+// request, as one forked while another thread held a lock it needs would.
+void stallNextMeshImporter();
 // Reads one complete answer of the importer process, as the host does: the mesh, or an
 // InputError naming @p path (the importer's own error, or "the importer's answer is
 // inconsistent" / "larger than the mesh limits allow" for bytes that break the protocol).
