@@ -8,6 +8,7 @@
 #   scheduling  scheduler, worker pool, occlusion culling, changes  -> queries, world, process
 #   loading     plugin libraries: symbols, ABI stamp, registration  -> sdk, process
 #   knowledge   knowledge base, journal, RDF, mirror, replay        -> scheduling/changes.hpp
+#   binding     a deployment bound to the loaded relations           -> loading, scheduling
 #   config      deployment and scenario files, YAML                 -> world
 #   engine.cpp  the composition root                                -> all of them
 set(_module_roots ${CMAKE_CURRENT_BINARY_DIR}/module-roots)
@@ -41,7 +42,7 @@ target_include_directories(vantage_core_changes INTERFACE $<BUILD_INTERFACE:${_m
 vantage_core_module(process
   SOURCES src/process/child.cpp)
 vantage_core_module(world
-  SOURCES src/world/bodies.cpp src/world/bounds.cpp src/world/kinematics.cpp src/world/mesh_loader.cpp src/world/scene.cpp
+  SOURCES src/world/admission.cpp src/world/bodies.cpp src/world/bounds.cpp src/world/kinematics.cpp src/world/mesh_loader.cpp src/world/scene.cpp
           src/world/spatial_grid.cpp src/world/urdf_check.cpp
   DEPENDS vantage_core_process
   LIBRARIES assimp::assimp ${urdfdom_LIBRARIES})
@@ -66,17 +67,20 @@ vantage_core_module(loading
   LIBRARIES Boost::filesystem ${CMAKE_DL_LIBS})
 target_compile_definitions(vantage_core_loading PRIVATE VANTAGE_INSTALL_PLUGIN_DIR="${VANTAGE_INSTALL_PLUGIN_DIR}")
 vantage_core_module(knowledge
-  SOURCES src/knowledge/knowledge_base.cpp src/knowledge/journal.cpp src/knowledge/rdf.cpp
+  SOURCES src/knowledge/knowledge_base.cpp src/knowledge/journal.cpp src/knowledge/rdf.cpp src/knowledge/subscriptions.cpp src/knowledge/publication.cpp
           src/knowledge/sparql_mirror.cpp src/knowledge/replay.cpp
   DEPENDS vantage_core_changes
   LIBRARIES SQLite::SQLite3 PkgConfig::SERD nlohmann_json::nlohmann_json Threads::Threads)
+vantage_core_module(binding
+  SOURCES src/binding/binding.cpp
+  DEPENDS vantage_core_loading vantage_core_scheduling)
 vantage_core_module(config
   SOURCES src/config/deployment.cpp src/config/scenario.cpp src/config/recording.cpp
   DEPENDS vantage_core_world
   LIBRARIES yaml-cpp nlohmann_json::nlohmann_json)
 target_include_directories(vantage_core_config PRIVATE ${urdfdom_INCLUDE_DIRS})
 
-set(_modules process world queries beliefs scheduling loading knowledge config)
+set(_modules process world queries beliefs scheduling loading binding knowledge config)
 set(_module_objects)
 foreach(_m ${_modules})
   list(APPEND _module_objects $<TARGET_OBJECTS:vantage_core_${_m}>)

@@ -12,10 +12,14 @@
 #include <set>
 #include <sstream>
 
+#include "binding/binding.hpp"
 #include "queries/geometry.hpp"
 #include "knowledge/knowledge_base.hpp"
+#include "knowledge/publication.hpp"
+#include "knowledge/subscriptions.hpp"
 #include "world/mesh_loader.hpp"
 #include "loading/plugin_loader.hpp"
+#include "world/admission.hpp"
 #include "world/scene.hpp"
 #include "scheduling/scheduler.hpp"
 #include "config/recording.hpp"
@@ -28,40 +32,6 @@ std::string joined(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& i : items) out += (out.empty() ? "" : ", ") + i;
   return out.empty() ? "none" : out;
-}
-
-double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& setting, const std::string& relation) {
-  const std::string& text = setting.text;
-  const std::string field = "relations." + relation + "." + spec.name;
-  double value = 0.0;
-  if (spec.type == sdk::ParameterType::Boolean) {
-    if (text == "true") value = 1.0;
-    else if (text == "false") value = 0.0;
-    else throw InputError(setting.where.file, setting.where.line, field + ": expected true or false, got '" + text + "'");
-    return value;
-  }
-  if (spec.type == sdk::ParameterType::Choice) {
-    for (const auto& c : spec.choices)
-      if (c.name == text) return c.value;
-    throw InputError(setting.where.file, setting.where.line,
-                     field + ": expected one of " + sdk::choiceNames(spec) + ", got '" + text + "'");
-  }
-  std::size_t used = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size() || !std::isfinite(value))
-    throw InputError(setting.where.file, setting.where.line, field + ": expected a number, got '" + text + "'");
-  if (spec.type == sdk::ParameterType::Integer && value != std::floor(value))
-    throw InputError(setting.where.file, setting.where.line, field + ": expected an integer, got '" + text + "'");
-  if (value < spec.min || value > spec.max) {
-    std::ostringstream msg;
-    msg << field << ": " << text << " is outside [" << spec.min << ", " << spec.max << "]";
-    throw InputError(setting.where.file, setting.where.line, msg.str());
-  }
-  return value;
 }
 
 }  // namespace
@@ -77,25 +47,12 @@ struct Engine::Impl {
   HistoryRetention retention;
   std::vector<std::string> notices;
   std::map<std::string, RelationInfo> info;
-  std::map<int, std::function<void(const FactChange&)>> subscribers;
-  struct QuerySubscription {
-    Query query;
-    std::string model;
-    std::function<void(const AnswerChange&)> callback;
-    std::map<std::string, std::vector<QueryAnswer>> answers;  // per model, as last announced
-    std::set<std::string> over_limits;  // models whose answers exceed the query limits
-  };
-  std::map<int, QuerySubscription> query_subscribers;
-  std::map<int, std::function<void(const FactUpdate&)>> update_subscribers;
-  int next_subscriber = 1;
-
+  std::unique_ptr<core::Subscriptions> subscriptions;
+  std::unique_ptr<core::Publication> publication;
   std::unique_ptr<Journal> journal;
   EngineOptions::Resume resume = EngineOptions::Resume::Continue;
   std::uint64_t recovered_updates = 0;  // updates the journal held at start
   bool reconcile_pending = false;       // the models are restored, not yet matched to the scene
-  bool redeliver_pending = false;       // recovered updates not known to have reached the subscribers
-  bool compaction_failing = false;      // the last compaction of the journal failed
-  std::uint64_t update_count = 0;
   std::string tag;
   double last_time = 0.0;
   core::PerceptionRecorder recorder;  // the perception since the last update, journaled with it
@@ -114,11 +71,6 @@ struct Engine::Impl {
   SceneRecord sceneRecord(double time, bool stepped);
   // Applies the journal's perception and beliefs again (Resume::Continue).
   void restoreScene(Engine& engine);
-  void publish(const FactUpdate& update);
-  // Folds the journal file's updates into a snapshot once retention.snapshot_every of them
-  // are held after the last one.
-  void compactJournal();
-  void notifyQueries(const std::vector<FactChange>& changes, double time);
   std::vector<core::BaseChange> evaluateOnDemand(const Query& query, const std::string& model, double time);
 };
 
@@ -245,54 +197,16 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
   if (recovered_updates > 0) {
     kb->restore(journal->changes(), journal->snapshot().history_kept_from);
     reconcile_pending = true;
-    if (resume == EngineOptions::Resume::Continue) update_count = recovered_updates;
-    redeliver_pending = journal->recovery().delivered < recovered_updates;
     last_time = journal->lastTime();
   }
+  publication->attach(*journal, resume, recovered_updates, retention);
 }
 
 std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time, bool stepped) {
-  const std::uint64_t number = ++update_count;
   last_time = time;
-  if (resume == EngineOptions::Resume::Replay && number <= recovered_updates) {
-    // The journal holds this update's records already.
-    recorder.clear();
-    scheduler.takeBeliefChanges();
-    if (beliefs) beliefs->takeRecounted();
-    // Folded into the snapshot: delivered, and its tag no longer kept.
-    if (number < journal->firstInMemory()) return {};
-    const FactUpdate& then = journal->updates()[number - journal->firstInMemory()];  // not trimmed before the first append
-    if (then.tag != tag || then.time != time) {
-      std::ostringstream msg;
-      msg << "update " << number << " is '" << then.tag << "' at t=" << then.time << " in the journal but '" << tag
-          << "' at t=" << time << " here: the journal was written by another run";
-      throw InputError(journal->path(), 0, msg.str());
-    }
-    // Committed by the previous run, perhaps never delivered: published again, marked.
-    if (number > journal->recovery().delivered) {
-      FactUpdate again = then;
-      again.replayed = true;
-      publish(again);
-      journal->markDelivered(number);
-    }
-    return {};
-  }
-  if (journal && resume == EngineOptions::Resume::Continue && redeliver_pending) {
-    redeliver_pending = false;
-    for (const FactUpdate& then : journal->updates()) {
-      if (then.number <= journal->recovery().delivered || then.number > recovered_updates) continue;
-      FactUpdate again = then;
-      again.replayed = true;
-      publish(again);
-      journal->markDelivered(then.number);
-    }
-  }
-  FactUpdate u;
-  u.number = number;
-  u.time = time;
-  u.tag = tag;
-  const std::vector<std::string> agents = scene.ids(true);
-  if (reconcile_pending) {
+  auto compute = [&] {
+    const std::vector<std::string> agents = scene.ids(true);
+    if (!reconcile_pending) return kb->apply(base, agents, time);
     reconcile_pending = false;
     auto keep = [this](const std::string&, const std::string& subject, const std::string&, const std::string& object,
                        const std::string& source) {
@@ -301,74 +215,9 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
       return scheduler.has(source) && scheduler.trigger(source) == sdk::Trigger::OnDemand &&
              (scene.contains(subject) || scene.contains(object));
     };
-    u.changes = kb->reconcile(scheduler.currentBase(true), keep, agents, time);
-  } else {
-    u.changes = kb->apply(base, agents, time);
-  }
-  if (journal) {
-    journal->append(u, sceneRecord(time, stepped));  // durable before anyone hears of it
-    u.first_seq = journal->updates().back().first_seq;
-  }
-  publish(u);
-  if (journal) {
-    journal->markDelivered(u.number);
-    compactJournal();
-  }
-  return std::move(u.changes);
-}
-
-void Engine::Impl::compactJournal() {
-  if (retention.snapshot_every == 0 || journal->updatesSinceSnapshot() < retention.snapshot_every) return;
-  try {
-    journal->compact(kb->state(), kb->historyKeptFrom());
-    compaction_failing = false;
-  } catch (const std::exception& e) {
-    // The updates stay in the file (the transaction rolled back): nothing is lost, the file
-    // is only larger. Tried again at the next update; said once.
-    if (!compaction_failing)
-      notices.push_back(std::string("journal ") + journal->path() + ": compaction failed (tried again at each update): " +
-                        e.what());
-    compaction_failing = true;
-  }
-}
-
-void Engine::Impl::publish(const FactUpdate& u) {
-  for (const auto& c : u.changes)
-    for (const auto& [id, cb] : subscribers) cb(c);
-  notifyQueries(u.changes, u.time);
-  for (const auto& [id, cb] : update_subscribers) cb(u);
-}
-
-void Engine::Impl::notifyQueries(const std::vector<FactChange>& changes, double time) {
-  if (query_subscribers.empty() || changes.empty()) return;
-  std::map<std::string, std::set<std::string>> touched;  // model -> predicates changed
-  for (const auto& c : changes) touched[c.fact.model].insert(c.fact.predicate);
-  for (auto& [id, sub] : query_subscribers) {
-    for (const auto& [model, predicates] : touched) {
-      if (!sub.model.empty() && sub.model != model) continue;
-      const bool relevant = std::any_of(sub.query.begin(), sub.query.end(), [&changed = predicates](const TriplePattern& p) {
-        return isVariable(p[1]) || changed.count(p[1]);
-      });
-      if (!relevant) continue;
-      std::vector<QueryAnswer> now;
-      try {
-        now = matchQuery(sub.query, model, kb->facts(model));
-      } catch (const UsageError& e) {
-        // Grown beyond its limits since it was subscribed: its answers stay as last announced.
-        if (sub.over_limits.insert(model).second)
-          notices.push_back("subscription " + std::to_string(id) + ": " + e.message() + "; its answers are no longer updated");
-        continue;
-      }
-      sub.over_limits.erase(model);
-      std::vector<QueryAnswer>& before = sub.answers[model];
-      std::vector<QueryAnswer> gone, came;
-      std::set_difference(before.begin(), before.end(), now.begin(), now.end(), std::back_inserter(gone));
-      std::set_difference(now.begin(), now.end(), before.begin(), before.end(), std::back_inserter(came));
-      before = now;
-      for (auto& a : gone) sub.callback({FactChange::Op::Remove, std::move(a), time});
-      for (auto& a : came) sub.callback({FactChange::Op::Add, std::move(a), time});
-    }
-  }
+    return kb->reconcile(scheduler.currentBase(true), keep, agents, time);
+  };
+  return publication->next(time, tag, compute, [&] { return sceneRecord(time, stepped); });
 }
 
 std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query, const std::string& model,
@@ -431,161 +280,16 @@ void Engine::Impl::configure(const Deployment& d, EngineOptions& options) {
     paths.insert(paths.end(), options.plugin_paths.begin(), options.plugin_paths.end());
     loader.loadDirectories(core::pluginSearchPath(paths, options.default_search_path));
   }
-  const LoadReport& report = loader.report();
-  if (d.policy.value_or(LoadPolicy::Lenient) == LoadPolicy::Strict && !report.problems.empty()) {
-    std::string msg = "plugin policy is strict and " + std::to_string(report.problems.size()) + " plugin load(s) failed:";
-    for (const auto& p : report.problems) msg += "\n  " + p.library + ": " + toString(p.failure) + ": " + p.reason;
-    throw InputError(d.file, 0, msg);
-  }
-
-  std::vector<std::string> available;
-  for (const auto& [name, entry] : loader.relations()) available.push_back(name);
-  auto searched = [&] {
-    std::string where;
-    for (const auto& dir : report.searched) where += "\n  " + dir;
-    return where.empty() ? std::string(" (no directory)") : where;
-  };
-  if (available.empty() && options.search_plugins)
-    throw InputError(d.file, 0,
-                     "no relation plugin was found, so no fact can be computed; searched:" + searched() +
-                         "\n(set VANTAGE_PLUGIN_PATH or the deployment's plugin_paths to the folder holding them)");
-
-  // Settings must name relations and parameters that exist, and enabled relations a plugin
-  // that provides them.
-  std::vector<std::pair<std::string, const RelationSetting*>> missing;
-  for (const auto& [name, setting] : d.relations) {
-    if (!loader.relations().count(name)) {
-      const auto& contract = contractRelationNames();
-      if (std::find(contract.begin(), contract.end(), name) == contract.end())
-        throw InputError(setting.where.file, setting.where.line,
-                         "unknown relation '" + name + "' (available: " + joined(available) + ")");
-      if (setting.enabled.value_or(true)) missing.push_back({name, &setting});
-      continue;
-    }
-    const auto& desc = loader.relations().at(name).descriptor;
-    for (const auto& [param, value] : setting.parameters) {
-      const bool known = std::any_of(desc.parameters.begin(), desc.parameters.end(),
-                                     [&param_name = param](const sdk::ParameterSpec& p) { return p.name == param_name; });
-      if (!known) {
-        std::vector<std::string> names{"enabled", "trigger", "period", "isolation", "deadline"};
-        for (const auto& p : desc.parameters) names.push_back(p.name);
-        throw InputError(value.where.file, value.where.line,
-                         "relation '" + name + "' has no parameter '" + param + "' (it has: " + joined(names) + ")");
-      }
-    }
-    if (setting.trigger == sdk::Trigger::Periodic && !setting.period && desc.trigger != sdk::Trigger::Periodic)
-      throw InputError(setting.where.file, setting.where.line,
-                       "relations." + name + ": a periodic trigger needs a 'period' in seconds");
-    const sdk::Trigger trigger = setting.trigger.value_or(desc.trigger);
-    if (setting.period && trigger != sdk::Trigger::Periodic)
-      throw InputError(setting.where.file, setting.where.line,
-                       "relations." + name + ".period: a period is used only with trigger: periodic, and this relation's trigger is " +
-                           sdk::toString(trigger));
-  }
-
-  if (!missing.empty()) {
-    std::string names;
-    for (const auto& [name, setting] : missing) names += (names.empty() ? "'" : ", '") + name + "'";
-    throw InputError(missing.front().second->where.file, missing.front().second->where.line,
-                     "relation" + std::string(missing.size() > 1 ? "s " : " ") + names +
-                         (missing.size() > 1 ? " are" : " is") +
-                         " enabled, but no loaded plugin provides it (set enabled: false to run without it); searched:" +
-                         searched());
-  }
-
-  // Rules: the built-in ones, then the deployment's, whose premises must be produced.
-  std::vector<Rule> rules = d.builtin_rules ? builtinRules() : std::vector<Rule>{};
-  std::set<std::string> produced;
-  for (const auto& [name, entry] : loader.relations())
-    produced.insert(entry.descriptor.predicates.begin(), entry.descriptor.predicates.end());
-  for (const auto& r : rules) produced.insert(r.head[1]);
-  produced.insert(d.asserted_predicates.begin(), d.asserted_predicates.end());
-  for (const auto& r : d.rules) produced.insert(r.rule.head[1]);
-  // A rule may not write what a relation states (two sources of one predicate would put both
-  // `APPLE isVisible true` and `false` in a model), nor take a built-in rule's name.
-  std::map<std::string, std::string> stated_by;
-  for (const auto& [name, entry] : loader.relations())
-    for (const auto& p : entry.descriptor.predicates) stated_by[p] = name;
-  for (const auto& r : d.rules) {
-    for (const auto& builtin : builtinRules())
-      if (r.rule.name == builtin.name)
-        throw InputError(r.where.file, r.where.line,
-                         "rule '" + r.rule.name + "' has the name of a built-in rule; give it another name" +
-                             (d.builtin_rules ? "" : " (built-in rules are off, but facts name their rule)"));
-    if (auto it = stated_by.find(r.rule.head[1]); it != stated_by.end())
-      throw InputError(r.where.file, r.where.line,
-                       "rule '" + r.rule.name + "' concludes '" + r.rule.head[1] + "', which relation '" + it->second +
-                           "' states; a rule may conclude only predicates no relation states");
-  }
-  for (const auto& r : d.rules) {
-    for (const auto& pattern : r.rule.body)
-      if (!produced.count(pattern[1]))
-        throw InputError(r.where.file, r.where.line,
-                         "rule '" + r.rule.name + "' uses predicate '" + pattern[1] +
-                             "', which no relation or rule produces (known: " +
-                             joined({produced.begin(), produced.end()}) + ")");
-    rules.push_back(r.rule);
-  }
-  kb = std::make_unique<core::KnowledgeBase>(std::move(rules));
+  core::Binding binding = core::bind(d, loader, options.search_plugins);
+  kb = std::make_unique<core::KnowledgeBase>(std::move(binding.rules));
   retention = d.historyRetention();
   kb->setRetention(retention);
-
-  // A shared parameter takes one value for every relation that declares it: the one set
-  // under any of them (two different settings are an error naming both).
-  std::map<std::string, std::pair<double, SourceRef>> shared_values;
-  for (const auto& [name, entry] : loader.relations()) {
-    const RelationSetting* setting = d.relations.count(name) ? &d.relations.at(name) : nullptr;
-    if (!setting || !setting->enabled.value_or(true)) continue;
-    for (const auto& spec : entry.descriptor.parameters) {
-      if (!spec.shared) continue;
-      auto it = setting->parameters.find(spec.name);
-      if (it == setting->parameters.end()) continue;
-      const double v = parseParameter(spec, it->second, name);
-      auto [known, fresh] = shared_values.try_emplace(spec.name, v, it->second.where);
-      if (!fresh && known->second.first != v)
-        throw InputError(it->second.where.file, it->second.where.line,
-                         "relations." + name + "." + spec.name + ": '" + spec.name +
-                             "' is shared by every relation that reads it, and is already set to a different value at " +
-                             known->second.second.file + ":" + std::to_string(known->second.second.line));
-    }
-  }
-
-  for (const auto& [name, entry] : loader.relations()) {
-    const RelationSetting* setting = d.relations.count(name) ? &d.relations.at(name) : nullptr;
-    if (setting && !setting->enabled.value_or(true)) continue;
-    core::RelationSlot slot;
-    slot.keep_alive = entry.keep_alive;
-    slot.descriptor = entry.descriptor;
-    slot.trigger = setting && setting->trigger ? *setting->trigger : entry.descriptor.trigger;
-    slot.period = setting && setting->period ? *setting->period : entry.descriptor.period;
-    slot.isolation = setting && setting->isolation ? *setting->isolation : Isolation::InProcess;
-    slot.deadline = setting && setting->deadline ? *setting->deadline
-                    : slot.isolation == Isolation::Process ? kIsolatedDeadlineSeconds
-                                                           : 0.0;
-    std::map<std::string, double> values = sdk::defaultParameters(entry.descriptor).values();
-    for (const auto& spec : entry.descriptor.parameters) {
-      if (spec.shared && shared_values.count(spec.name)) values[spec.name] = shared_values.at(spec.name).first;
-      else if (setting)
-        if (auto it = setting->parameters.find(spec.name); it != setting->parameters.end())
-          values[spec.name] = parseParameter(spec, it->second, name);
-    }
-    try {
-      slot.relation = entry.factory();
-      if (!slot.relation) throw std::runtime_error("its factory returned no relation");
-      slot.relation->configure(sdk::Parameters{values});
-      // A broken promise of where it holds would silently lose facts: refused here.
-      if (const auto locality = slot.relation->locality();
-          locality && !(std::isfinite(locality->margin) && locality->margin >= 0.0 &&
-                        std::isfinite(locality->size_factor) && locality->size_factor >= 0.0))
-        throw std::runtime_error("its locality() is not finite and non-negative (margin " +
-                                 std::to_string(locality->margin) + " m, size factor " +
-                                 std::to_string(locality->size_factor) + ")");
-    } catch (const std::exception& e) {
-      throw InputError(setting ? setting->where.file : entry.library, setting ? setting->where.line : 0,
-                       "relation '" + name + "' rejected its configuration: " + e.what());
-    }
-    info[name] = RelationInfo{entry.descriptor, slot.trigger, slot.period, values, entry.library, slot.isolation, slot.deadline, ""};
-    scheduler.add(std::move(slot));
+  subscriptions = std::make_unique<core::Subscriptions>(*kb);
+  subscriptions->setNotices(&notices);
+  publication = std::make_unique<core::Publication>(*kb, *subscriptions, notices);
+  for (auto& bound : binding.relations) {
+    info[bound.info.descriptor.name] = std::move(bound.info);
+    scheduler.add(std::move(bound.slot));
   }
   configureBeliefs(d);
 }
@@ -617,90 +321,6 @@ void Engine::Impl::configureBeliefs(const Deployment& d) {
   beliefs = std::make_unique<core::Beliefs>(scene, geometry, std::move(settings));
   scheduler.setBeliefs(beliefs.get());
 }
-
-namespace {
-
-// An entity built from a spec and checked, ready to enter the scene: meshes loaded, a
-// robot's model read and matched against what the spec names.
-core::Entity prepareObject(const ObjectSpec& object, const std::string& field, const MeshLimits& limits) {
-  if (const std::string p = bounds::id(object.id); !p.empty()) throw UpdateError(field + ".id", p);
-  if (const std::string p = bounds::pose(object.pose); !p.empty())
-    throw UpdateError(field + ".pose", "object '" + object.id + "': the pose " + p);
-  if (const std::string p = bounds::shape(object.shape); !p.empty())
-    throw UpdateError(field + ".shape", "object '" + object.id + "': " + p);
-  if (object.color && !((object.color->array() >= 0.0).all() && (object.color->array() <= 1.0).all()))
-    throw UpdateError(field + ".color", "object '" + object.id + "': a colour is red, green and blue, each from 0 to 1");
-  core::Entity e;
-  e.id = object.id;
-  e.kind = EntityKind::Object;
-  e.pose = object.pose;
-  e.movable = object.movable;
-  e.color = object.color;
-  e.shape = object.shape;
-  if (auto* mesh = std::get_if<sdk::MeshShape>(&e.shape); mesh && mesh->triangles.empty()) {
-    try {
-      e.shape = core::loadMesh(mesh->path, mesh->scale, limits);  // a bad file is an InputError naming it
-    } catch (InputError& error) {
-      error.setField(field + ".shape.mesh");
-      throw;
-    }
-  }
-  return e;
-}
-
-core::Entity prepareAgent(const AgentSpec& agent, const std::string& field, const MeshLimits& limits) {
-  if (const std::string p = bounds::id(agent.id); !p.empty()) throw UpdateError(field + ".id", p);
-  if (!sdk::isAgent(agent.kind)) throw UpdateError(field + ".kind", "agent '" + agent.id + "' must be a human or a robot");
-  if (const std::string p = bounds::pose(agent.pose); !p.empty())
-    throw UpdateError(field + ".pose", "agent '" + agent.id + "': the pose " + p);
-  const bool human = agent.kind == EntityKind::Human;
-  if (human)
-    if (const std::string p = bounds::humanHeight(agent.state.height); !p.empty())
-      throw UpdateError(field + ".height", "agent '" + agent.id + "': " + p);
-  if (agent.state.gaze_target)
-    if (const std::string p = bounds::position(*agent.state.gaze_target); !p.empty())
-      throw UpdateError(field + ".gaze.target", "the gaze target of '" + agent.id + "' " + p);
-  if (const auto& pointing = agent.state.pointing) {
-    if (human)
-      if (const std::string p = bounds::humanHand(pointing->hand); !p.empty()) throw UpdateError(field + ".pointing.hand", p);
-    if (pointing->target_entity.empty())
-      if (const std::string p = bounds::position(pointing->target); !p.empty())
-        throw UpdateError(field + ".pointing.target", "the pointing target of '" + agent.id + "' " + p);
-  }
-  if (!human && !agent.urdf.empty())
-    if (const std::string p = bounds::path(agent.urdf); !p.empty()) throw UpdateError(field + ".urdf", "the URDF path " + p);
-  if (agent.camera)
-    if (const std::string p = bounds::camera(*agent.camera); !p.empty()) throw UpdateError(field + ".camera", "the camera's " + p);
-  if (human && (agent.camera || !agent.urdf.empty() || !agent.joints.empty() || !agent.end_effectors.empty()))
-    throw UpdateError(field, "agent '" + agent.id + "' is a human: only a robot has a URDF, joints, a camera or end effectors");
-  core::Entity e;
-  e.id = agent.id;
-  e.kind = agent.kind;
-  e.pose = agent.pose;
-  e.movable = true;
-  e.agent = agent.state;
-  e.agent_spec = agent;
-  if (agent.kind == EntityKind::Robot && !agent.urdf.empty()) {
-    try {
-      e.robot = core::RobotModel::load(agent.urdf, limits);  // a bad file is an InputError naming it
-    } catch (InputError& error) {
-      error.setField(field + ".urdf");
-      throw;
-    }
-    try {
-      core::checkRobotSpec(*e.robot, agent);
-    } catch (const std::invalid_argument& error) {
-      throw UpdateError(field, std::string(agent.urdf) + ": " + error.what());
-    }
-  }
-  return e;
-}
-
-std::string itemField(const std::string& given, const char* list, std::size_t index) {
-  return given.empty() ? std::string(list) + "[" + std::to_string(index) + "]" : given;
-}
-
-}  // namespace
 
 void Engine::addObject(const ObjectSpec& object) {
   PerceptionUpdate u;
@@ -764,89 +384,10 @@ void Engine::setJoints(const EntityId& robot, const std::map<std::string, double
 }
 
 void Engine::apply(const PerceptionUpdate& update) {
-  core::Scene& scene = impl_->scene;
-  // What the scene will hold after each stage, to check later items against earlier ones:
-  // the scene less what this update removes plus what it adds, an overlay (a copy of the
-  // scene per update would make loading n objects one by one quadratic).
-  std::set<EntityId> removed;
-  std::map<EntityId, std::pair<EntityKind, const core::RobotModel*>> admitted;
-  auto kindOf = [&](const EntityId& id) -> std::optional<EntityKind> {
-    if (auto it = admitted.find(id); it != admitted.end()) return it->second.first;
-    if (removed.count(id) || !scene.contains(id)) return std::nullopt;
-    return scene.kind(id);
-  };
-  auto robotOf = [&](const EntityId& id) -> const core::RobotModel* {
-    if (auto it = admitted.find(id); it != admitted.end()) return it->second.second;
-    return scene.entity(id).robot.get();
-  };
-  for (std::size_t i = 0; i < update.remove.size(); ++i) {
-    const auto& item = update.remove[i];
-    const std::string field = itemField(item.field, "remove", i);
-    if (!kindOf(item.value)) throw UpdateError(field, "no entity '" + item.value + "' in the scene");
-    removed.insert(item.value);
-  }
-  std::vector<core::Entity> added;
-  auto admit = [&](core::Entity e, const std::string& field) {
-    if (kindOf(e.id)) throw UpdateError(field + ".id", "'" + e.id + "' is already in the scene");
-    admitted[e.id] = {e.kind, e.robot.get()};
-    added.push_back(std::move(e));
-  };
-  for (std::size_t i = 0; i < update.add_agents.size(); ++i) {
-    const std::string field = itemField(update.add_agents[i].field, "add", i);
-    admit(prepareAgent(update.add_agents[i].value, field, impl_->mesh_limits), field);
-  }
-  for (std::size_t i = 0; i < update.add_objects.size(); ++i) {
-    const std::string field = itemField(update.add_objects[i].field, "add", update.add_agents.size() + i);
-    admit(prepareObject(update.add_objects[i].value, field, impl_->mesh_limits), field);
-  }
-  for (std::size_t i = 0; i < update.moves.size(); ++i) {
-    const auto& [id, pose] = update.moves[i].value;
-    const std::string field = itemField(update.moves[i].field, "move", i);
-    if (!kindOf(id)) throw UpdateError(field, "no entity '" + id + "' in the scene");
-    if (const std::string p = bounds::pose(pose); !p.empty()) throw UpdateError(field, "the pose of '" + id + "' " + p);
-  }
-  for (std::size_t i = 0; i < update.agents.size(); ++i) {
-    const AgentUpdate& a = update.agents[i].value;
-    const std::string field = itemField(update.agents[i].field, "agents", i);
-    const std::optional<EntityKind> kind = kindOf(a.id);
-    if (!kind || !sdk::isAgent(*kind)) throw UpdateError(field, "no agent '" + a.id + "' in the scene");
-    if (a.gaze_set && a.gaze)
-      if (const std::string p = bounds::position(*a.gaze); !p.empty())
-        throw UpdateError(field + ".gaze", "the gaze target of '" + a.id + "' " + p);
-    if (a.gaze_set && !a.gaze_entity.empty() && !kindOf(a.gaze_entity))
-      throw UpdateError(field + ".gaze.target", "no entity '" + a.gaze_entity + "' to look at");
-    if (a.pointing_set && a.pointing && !a.pointing->target_entity.empty() && !kindOf(a.pointing->target_entity))
-      throw UpdateError(field + ".pointing.target", "no entity '" + a.pointing->target_entity + "' to point at");
-    if (a.pointing_set && a.pointing && a.pointing->target_entity.empty())
-      if (const std::string p = bounds::position(a.pointing->target); !p.empty())
-        throw UpdateError(field + ".pointing", "the pointing target of '" + a.id + "' " + p);
-    if (a.pointing_set && a.pointing && *kind == EntityKind::Human)
-      if (const std::string p = bounds::humanHand(a.pointing->hand); !p.empty()) throw UpdateError(field + ".pointing.hand", p);
-    if (a.posture && *kind != EntityKind::Human)
-      throw UpdateError(field + ".posture", "'" + a.id + "' is not a human: only a human has a posture");
-    if (!a.joints.empty() && *kind != EntityKind::Robot)
-      throw UpdateError(field + ".joints", "'" + a.id + "' is not a robot: it has no joints");
-    for (const auto& [name, value] : a.joints) {
-      const core::RobotModel* model = robotOf(a.id);
-      if (!model) throw UpdateError(field + ".joints." + name, "'" + a.id + "' has no URDF: it has no joints");
-      if (const std::string problem = core::jointValueProblem(*model, name, value); !problem.empty())
-        throw UpdateError(field + ".joints." + name, problem);
-    }
-  }
-  // Everything is checked: nothing below throws for this update's input.
-  for (const auto& item : update.remove) {
-    if (impl_->beliefs) impl_->beliefs->keepShapeOf(item.value);  // an agent may still believe the old one
-    scene.remove(item.value);
-  }
-  for (auto& e : added) scene.add(std::move(e));
-  for (const auto& item : update.moves) scene.setPose(item.value.first, item.value.second);
-  for (const auto& item : update.agents) {
-    const AgentUpdate& a = item.value;
-    if (a.gaze_set) scene.setGaze(a.id, a.gaze, a.gaze_entity);
-    if (a.pointing_set) scene.setPointing(a.id, a.pointing);
-    if (!a.joints.empty()) scene.setJoints(a.id, a.joints);
-    if (a.posture) scene.setPosture(a.id, *a.posture);
-  }
+  core::AdmittedUpdate admitted = core::admit(impl_->scene, update, impl_->mesh_limits);
+  std::move(admitted).applyTo(impl_->scene, [this](const EntityId& id) {
+    if (impl_->beliefs) impl_->beliefs->keepShapeOf(id);  // an agent may still believe the old one
+  });
   if (impl_->journal && !impl_->restoring) impl_->recorder.add(update);
 }
 
@@ -1064,35 +605,22 @@ std::vector<FactChange> Engine::assertFacts(const std::vector<FactRecord>& facts
 
 int Engine::subscribe(Query query, std::string model, std::function<void(const AnswerChange&)> callback) {
   if (query.empty()) throw UsageError("query", "subscribe: the query has no pattern");
-  const int id = impl_->next_subscriber++;
-  Impl::QuerySubscription sub{std::move(query), std::move(model), std::move(callback), {}, {}};
-  for (const auto& m : impl_->kb->models())
-    if (sub.model.empty() || sub.model == m) sub.answers[m] = matchQuery(sub.query, m, impl_->kb->facts(m));
-  impl_->query_subscribers.emplace(id, std::move(sub));
-  return id;
+  return impl_->subscriptions->onQuery(std::move(query), std::move(model), std::move(callback));
 }
 
 int Engine::subscribeUpdates(std::function<void(const FactUpdate&)> callback) {
-  const int id = impl_->next_subscriber++;
-  impl_->update_subscribers[id] = std::move(callback);
-  return id;
+  return impl_->subscriptions->onUpdate(std::move(callback));
 }
 
 void Engine::setUpdateTag(std::string tag) { impl_->tag = std::move(tag); }
-std::uint64_t Engine::updateCount() const { return impl_->update_count; }
+std::uint64_t Engine::updateCount() const { return impl_->publication->count(); }
 const Journal* Engine::journal() const { return impl_->journal.get(); }
 const std::optional<SceneRestore>& Engine::restoredScene() const { return impl_->restored; }
 
 int Engine::subscribe(std::function<void(const FactChange&)> callback) {
-  const int id = impl_->next_subscriber++;
-  impl_->subscribers[id] = std::move(callback);
-  return id;
+  return impl_->subscriptions->onChange(std::move(callback));
 }
-void Engine::unsubscribe(int id) {
-  impl_->subscribers.erase(id);
-  impl_->query_subscribers.erase(id);
-  impl_->update_subscribers.erase(id);
-}
+void Engine::unsubscribe(int id) { impl_->subscriptions->remove(id); }
 
 const LoadReport& Engine::loadReport() const { return impl_->loader.report(); }
 const std::vector<std::string>& Engine::notices() const { return impl_->notices; }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <set>
 
+#include "binding/binding.hpp"
 #include "queries/geometry.hpp"
 #include "world/mesh_loader.hpp"
 #include "loading/plugin_loader.hpp"
@@ -49,25 +50,15 @@ HarnessBase::HarnessBase(RelationDescriptor descriptor, std::unique_ptr<Relation
     : impl_(std::make_unique<Impl>()) {
   if (std::string why = core::validateDescriptor(descriptor); !why.empty())
     throw std::invalid_argument("invalid descriptor for '" + descriptor.name + "': " + why);
-  std::map<std::string, double> values = defaultParameters(descriptor).values();
-  for (const auto& [k, v] : parameters) {
-    if (!values.count(k)) throw std::invalid_argument("relation '" + descriptor.name + "' has no parameter '" + k + "'");
-    // The deployment's checks, so that a test sees what a config would.
-    for (const auto& spec : descriptor.parameters) {
-      if (spec.name != k) continue;
-      if (spec.type == ParameterType::Choice) {
-        const bool known = std::any_of(spec.choices.begin(), spec.choices.end(),
-                                       [&](const ParameterChoice& c) { return c.value == v; });
-        if (!known)
-          throw std::invalid_argument(k + ": expected one of " + choiceNames(spec) + ", got " + std::to_string(v));
-      } else if (v < spec.min || v > spec.max || (spec.type == ParameterType::Integer && v != std::floor(v))) {
-        throw std::invalid_argument(k + ": " + std::to_string(v) + " is not a valid " + toString(spec.type) +
-                                    " in [" + std::to_string(spec.min) + ", " + std::to_string(spec.max) + "]");
-      }
-    }
-    values[k] = v;
+  // Bound as a deployment binds it: the same parameter checks, the same configuration and
+  // the same checks of what the relation promises (its locality).
+  const std::map<std::string, double> values = core::parameterValues(descriptor, parameters);
+  try {
+    if (!relation) throw std::runtime_error("no relation was given");
+    core::configureRelation(*relation, values);
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument("relation '" + descriptor.name + "' rejected its configuration: " + e.what());
   }
-  relation->configure(Parameters{values});
   impl_->name = descriptor.name;
   core::RelationSlot slot;
   slot.trigger = descriptor.trigger;
