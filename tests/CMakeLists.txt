@@ -50,6 +50,7 @@ vantage_add_test(geometry_test geometry_test.cpp)
 vantage_add_test(bodies_test bodies_test.cpp)
 vantage_add_test(visibility_accuracy_test visibility_accuracy_test.cpp)
 vantage_add_test(kinematics_test kinematics_test.cpp)
+vantage_add_test(runtime_parts_test runtime_parts_test.cpp)
 vantage_add_test(reach_search_test reach_search_test.cpp)
 if(VANTAGE_SANITIZE)  # a Debug build under sanitizers: fewer known-answer scenes, the same checks
   target_compile_definitions(reach_search_test PRIVATE VANTAGE_REACH_TRUTH_CASES=3)
