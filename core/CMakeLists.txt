@@ -57,7 +57,7 @@ vantage_core_module(beliefs
   SOURCES src/beliefs/beliefs.cpp
   DEPENDS vantage_core_queries)
 vantage_core_module(scheduling
-  SOURCES src/scheduling/scheduler.cpp src/scheduling/scheduler_beliefs.cpp src/scheduling/worker_pool.cpp
+  SOURCES src/scheduling/scheduler.cpp src/scheduling/scheduler_pairs.cpp src/scheduling/scheduler_beliefs.cpp src/scheduling/worker_pool.cpp
           src/scheduling/occlusion_culling.cpp src/scheduling/watchdog.cpp src/scheduling/isolated_evaluation.cpp
   DEPENDS vantage_core_beliefs vantage_core_queries vantage_core_changes vantage_core_process
   LIBRARIES Threads::Threads)

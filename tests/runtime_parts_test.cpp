@@ -108,7 +108,11 @@ TEST_CASE("subscriptions: a fact removed and added again in one update announces
   subscriptions.deliver(u);
   int heard = 0;
   subscriptions.onQuery(parseQuery("?x isOn T"), "", [&](const AnswerChange&) { ++heard; });
-  FactRecord f{"ALICE", "A", "isOn", "T"};
+  FactRecord f;
+  f.model = "ALICE";
+  f.subject = "A";
+  f.predicate = "isOn";
+  f.object = "T";
   u.changes = {{FactChange::Op::Remove, f, 2}, {FactChange::Op::Add, f, 2}};
   subscriptions.deliver(u);
   CHECK(heard == 0);

@@ -231,10 +231,6 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
       if (isVariable(p[1]) || std::find(d.predicates.begin(), d.predicates.end(), p[1]) != d.predicates.end())
         wanted.push_back(&p);
     if (wanted.empty()) continue;
-    auto fits = [&](sdk::ArgumentKind kind, const EntityId& id) {
-      const EntityKind k = scene.kind(id);
-      return kind == sdk::ArgumentKind::Entity || (kind == sdk::ArgumentKind::Agent) == sdk::isAgent(k);
-    };
     // A pattern naming an entity restricts the pairs to those that involve it.
     std::set<EntityId> named;
     bool unrestricted = false;
@@ -247,21 +243,7 @@ std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query,
         }
       if (!names_one) unrestricted = true;
     }
-    const std::vector<EntityId> ids = scene.entities();
-    std::vector<std::pair<EntityId, EntityId>> pairs;
-    for (const auto& a : ids) {
-      if (!fits(d.subject, a)) continue;
-      for (const auto& b : ids) {
-        if (a == b || !fits(d.object, b)) continue;
-        // The fact of an agent-centred relation goes to that agent's model.
-        if (!model.empty()) {
-          const bool a_agent = d.subject == sdk::ArgumentKind::Agent, b_agent = d.object == sdk::ArgumentKind::Agent;
-          if ((a_agent && a != model) || (b_agent && !a_agent && b != model)) continue;
-        }
-        if (!unrestricted && !named.count(a) && !named.count(b)) continue;
-        pairs.emplace_back(a, b);
-      }
-    }
+    const auto pairs = scheduler.queryPairs(name, {unrestricted ? nullptr : &named, model});
     if (pairs.empty()) continue;
     // All at once: a concurrent relation's pairs spread over the engine's threads.
     auto base = scheduler.queryMany(name, pairs, time);

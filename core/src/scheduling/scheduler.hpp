@@ -81,6 +81,15 @@ class Scheduler {
   // relation is concurrent, recorded in the order given.
   std::vector<BaseChange> queryMany(const std::string& relation, const std::vector<std::pair<EntityId, EntityId>>& pairs,
                                     double time);
+  // Which pairs of a relation a query needs: those involving one of @p involving (every pair
+  // when null), in agent @p model's model ("" every model).
+  struct QueryPairs {
+    const std::set<EntityId>* involving = nullptr;
+    EntityId model;
+  };
+  // The pairs of @p relation a query needs evaluated, valid as a step's would be (argument
+  // kinds, symmetry, locality): what an on-demand relation is asked for.
+  std::vector<std::pair<EntityId, EntityId>> queryPairs(const std::string& relation, const QueryPairs& wanted) const;
   // Every pair of every on-change and periodic relation evaluated anew, the incremental state
   // left alone. Naive: all pairs, visibility one ray at a time without culling (a baseline
   // and a check); otherwise the pairs and rays the engine's own culling keeps.
