@@ -86,7 +86,7 @@ foreach(_m ${_modules})
   list(APPEND _module_objects $<TARGET_OBJECTS:vantage_core_${_m}>)
 endforeach()
 
-add_library(vantage_core STATIC src/engine.cpp ${_module_objects})
+add_library(vantage_core STATIC src/engine.cpp src/engine_journal.cpp src/engine_reports.cpp ${_module_objects})
 add_library(vantage::core ALIAS vantage_core)
 target_include_directories(vantage_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

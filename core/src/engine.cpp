@@ -1,78 +1,21 @@
 #include "vantage/engine.hpp"
 
-#include "vantage/diagnostics.hpp"
-#include "vantage/bounds.hpp"
-
 #include <algorithm>
 #include <filesystem>
 #include <functional>
-#include <optional>
 #include <thread>
-#include <cmath>
-#include <set>
 #include <sstream>
 
-#include "binding/binding.hpp"
-#include "queries/geometry.hpp"
-#include "knowledge/knowledge_base.hpp"
-#include "knowledge/publication.hpp"
-#include "knowledge/subscriptions.hpp"
-#include "world/mesh_loader.hpp"
-#include "loading/plugin_loader.hpp"
-#include "world/admission.hpp"
-#include "world/scene.hpp"
-#include "scheduling/scheduler.hpp"
-#include "config/recording.hpp"
+#include "engine_impl.hpp"
 #include "vantage/error.hpp"
+#include "world/admission.hpp"
 
 namespace vantage {
-namespace {
-
-std::string joined(const std::vector<std::string>& items) {
+std::string joinedNames(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& i : items) out += (out.empty() ? "" : ", ") + i;
   return out.empty() ? "none" : out;
 }
-
-}  // namespace
-
-struct Engine::Impl {
-  core::PluginLoader loader;  // declared before the scheduler: the libraries outlive the relations
-  core::Scene scene;
-  core::Geometry geometry{scene};
-  core::Scheduler scheduler{scene, geometry};
-  std::unique_ptr<core::Beliefs> beliefs;  // per-agent beliefs; null when every model reads the scene
-  MeshLimits mesh_limits;                  // what mesh files added through the API may be
-  std::unique_ptr<core::KnowledgeBase> kb;
-  HistoryRetention retention;
-  std::vector<std::string> notices;
-  std::map<std::string, RelationInfo> info;
-  std::unique_ptr<core::Subscriptions> subscriptions;
-  std::unique_ptr<core::Publication> publication;
-  std::unique_ptr<Journal> journal;
-  EngineOptions::Resume resume = EngineOptions::Resume::Continue;
-  std::uint64_t recovered_updates = 0;  // updates the journal held at start
-  bool reconcile_pending = false;       // the models are restored, not yet matched to the scene
-  std::string tag;
-  double last_time = 0.0;
-  core::PerceptionRecorder recorder;  // the perception since the last update, journaled with it
-  bool restoring = false;             // applying the journal's perception again: not recorded anew
-  std::optional<SceneRestore> restored;
-
-  void configure(const Deployment& d, EngineOptions& options);
-  void configureBeliefs(const Deployment& d);
-  void openJournal(const EngineOptions& options);
-  // Applies what the relations stated as one knowledge-base update: journaled, then
-  // published. While replaying a recovered journal, leaves the restored models alone.
-  // @p stepped: the scheduler stepped for it (perception applied, beliefs updated), so its
-  // perception is recorded as a step.
-  std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time, bool stepped = true);
-  // What the journal records of the scene with an update (SceneRecord).
-  SceneRecord sceneRecord(double time, bool stepped);
-  // Applies the journal's perception and beliefs again (Resume::Continue).
-  void restoreScene(Engine& engine);
-  std::vector<core::BaseChange> evaluateOnDemand(const Query& query, const std::string& model, double time);
-};
 
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
   setVisibilitySampling(options.visibility);
@@ -89,117 +32,6 @@ Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std:
     impl_->journal->setMeta("deployment", std::filesystem::absolute(deployment.file).lexically_normal().string());
   if (impl_->journal && impl_->resume == EngineOptions::Resume::Continue && impl_->recovered_updates > 0)
     impl_->restoreScene(*this);
-}
-
-namespace {
-using RecordJson = nlohmann::ordered_json;
-
-std::string beliefRecord(const core::Belief& b) {
-  RecordJson j{{"pose", core::poseRecord(b.pose)}, {"located", b.located}, {"perceived_at", b.perceived_at},
-               {"last_seen", b.last_seen}, {"misses", b.misses}};
-  if (b.kept_shape) j["shape"] = core::shapeRecord(*b.kept_shape);
-  return j.dump();
-}
-
-core::Belief readBelief(const std::string& text, const std::string& source, const MeshLimits& limits) {
-  const RecordJson j = RecordJson::parse(text, nullptr, false);
-  if (!j.is_object() || !j.contains("pose") || !j["located"].is_boolean() || !j["perceived_at"].is_number() ||
-      !j["last_seen"].is_number())
-    throw InputError(source, 0, "damaged journal: a belief record is not one: " + text.substr(0, 200));
-  core::Belief b;
-  b.pose = core::readRecordedPose(j["pose"].dump(), source);
-  b.located = j["located"].get<bool>();
-  b.perceived_at = j["perceived_at"].get<double>();
-  b.last_seen = j["last_seen"].get<double>();
-  if (j.contains("misses") && j["misses"].is_number_integer()) b.misses = j["misses"].get<int>();
-  if (j.contains("shape")) b.kept_shape = std::make_shared<const Shape>(core::readRecordedShape(j["shape"].dump(), source, limits));
-  return b;
-}
-}  // namespace
-
-void Engine::Impl::restoreScene(Engine& engine) {
-  const std::vector<RecordedStep> steps = journal->recordedPerception();
-  if (steps.empty()) return;
-  std::vector<std::string> texts;
-  texts.reserve(steps.size());
-  for (const auto& s : steps) texts.push_back(s.step);
-  // Read as a scenario's steps: a mesh or URDF file gone since is an error naming it.
-  const std::vector<ScenarioStep> parsed = core::readRecordedSteps(texts, journal->path(), mesh_limits);
-  restoring = true;
-  for (std::size_t i = 0; i < parsed.size(); ++i) {
-    try {
-      engine.apply(core::perceptionOf(parsed[i]));
-    } catch (const std::exception& e) {
-      restoring = false;
-      throw InputError(journal->path(), 0, "the perception recorded with update " + std::to_string(steps[i].update) +
-                                               " cannot be applied again: " + e.what());
-    }
-  }
-  restoring = false;
-  SceneRestore r;
-  r.through = journal->lastUpdate();
-  r.steps = steps.size();
-  if (beliefs) {
-    for (const auto& b : journal->recordedBeliefs()) {
-      if (!scene.contains(b.object) || sdk::isAgent(scene.kind(b.object))) continue;  // gone since: forgotten, as then
-      beliefs->restore(b.agent, b.object, readBelief(b.record, journal->path(), mesh_limits));
-      ++r.beliefs;
-    }
-  }
-  r.entities = scene.all().size();
-  restored = r;
-}
-
-SceneRecord Engine::Impl::sceneRecord(double time, bool stepped) {
-  SceneRecord record;
-  if (stepped) record.perception = recorder.take(time, tag).dump();
-  if (beliefs) {
-    std::set<std::pair<EntityId, EntityId>> pairs = beliefs->takeRecounted();
-    for (const auto& [agent, changed] : scheduler.takeBeliefChanges())
-      for (const auto& object : changed.objects) pairs.emplace(agent, object);
-    for (const auto& [agent, object] : pairs) {
-      const core::Belief* b = beliefs->of(agent, object);
-      record.beliefs.push_back({agent, object, b ? beliefRecord(*b) : std::string()});
-    }
-  }
-  return record;
-}
-
-void Engine::Impl::openJournal(const EngineOptions& options) {
-  resume = options.resume;
-  if (options.journal_path.empty()) return;
-  journal = std::make_unique<Journal>(options.journal_path, options.journal_sync);
-  journal->keepInMemory(retention.keep_updates);
-  // What this journal records: the caller's inputs and the relations as configured. A
-  // journal of other inputs would resume with wrong `since` times, so it is refused.
-  std::string summary = options.journal_identity.empty() ? "inputs: not given" : "inputs: " + options.journal_identity;
-  summary += beliefs ? "; beliefs: per_agent from " + beliefs->settings().perception + " over " +
-                          std::to_string(beliefs->settings().seen_ratio) + ", gone after " +
-                          std::to_string(beliefs->settings().gone_after)
-                    : std::string("; beliefs: shared");
-  summary += "; relations:";
-  for (const auto& [name, r] : info) {
-    summary += " " + name + " " + r.descriptor.version + " " + sdk::toString(r.trigger);
-    if (r.trigger == sdk::Trigger::Periodic) summary += " every " + std::to_string(r.period) + " s";
-    for (const auto& [param, value] : r.parameters) summary += " " + param + "=" + std::to_string(value);
-    summary += ";";
-  }
-  const std::string recorded = journal->meta("identity");
-  if (recorded.empty()) {
-    journal->setMeta("identity", summary);
-  } else if (recorded != summary) {
-    throw InputError(journal->path(), 0,
-                     "this journal was written by another run (another scenario, deployment or plugin set):\n  it records  " +
-                         recorded + "\n  this run is " + summary +
-                         "\nuse another journal file, or start this one anew (vantage run --journal-reset)");
-  }
-  recovered_updates = journal->lastUpdate();
-  if (recovered_updates > 0) {
-    kb->restore(journal->changes(), journal->snapshot().history_kept_from);
-    reconcile_pending = true;
-    last_time = journal->lastTime();
-  }
-  publication->attach(*journal, resume, recovered_updates, retention);
 }
 
 std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time, bool stepped) {
@@ -385,57 +217,6 @@ void Engine::inform(const EntityId& agent, const EntityId& object) {
 
 bool Engine::perAgentBeliefs() const { return impl_->beliefs != nullptr; }
 
-std::vector<Divergence> Engine::divergences(const std::string& agent) const {
-  const core::Scene& scene = impl_->scene;
-  if (!scene.contains(agent) || !sdk::isAgent(scene.kind(agent)))
-    throw UsageError("agent", "no agent '" + agent + "' in the scene");
-  std::vector<Divergence> out;
-  if (!impl_->beliefs || impl_->beliefs->perceivesScene(agent)) return out;
-  using Key = std::pair<std::string, std::string>;  // subject, predicate
-  std::map<Key, std::pair<std::set<std::string>, std::set<std::string>>> sides;  // believed, actual
-  std::set<std::tuple<std::string, std::string, std::string>> held, actual;
-  for (const auto& f : impl_->scheduler.heldBy(agent)) held.emplace(f.subject, f.predicate, f.object);
-  for (const auto& f : impl_->scheduler.sceneFactsFor(agent)) actual.emplace(f.subject, f.predicate, f.object);
-  for (const auto& [s, p, o] : held)
-    if (!actual.count({s, p, o})) sides[{s, p}].first.insert(o);
-  for (const auto& [s, p, o] : actual)
-    if (!held.count({s, p, o})) sides[{s, p}].second.insert(o);
-  for (const auto& [key, objects] : sides) {
-    Divergence d;
-    d.agent = agent;
-    d.subject = key.first;
-    d.predicate = key.second;
-    d.believed.assign(objects.first.begin(), objects.first.end());
-    d.actual.assign(objects.second.begin(), objects.second.end());
-    if (const core::Belief* b = impl_->beliefs->of(agent, d.subject)) {
-      d.subject_located = b->located;
-      d.subject_last_perceived = b->last_seen;
-    }
-    out.push_back(std::move(d));
-  }
-  // What the agent wrongly believes first, then what it does not know.
-  std::stable_sort(out.begin(), out.end(),
-                   [](const Divergence& a, const Divergence& b) { return !a.believed.empty() && b.believed.empty(); });
-  return out;
-}
-
-std::string Divergence::text() const {
-  auto list = [](const std::vector<std::string>& v) {
-    std::string out;
-    for (std::size_t i = 0; i < v.size(); ++i) out += (i == 0 ? "" : i + 1 == v.size() ? " and " : ", ") + v[i];
-    return out;
-  };
-  std::ostringstream out;
-  if (!believed.empty()) out << agent << " believes " << subject << " " << predicate << " " << list(believed);
-  else if (!subject_last_perceived) out << agent << " has not perceived " << subject;
-  else if (!subject_located) out << agent << " does not know where " << subject << " is";
-  else out << agent << " does not know " << subject << " " << predicate << " " << list(actual);
-  out << "; " << (actual.empty() ? "it does not hold" : "it " + predicate + " " + list(actual));
-  if (subject_last_perceived)
-    out << " (" << agent << " last perceived " << subject << " at t=" << *subject_last_perceived << ")";
-  return out.str();
-}
-
 std::optional<EntityKind> Engine::kindOf(const EntityId& id) const {
   if (!impl_->scene.contains(id)) return std::nullopt;
   return impl_->scene.kind(id);
@@ -447,32 +228,6 @@ std::optional<Pose> Engine::poseOf(const EntityId& id) const {
 }
 
 std::size_t Engine::entityCount() const { return impl_->scene.all().size(); }
-
-std::vector<EntityState> Engine::sceneState() const {
-  std::vector<EntityState> out;
-  out.reserve(impl_->scene.all().size());
-  for (const auto& [id, e] : impl_->scene.all()) {
-    EntityState s;
-    s.id = id;
-    s.kind = e.kind;
-    s.pose = e.pose;
-    s.shape = &e.shape;
-    s.movable = e.movable;
-    s.color = e.color;
-    s.box = e.world_box;
-    s.revision = e.revision;
-    s.shape_revision = e.shape_revision;
-    if (e.body) {
-      s.agent = e.agent;
-      for (const auto& p : e.body->parts) s.parts.push_back({p.name, p.shape, p.pose});
-      s.eyes = e.body->eyes;
-      s.attention = e.body->attention;
-      s.pointing = e.body->pointing;
-    }
-    out.push_back(std::move(s));
-  }
-  return out;
-}
 
 double Engine::lastTime() const { return impl_->last_time; }
 
@@ -486,7 +241,7 @@ std::vector<FactChange> Engine::query(const std::string& relation, const EntityI
                                       double time) {
   if (!impl_->scheduler.has(relation)) {
     std::vector<std::string> names = impl_->scheduler.relationNames();
-    throw UsageError("relation", "no relation '" + relation + "' is running (running: " + joined(names) + ")");
+    throw UsageError("relation", "no relation '" + relation + "' is running (running: " + joinedNames(names) + ")");
   }
   // Perception reported since the last step is applied first, so the answer is current;
   // both go into one update.
@@ -527,7 +282,7 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
   }
   if (!options.model.empty()) {
     if (std::find(models.begin(), models.end(), options.model) == models.end())
-      throw UsageError("model", "no model '" + options.model + "' (models: " + joined(models) + ")");
+      throw UsageError("model", "no model '" + options.model + "' (models: " + joinedNames(models) + ")");
     models = {options.model};
   }
   std::vector<QueryAnswer> out;
@@ -618,44 +373,6 @@ std::vector<RelationInfo> Engine::relations() const {
 }
 bool Engine::hasRelation(const std::string& name) const { return impl_->info.count(name) != 0; }
 
-std::vector<std::string> Engine::incrementalDiscrepancies() const {
-  auto describe = [](const sdk::Fact& f) {
-    return "[" + (f.model.empty() ? std::string("*") : f.model) + "] " + f.subject + " " + f.predicate + " " + f.object;
-  };
-  std::set<std::string> incremental, full;
-  for (const auto& f : impl_->scheduler.currentFacts()) incremental.insert(describe(f));
-  for (const auto& f : impl_->scheduler.recomputeFromScratch()) full.insert(describe(f));
-  std::vector<std::string> out;
-  for (const auto& f : incremental)
-    if (!full.count(f)) out.push_back("stale: " + f);
-  for (const auto& f : full)
-    if (!incremental.count(f)) out.push_back("missing: " + f);
-  return out;
-}
-
-namespace {
-std::vector<sdk::Fact> sortedFacts(std::vector<sdk::Fact> facts) {
-  std::sort(facts.begin(), facts.end(), [](const sdk::Fact& a, const sdk::Fact& b) {
-    return std::tie(a.model, a.subject, a.predicate, a.object) < std::tie(b.model, b.subject, b.predicate, b.object);
-  });
-  return facts;
-}
-}  // namespace
-
-std::vector<sdk::Fact> Diagnostics::recomputeAll(Recompute method) const {
-  return sortedFacts(engine_.impl_->scheduler.recomputeFromScratch(method == Recompute::Naive));
-}
-std::vector<sdk::Fact> Diagnostics::statedFacts() const { return sortedFacts(engine_.impl_->scheduler.currentFacts()); }
-std::uint64_t Diagnostics::raysCast() const { return engine_.impl_->geometry.rays().raysCast(); }
-unsigned Engine::threads() const { return impl_->scheduler.threads(); }
-std::uint64_t Diagnostics::ikSolves() const { return engine_.impl_->geometry.ikSolves(); }
-double Diagnostics::ikSeconds() const { return engine_.impl_->geometry.ikSeconds(); }
-KeptViewStats Diagnostics::keptViews() const {
-  const auto& views = engine_.impl_->geometry.keptViews();
-  const auto s = views.stats();
-  return {s.bytes, s.views, views.limit(), s.leases, s.evictions, s.misses_after_eviction};
-}
-
 void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
   if (sampling.samples_per_axis < 2 || sampling.samples_per_axis > 4096)
     throw UsageError("visibility.samples_per_axis", "must be 2 to 4096, not " +
@@ -667,28 +384,6 @@ void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
                                sampling.grid_height);
 }
 
-RayThroughput Diagnostics::measureRayThroughput(std::size_t rays, unsigned seed) const {
-  auto& impl = *engine_.impl_;  // sync() brings the ray scene up to date first
-  impl.geometry.sync();
-  std::vector<Vec3> eyes, targets_min, targets_max;
-  for (const auto& [id, e] : impl.scene.all()) {
-    if (e.body) eyes.push_back(e.body->eyes.pose.translation());
-    else if (!std::holds_alternative<sdk::NoShape>(e.shape)) {
-      targets_min.push_back(e.world_box.min);
-      targets_max.push_back(e.world_box.max);
-    }
-  }
-  if (eyes.empty() || targets_min.empty()) return {};
-  const auto [single, packet] = impl.geometry.rays().throughput(eyes, targets_min, targets_max, rays, seed,
-                                                                 impl.scheduler.threads());
-  return {single, packet, static_cast<std::uint64_t>(rays)};
-}
-
-std::map<std::string, std::uint64_t> Diagnostics::lastStepEvaluations() const {
-  const auto& impl = *engine_.impl_;
-  std::map<std::string, std::uint64_t> out;
-  for (const auto& name : impl.scheduler.relationNames()) out[name] = impl.scheduler.stats(name).last_step_evaluations;
-  return out;
-}
+unsigned Engine::threads() const { return impl_->scheduler.threads(); }
 
 }  // namespace vantage
