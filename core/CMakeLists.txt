@@ -7,10 +7,12 @@
 #   queries     the geometry facade: collision, visibility, reach   -> world
 #   scheduling  scheduler, worker pool, occlusion culling, changes  -> queries, world, process
 #   loading     plugin libraries: symbols, ABI stamp, registration  -> sdk, process
-#   knowledge   knowledge base, journal, RDF, mirror, replay        -> scheduling/changes.hpp
+#   knowledge   knowledge base, subscriptions, publication, journal,
+#               RDF, mirror (an update stream in, never the engine) -> scheduling/changes.hpp
 #   binding     a deployment bound to the loaded relations           -> loading, scheduling
 #   config      deployment and scenario files, YAML                 -> world
-#   engine.cpp  the composition root                                -> all of them
+#   engine*.cpp the composition root                                -> all of them
+#   host        replay, fact JSON, mirror attach (public API only)  -> (the engine's public headers)
 set(_module_roots ${CMAKE_CURRENT_BINARY_DIR}/module-roots)
 
 # vantage_core_module(NAME SOURCES... [DEPENDS module...] [LIBRARIES lib...])
@@ -68,7 +70,7 @@ vantage_core_module(loading
 target_compile_definitions(vantage_core_loading PRIVATE VANTAGE_INSTALL_PLUGIN_DIR="${VANTAGE_INSTALL_PLUGIN_DIR}")
 vantage_core_module(knowledge
   SOURCES src/knowledge/knowledge_base.cpp src/knowledge/journal.cpp src/knowledge/rdf.cpp src/knowledge/subscriptions.cpp src/knowledge/publication.cpp
-          src/knowledge/sparql_mirror.cpp src/knowledge/replay.cpp
+          src/knowledge/sparql_mirror.cpp
   DEPENDS vantage_core_changes
   LIBRARIES SQLite::SQLite3 PkgConfig::SERD nlohmann_json::nlohmann_json Threads::Threads)
 vantage_core_module(binding
@@ -80,7 +82,13 @@ vantage_core_module(config
   LIBRARIES yaml-cpp nlohmann_json::nlohmann_json)
 target_include_directories(vantage_core_config PRIVATE ${urdfdom_INCLUDE_DIRS})
 
-set(_modules process world queries beliefs scheduling loading binding knowledge config)
+# Host facilities on the engine's public API alone: the scenario replay, the one JSON form of
+# facts, the mirror joined to an engine.
+vantage_core_module(host
+  SOURCES src/host/replay.cpp src/host/fact_json.cpp src/host/mirror_attach.cpp
+  LIBRARIES nlohmann_json::nlohmann_json)
+
+set(_modules process world queries beliefs scheduling loading binding knowledge config host)
 set(_module_objects)
 foreach(_m ${_modules})
   list(APPEND _module_objects $<TARGET_OBJECTS:vantage_core_${_m}>)

@@ -155,7 +155,9 @@ set_tests_properties("serve: a session killed mid-stream restarts with its scene
 add_test(NAME "layering: a core module cannot include the headers of one it may not use"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${CMAKE_CXX_COMPILER}
                  "$<TARGET_PROPERTY:vantage_core_knowledge,INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>"
-                 "$<TARGET_PROPERTY:vantage_core_world,INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>")
+                 "$<TARGET_PROPERTY:vantage_core_world,INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>"
+                 "$<TARGET_PROPERTY:vantage_core_host,INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>"
+                 ${PROJECT_SOURCE_DIR}/core)
 
 # The live host against the campaign's hostile inputs (docs/reliability.md).
 vantage_add_test(serve_hardening_test serve_hardening_test.cpp)

@@ -8,7 +8,7 @@
 
 #include "test_support.hpp"
 #include "vantage/error.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 
 using namespace vantage;
 using vantage::testing::box;

@@ -8,7 +8,7 @@
 #include <unistd.h>
 
 #include "test_support.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 #include "vantage/scenario.hpp"
 #include "vantage/error.hpp"
 

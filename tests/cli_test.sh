@@ -97,7 +97,7 @@ out=$("$vantage" query "$root/examples/tabletop.yaml" --at stack '?x isOn BOOK' 
 [[ $? -eq 0 && $out == "[JIDO] ?x=CUP"* ]] || fail "query ?x isOn BOOK at stack: '$out'"
 out=$("$vantage" query "$root/examples/tabletop.yaml" --at 3 '?x isIn ?c, ?c isOn TABLE' --format jsonl)
 # Only Jido perceived the toy: it appeared inside the closed crate, out of Achile's sight.
-[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"?c":"CRATE","?x":"TOY"}') -eq 1 && $out == *'"model":"JIDO"'* ]] ||
+[[ $(printf '%s\n' "$out" | grep -c '"bindings":{"c":"CRATE","x":"TOY"}') -eq 1 && $out == *'"model":"JIDO"'* ]] ||
   fail "query join in jsonl: '$out'"
 out=$("$vantage" divergences "$root/examples/tabletop.yaml" --at contain --agent ACHILE)
 [[ $? -eq 0 && $out == *"ACHILE has not perceived TOY; it isIn CRATE"* ]] || fail "divergences at contain: '$out'"

@@ -8,7 +8,7 @@
 
 #include "test_support.hpp"
 #include "vantage/error.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 #include "vantage/scenario.hpp"
 
 using namespace vantage;

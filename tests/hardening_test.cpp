@@ -6,7 +6,7 @@
 #include "vantage/error.hpp"
 #include "vantage/journal.hpp"
 #include "vantage/rdf.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 #include "world/mesh_loader.hpp"
 
 #include <array>

@@ -3,7 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include "test_support.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 
 using namespace vantage;
 using vantage::testing::changed;

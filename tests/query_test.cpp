@@ -3,7 +3,7 @@
 
 #include "knowledge/knowledge_base.hpp"
 #include "test_support.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 
 using namespace vantage;
 using vantage::core::BaseChange;

@@ -10,7 +10,7 @@
 #include "vantage/error.hpp"
 #include "vantage/journal.hpp"
 #include "vantage/rdf.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 
 using namespace vantage;
 namespace fs = std::filesystem;

@@ -10,7 +10,7 @@
 #include "test_support.hpp"
 #include "vantage/error.hpp"
 #include "vantage/journal.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 
 using namespace vantage;
 namespace fs = std::filesystem;

@@ -119,7 +119,10 @@ void Engine::Impl::openJournal(const EngineOptions& options) {
     reconcile_pending = true;
     last_time = journal->lastTime();
   }
-  publication->attach(*journal, resume, recovered_updates, retention);
+  publication->attach(*journal,
+                      resume == EngineOptions::Resume::Replay ? core::Publication::Resume::Replay
+                                                              : core::Publication::Resume::Continue,
+                      recovered_updates, retention);
 }
 
 }  // namespace vantage

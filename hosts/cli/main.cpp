@@ -14,8 +14,9 @@
 
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
+#include "vantage/host/fact_json.hpp"
 #include "vantage/rdf.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 #include "vantage/scenario.hpp"
 #include "server.hpp"
 
@@ -30,25 +31,19 @@ void printProblems(const vantage::Engine& engine) {
   for (const auto& n : engine.notices()) std::cerr << "vantage: " << n << "\n";
 }
 
-std::string answerJson(const vantage::QueryAnswer& a, const vantage::Engine* history) {
-  nlohmann::ordered_json j;
-  j["model"] = a.model;
-  j["bindings"] = nlohmann::ordered_json::object();
-  for (const auto& [var, value] : a.bindings) j["bindings"][var] = value;  // "?o", as the query and the text name it
-  j["facts"] = nlohmann::ordered_json::array();
-  for (const auto& f : a.facts) {
-    nlohmann::ordered_json fj{{"subject", f.subject}, {"predicate", f.predicate}, {"object", f.object},
-                              {"inferred", f.inferred}, {"source", f.source}, {"since", f.since}};
-    if (history) {
-      fj["history"] = nlohmann::ordered_json::array();
+// An answer in the one JSON form; with @p history, each matched fact's periods (`history`).
+std::string answerLine(const vantage::QueryAnswer& a, const vantage::Engine* history) {
+  nlohmann::ordered_json j = vantage::fact_json::answer(a);
+  if (history)
+    for (std::size_t i = 0; i < a.facts.size(); ++i) {
+      const auto& f = a.facts[i];
+      auto& periods = j["facts"][i]["history"] = nlohmann::ordered_json::array();
       for (const auto& p : history->history(a.model, {f.subject, f.predicate, f.object})) {
         nlohmann::ordered_json pj{{"from", p.from}};
         if (p.to) pj["to"] = *p.to;
-        fj["history"].push_back(pj);
+        periods.push_back(pj);
       }
     }
-    j["facts"].push_back(fj);
-  }
   return j.dump();
 }
 
@@ -237,10 +232,7 @@ int divergences(const std::string& path, const std::vector<std::string>& plugin_
   for (const auto& a : agents)
     for (const auto& d : engine.divergences(a)) {
       if (format == "jsonl") {
-        nlohmann::ordered_json j{{"agent", d.agent}, {"subject", d.subject}, {"predicate", d.predicate},
-                                 {"believed", d.believed}, {"actual", d.actual}, {"subject_located", d.subject_located}};
-        if (d.subject_last_perceived) j["subject_last_perceived"] = *d.subject_last_perceived;
-        std::cout << j.dump() << "\n";
+        std::cout << vantage::fact_json::divergence(d).dump() << "\n";
       } else {
         std::cout << d.text() << "\n";
       }
@@ -279,7 +271,7 @@ int query(const std::string& path, const std::vector<std::string>& plugin_paths,
   }
   for (const auto& a : answers) {
     if (format == "jsonl") {
-      std::cout << answerJson(a, history ? &engine : nullptr) << "\n";
+      std::cout << answerLine(a, history ? &engine : nullptr) << "\n";
       continue;
     }
     std::cout << "[" << a.model << "]";

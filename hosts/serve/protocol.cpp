@@ -456,43 +456,4 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
   return out;
 }
 
-Json factJson(const FactRecord& f) {
-  Json j{{"model", f.model}, {"subject", f.subject}, {"predicate", f.predicate}, {"object", f.object},
-         {"inferred", f.inferred}};
-  if (f.inferred) {
-    j["rule"] = f.source;
-    j["premises"] = f.premises;
-  } else {
-    j["relation"] = f.source;
-  }
-  j["since"] = f.since;
-  Json m = Json::object();
-  for (const auto& [key, value] : f.measurement) std::visit([&, k = key](const auto& v) { m[k] = v; }, value);
-  j["measurement"] = std::move(m);
-  j["measured_at"] = f.measured_at;
-  return j;
-}
-
-Json changeJson(const FactChange& c) {
-  Json j{{"op", c.op == FactChange::Op::Add ? "add" : "remove"}};
-  Json fact = factJson(c.fact);
-  for (auto& [k, v] : fact.items()) j[k] = std::move(v);
-  return j;
-}
-
-Json answerJson(const QueryAnswer& a) {
-  Json bindings = Json::object();
-  for (const auto& [var, value] : a.bindings) bindings[var.substr(1)] = value;
-  Json facts = Json::array();
-  for (const auto& f : a.facts) facts.push_back(factJson(f));
-  return Json{{"model", a.model}, {"bindings", std::move(bindings)}, {"facts", std::move(facts)}};
-}
-
-Json deltaJson(const FactUpdate& u, std::uint64_t prev) {
-  Json changes = Json::array();
-  for (const auto& c : u.changes) changes.push_back(changeJson(c));
-  return Json{{"op", "facts"}, {"seq", u.number}, {"prev", prev}, {"time", u.time}, {"tag", u.tag},
-              {"changes", std::move(changes)}};
-}
-
 }  // namespace vantage::serve

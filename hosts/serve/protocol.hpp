@@ -10,6 +10,7 @@
 
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
+#include "vantage/host/fact_json.hpp"
 
 namespace vantage::serve {
 
@@ -39,15 +40,6 @@ ParsedUpdate parseUpdate(const Json& message, const Engine& engine, const FrameC
 Pose parseTransform(const Json& transform, const std::string& field, const FrameConvention& frames);
 /// A pose as geometry_msgs/Transform.
 Json transformJson(const Pose& pose);
-
-/// A fact as the protocol carries it.
-Json factJson(const FactRecord& fact);
-/// One fact change: the fact with its `op`.
-Json changeJson(const FactChange& change);
-/// A query answer: model, bindings (variable names without `?`), matched facts.
-Json answerJson(const QueryAnswer& answer);
-/// The `facts` delta of one update; @p prev is the seq of the delta before it (0: none).
-Json deltaJson(const FactUpdate& update, std::uint64_t prev);
 
 /// The most nesting levels of arrays and objects a message may have.
 inline constexpr int kMaxJsonDepth = 64;

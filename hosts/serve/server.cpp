@@ -26,7 +26,7 @@
 #include "foxglove_scene.hpp"
 #include "foxglove_schemas.hpp"
 #include "vantage/bounds.hpp"
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 #include "vantage/scenario.hpp"
 #include "vantage/sdk/version.hpp"
 
@@ -925,7 +925,7 @@ Json Server::Impl::snapshotJson(const std::string& model) const {
   for (const auto& m : engine->models()) {
     if (!model.empty() && m != model) continue;
     Json facts = Json::array();
-    for (const auto& f : engine->facts(m)) facts.push_back(factJson(f));
+    for (const auto& f : engine->facts(m)) facts.push_back(fact_json::fact(f));
     models[m] = std::move(facts);
   }
   return Json{{"op", "snapshot"}, {"seq", last_delta}, {"time", engine->lastTime()}, {"models", std::move(models)}};
@@ -1032,7 +1032,7 @@ void Server::Impl::resume(Client& client, std::uint64_t from, const Json& reques
       std::uint64_t prev = j->lastChangeBeforeMemory();
       for (const auto& u : j->updates()) {
         if (u.changes.empty()) continue;
-        if (u.number > from && u.number <= upto) replayed.push_back(mark(deltaJson(u, prev).dump()));
+        if (u.number > from && u.number <= upto) replayed.push_back(mark(fact_json::delta(u, prev).dump()));
         prev = u.number;
       }
     } else {
@@ -1068,7 +1068,7 @@ void Server::Impl::onUpdate(const FactUpdate& u) {
   count(&ServerStats::updates);
   last_update_clock = std::chrono::steady_clock::now();  // the scene clock runs on from here
   if (u.changes.empty()) return;
-  auto message = std::make_shared<const std::string>(deltaJson(u, last_delta).dump());
+  auto message = std::make_shared<const std::string>(fact_json::delta(u, last_delta).dump());
   ring.push_back({u.number, last_delta, message});
   while (ring.size() > options.ring_size) ring.pop_front();
   last_delta = u.number;
@@ -1158,7 +1158,7 @@ void Server::Impl::flushMeasurements() {
       o.compute_on_demand = false;
       Json answers = Json::array();
       try {
-        for (const auto& a : engine->ask(feed.query, o)) answers.push_back(answerJson(a));
+        for (const auto& a : engine->ask(feed.query, o)) answers.push_back(fact_json::answer(a));
       } catch (const std::exception&) {
         continue;  // over the query limits: its answers say so when asked
       }
@@ -1189,7 +1189,7 @@ void Server::Impl::afterEngineWork() {
     auto it = fact_channels.find(model);
     if (it == fact_channels.end() || !advertised_models.count(model) || !channelHasSubscribers(it->second)) continue;
     Json facts = Json::array();
-    for (const auto& f : engine->facts(model)) facts.push_back(factJson(f));
+    for (const auto& f : engine->facts(model)) facts.push_back(fact_json::fact(f));
     const Json payload{{"model", model}, {"seq", last_delta}, {"time", engine->lastTime()}, {"facts", std::move(facts)}};
     sendChannel(it->second, payload.dump(), engine->lastTime());
   }
@@ -1258,7 +1258,7 @@ void Server::Impl::onFoxglove(std::uint64_t, Client& c, const std::string& data)
       else if (channel == 2) payload = fox_scene.allTransforms(engine->sceneState(), time).dump();
       else {
         Json facts = Json::array();
-        for (const auto& f : engine->facts(model)) facts.push_back(factJson(f));
+        for (const auto& f : engine->facts(model)) facts.push_back(fact_json::fact(f));
         payload = Json{{"model", model}, {"seq", last_delta}, {"time", time}, {"facts", std::move(facts)}}.dump();
       }
       sendTo(c, {messageHeader(sub, time), std::make_shared<const std::string>(std::move(payload)), true});
@@ -1377,12 +1377,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
     } else if (op == "divergences") {
       const std::string agent = member(msg, "agent", "", Json::value_t::string).get<std::string>();
       Json list = Json::array();
-      for (const auto& d : engine->divergences(agent)) {
-        Json j{{"subject", d.subject}, {"predicate", d.predicate}, {"believed", d.believed}, {"actual", d.actual},
-               {"subject_located", d.subject_located}, {"text", d.text()}};
-        if (d.subject_last_perceived) j["subject_last_perceived"] = *d.subject_last_perceived;
-        list.push_back(std::move(j));
-      }
+      for (const auto& d : engine->divergences(agent)) list.push_back(fact_json::divergence(d));
       reply({{"op", "divergences"}, {"agent", agent}, {"per_agent", engine->perAgentBeliefs()}, {"divergences", std::move(list)}});
     } else if (op == "query") {
       const Query q = parseQueryField("query");
@@ -1393,7 +1388,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
       checkModel(o.model, o.at.has_value());
       engine->setUpdateTag("query");
       Json answers = Json::array();
-      for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
+      for (const auto& a : engine->ask(q, o)) answers.push_back(fact_json::answer(a));
       reply({{"op", "answers"}, {"seq", last_delta}, {"answers", std::move(answers)}});
     } else if (op == "subscribe") {
       const Query q = parseQueryField("query");
@@ -1419,7 +1414,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         auto it = clients.find(client_id);
         if (it == clients.end()) return;
         Json j{{"op", "answer"}, {"subscription", local}, {"seq", engine->updateCount()}, {"time", change.time},
-               {"change", change.op == FactChange::Op::Add ? "add" : "remove"}, {"answer", answerJson(change.answer)}};
+               {"change", change.op == FactChange::Op::Add ? "add" : "remove"}, {"answer", fact_json::answer(change.answer)}};
         sendTo(it->second, text(j.dump()));
       });
       c.queries[local] = engine_id;
@@ -1438,7 +1433,7 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         AskOptions o;
         o.model = model;
         o.compute_on_demand = false;
-        for (const auto& a : engine->ask(q, o)) answers.push_back(answerJson(a));
+        for (const auto& a : engine->ask(q, o)) answers.push_back(fact_json::answer(a));
       }
       if (auto feed = c.feeds.find(local); feed != c.feeds.end()) feed->second.last_answers = answers.dump();
       Json subscribed{{"op", "subscribed"}, {"subscription", local}, {"seq", last_delta}, {"answers", std::move(answers)}};
@@ -1468,12 +1463,12 @@ void Server::Impl::onVantage(std::uint64_t client_id, Client& c, const std::stri
         o.at = finiteNumber(msg["at"], "at");
         Json facts = Json::array();
         for (const auto& a : engine->ask(q, o))
-          for (const auto& f : a.facts) facts.push_back(factJson(f));
+          for (const auto& f : a.facts) facts.push_back(fact_json::fact(f));
         reply({{"op", "history"}, {"model", model}, {"at", *o.at}, {"facts", std::move(facts)}});
       } else {
         Json intervals = Json::array();
         for (const auto& i : engine->history(model, q[0])) {
-          Json j{{"fact", factJson(i.fact)}, {"from", i.from}};
+          Json j{{"fact", fact_json::fact(i.fact)}, {"from", i.from}};
           j["to"] = i.to ? Json(*i.to) : Json(nullptr);
           intervals.push_back(std::move(j));
         }

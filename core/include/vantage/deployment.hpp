@@ -12,7 +12,7 @@
 #include "vantage/plugins.hpp"
 #include "vantage/knowledge.hpp"
 #include "vantage/mesh_import.hpp"
-#include "vantage/rdf.hpp"
+#include "vantage/ontology.hpp"
 #include "vantage/sdk/relation.hpp"
 
 namespace vantage {

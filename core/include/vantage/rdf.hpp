@@ -5,6 +5,7 @@
 /// SPARQL 1.1 store equal to the engine's models with SPARQL Update over HTTP.
 
 #include <chrono>
+#include <functional>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -13,30 +14,12 @@
 #include <vector>
 
 #include "vantage/knowledge.hpp"
+#include "vantage/ontology.hpp"
 
 namespace vantage {
 
 class Engine;
 struct FactUpdate;
-
-/// How fact terms become IRIs and literals.
-struct Ontology {
-  /// Namespace of the entities (`TABLE` -> `<ns>TABLE`); ORO's by default.
-  std::string entities = "http://kb.openrobots.org#";
-  /// Namespace of predicates not listed in `predicates`.
-  std::string predicates_namespace = "http://kb.openrobots.org#";
-  /// Full IRIs of particular predicates (`isLocatedAt` -> `http://.../spatial#locatedAt`).
-  std::map<std::string, std::string> predicates;
-  /// Predicates whose object is a value, not an entity: `true` / `false` become xsd:boolean,
-  /// anything else a plain literal (`front`, `false+`).
-  std::set<std::string> literal_objects{"isVisible", "isReachable", "isLocatedAt"};
-  /// Named graph of each model: `<graphs>ACHILE`.
-  std::string graphs = "http://kb.openrobots.org/models/";
-
-  std::string predicateIri(const std::string& predicate) const;
-  /// The predicate name of @p iri; throws std::invalid_argument when the ontology has none.
-  std::string predicateName(const std::string& iri) const;
-};
 
 /// An RDF term as N-Triples writes it: `<iri>`, `"text"`, `"true"^^<...#boolean>`.
 using RdfTerm = std::string;
@@ -91,8 +74,15 @@ class SparqlMirror {
   SparqlMirror& operator=(const SparqlMirror&) = delete;
 
   /// Sends the engine's current models (after clearing, if asked), then every update. The
-  /// engine and the mirror may be destroyed in either order.
+  /// engine and the mirror may be destroyed in either order. (begin() with the engine's
+  /// facts, then updateSink() subscribed to its updates.)
   void attach(Engine& engine);
+  /// Clears the store's model graphs (MirrorOptions::clear), then sends @p current, every
+  /// model's facts as additions.
+  void begin(const std::vector<FactChange>& current);
+  /// What sends each update to the store, in order; it holds the mirror weakly, so the
+  /// source of updates may outlive it.
+  std::function<void(const FactUpdate&)> updateSink();
   /// Waits until every request has been delivered; false when @p deadline passed first.
   bool flush(std::chrono::milliseconds deadline);
   /// Requests waiting or being retried.

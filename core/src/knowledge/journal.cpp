@@ -11,7 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "knowledge/fact_json.hpp"
+#include "vantage/measurement_json.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage {
@@ -109,7 +109,7 @@ Row toRow(const FactChange& c, std::uint64_t seq, std::uint64_t update) {
   r.inferred = f.inferred ? 1 : 0;
   r.source = f.source;
   r.premises = nlohmann::json(f.premises).dump();
-  r.measurement = core::measurementToJson(f.measurement).dump();
+  r.measurement = fact_json::measurement(f.measurement).dump();
   r.since = f.since;
   return r;
 }
@@ -126,7 +126,7 @@ FactChange fromRow(const Row& r, double time) {
   f.inferred = r.inferred != 0;
   f.source = r.source;
   f.premises = nlohmann::json::parse(r.premises).get<std::vector<std::string>>();
-  f.measurement = core::measurementFromJson(nlohmann::ordered_json::parse(r.measurement));
+  f.measurement = fact_json::readMeasurement(nlohmann::ordered_json::parse(r.measurement));
   f.since = r.since;
   f.measured_at = time;  // a change's measurement is taken at the change
   return c;

@@ -6,13 +6,13 @@
 
 namespace vantage::core {
 
-void Publication::attach(Journal& journal, EngineOptions::Resume resume, std::uint64_t recovered,
+void Publication::attach(Journal& journal, Resume resume, std::uint64_t recovered,
                          const HistoryRetention& retention) {
   journal_ = &journal;
   resume_ = resume;
   recovered_ = recovered;
   retention_ = retention;
-  if (resume == EngineOptions::Resume::Continue) count_ = recovered;
+  if (resume == Resume::Continue) count_ = recovered;
   redeliver_pending_ = recovered > 0 && journal.recovery().delivered < recovered;
 }
 
@@ -20,12 +20,12 @@ std::vector<FactChange> Publication::next(double time, const std::string& tag,
                                           const std::function<std::vector<FactChange>()>& compute,
                                           const std::function<SceneRecord()>& record) {
   const std::uint64_t number = ++count_;
-  if (journal_ && resume_ == EngineOptions::Resume::Replay && number <= recovered_) {
+  if (journal_ && resume_ == Resume::Replay && number <= recovered_) {
     record();  // the journal holds this update's records already
     replayJournaled(number, time, tag);
     return {};
   }
-  if (journal_ && resume_ == EngineOptions::Resume::Continue && redeliver_pending_) redeliverRecovered();
+  if (journal_ && resume_ == Resume::Continue && redeliver_pending_) redeliverRecovered();
   FactUpdate u;
   u.number = number;
   u.time = time;

@@ -12,20 +12,23 @@
 
 #include "knowledge/knowledge_base.hpp"
 #include "knowledge/subscriptions.hpp"
-#include "vantage/engine.hpp"
 #include "vantage/journal.hpp"
 
 namespace vantage::core {
 
 class Publication {
  public:
+  /// What a restart does with the journal's updates: go on after them, or replay them from
+  /// the start (each checked against the journal).
+  enum class Resume { Continue, Replay };
+
   Publication(KnowledgeBase& kb, Subscriptions& subscriptions, std::vector<std::string>& notices)
       : kb_(kb), subscriptions_(subscriptions), notices_(notices) {}
 
   /// Writes every update to @p journal (opened and recovered: it held @p recovered updates),
   /// folding it into a snapshot as @p retention says. With Resume::Continue, numbering goes
   /// on after the recovered updates.
-  void attach(Journal& journal, EngineOptions::Resume resume, std::uint64_t recovered, const HistoryRetention& retention);
+  void attach(Journal& journal, Resume resume, std::uint64_t recovered, const HistoryRetention& retention);
 
   /// The number of the last update.
   std::uint64_t count() const { return count_; }
@@ -48,7 +51,7 @@ class Publication {
   Subscriptions& subscriptions_;
   std::vector<std::string>& notices_;
   Journal* journal_ = nullptr;
-  EngineOptions::Resume resume_ = EngineOptions::Resume::Continue;
+  Resume resume_ = Resume::Continue;
   HistoryRetention retention_;
   std::uint64_t count_ = 0;
   std::uint64_t recovered_ = 0;    // updates the journal held at start

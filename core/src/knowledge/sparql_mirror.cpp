@@ -9,8 +9,8 @@
 #include <mutex>
 #include <thread>
 
-#include "vantage/engine.hpp"
 #include "vantage/error.hpp"
+#include "vantage/journal.hpp"
 #include "vantage/rdf.hpp"
 
 namespace vantage {
@@ -164,7 +164,7 @@ SparqlMirror::~SparqlMirror() {
   impl_->worker.join();
 }
 
-void SparqlMirror::attach(Engine& engine) {
+void SparqlMirror::begin(const std::vector<FactChange>& current) {
   const Ontology& o = impl_->ontology;
   if (impl_->options.clear) {
     const std::string ns = o.graphs;
@@ -172,13 +172,15 @@ void SparqlMirror::attach(Engine& engine) {
                 "\")) }");
   }
   FactUpdate snapshot;
-  for (const auto& m : engine.models())
-    for (auto& f : engine.facts(m)) snapshot.changes.push_back({FactChange::Op::Add, std::move(f), 0.0});
+  snapshot.changes = current;
   impl_->send(sparqlUpdate(snapshot, o));
+}
+
+std::function<void(const FactUpdate&)> SparqlMirror::updateSink() {
   std::weak_ptr<Impl> weak = impl_;
-  engine.subscribeUpdates([weak](const FactUpdate& u) {
+  return [weak](const FactUpdate& u) {
     if (auto impl = weak.lock()) impl->send(sparqlUpdate(u, impl->ontology));
-  });
+  };
 }
 
 bool SparqlMirror::flush(std::chrono::milliseconds deadline) {

@@ -1,22 +1,29 @@
 #pragma once
-// Measurements as JSON, both ways (fact output, journal records).
+/// @file measurement_json.hpp
+/// @brief What a relation measured, as JSON and back: the `measurement` of a fact in every
+/// JSON form (vantage/host/fact_json.hpp) and in the journal's records.
 
 #include <nlohmann/json.hpp>
 
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "vantage/sdk/fact.hpp"
 
-namespace vantage::core {
+namespace vantage::fact_json {
 
-inline nlohmann::ordered_json measurementToJson(const sdk::Measurement& m) {
-  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+using Json = nlohmann::ordered_json;
+
+/// A measurement as a JSON object (`{}` when empty).
+inline Json measurement(const sdk::Measurement& m) {
+  Json out = Json::object();
   for (const auto& [key, value] : m) std::visit([&, k = key](const auto& v) { out[k] = v; }, value);
   return out;
 }
 
-// Throws std::invalid_argument for a value that no measurement has.
-inline sdk::Measurement measurementFromJson(const nlohmann::ordered_json& j) {
+/// A measurement read back; throws std::invalid_argument for a value no measurement has.
+inline sdk::Measurement readMeasurement(const Json& j) {
   sdk::Measurement m;
   if (!j.is_object()) throw std::invalid_argument("a measurement is a JSON object");
   for (const auto& [key, v] : j.items()) {
@@ -30,4 +37,4 @@ inline sdk::Measurement measurementFromJson(const nlohmann::ordered_json& j) {
   return m;
 }
 
-}  // namespace vantage::core
+}  // namespace vantage::fact_json

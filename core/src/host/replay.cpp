@@ -1,4 +1,4 @@
-#include "vantage/replay.hpp"
+#include "vantage/host/replay.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -7,7 +7,7 @@
 #include <iomanip>
 #include <sstream>
 
-#include "knowledge/fact_json.hpp"
+#include "vantage/host/fact_json.hpp"
 #include "vantage/rdf.hpp"
 #include "vantage/error.hpp"
 
@@ -132,30 +132,14 @@ std::vector<StepOutcome> ScenarioReplay::runAll() {
 
 std::string toJsonLine(const FactChange& change, const std::string& step_label, std::uint64_t update,
                        std::uint64_t seq, bool replayed) {
-  const FactRecord& f = change.fact;
   nlohmann::ordered_json j;
   j["t"] = change.time;
   j["step"] = step_label;
   if (update) j["update"] = update;
   if (seq) j["seq"] = seq;
   if (replayed) j["replayed"] = true;
-  j["op"] = change.op == FactChange::Op::Add ? "add" : "remove";
-  j["model"] = f.model;
-  j["subject"] = f.subject;
-  j["predicate"] = f.predicate;
-  j["object"] = f.object;
-  j["inferred"] = f.inferred;
-  if (f.inferred) {
-    j["rule"] = f.source;
-    j["premises"] = f.premises;
-  } else {
-    j["relation"] = f.source;
-  }
-  j["since"] = f.since;
-  if (!f.measurement.empty()) {
-    j["measurement"] = core::measurementToJson(f.measurement);
-    j["measured_at"] = f.measured_at;
-  }
+  nlohmann::ordered_json fields = fact_json::change(change);  // named: a temporary in the range would be gone in the loop
+  for (auto& [k, v] : fields.items()) j[k] = std::move(v);
   return j.dump();
 }
 
