@@ -9,7 +9,8 @@ add_custom_command(
   COMMENT "Embedding the protocol schemas")
 
 find_package(Threads REQUIRED)
-add_library(vantage_serve STATIC server.cpp protocol.cpp foxglove_scene.cpp ${schemas_cpp})
+add_library(vantage_serve STATIC server.cpp session.cpp host_core.cpp vantage_ops.cpp foxglove_bridge.cpp protocol.cpp
+            foxglove_scene.cpp ${schemas_cpp})
 add_library(vantage::serve ALIAS vantage_serve)
 target_include_directories(vantage_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vantage_serve PUBLIC vantage::core nlohmann_json::nlohmann_json PRIVATE Boost::boost Threads::Threads)

@@ -85,10 +85,11 @@ struct ServerStats {
   std::uint64_t throttled = 0;         ///< times a client's reading was paused for a full inbound queue
 };
 
-class Session;
-
 class Server {
  public:
+  /// The transport's state (server_impl.hpp), shared by the files that implement it.
+  struct Impl;
+
   /// Builds the engine (from the scenario or the deployment) and checks the options; throws
   /// InputError for bad files and std::invalid_argument for options that cannot work
   /// (a non-loopback address without a token).
@@ -116,8 +117,6 @@ class Server {
   std::vector<double> engineUpdateSeconds() const;
 
  private:
-  friend class Session;
-  struct Impl;
   std::shared_ptr<Impl> impl_;
 };
 

@@ -37,8 +37,14 @@ Json answer(const QueryAnswer& a) {
 Json delta(const FactUpdate& u, std::uint64_t prev) {
   Json changes = Json::array();
   for (const auto& c : u.changes) changes.push_back(change(c));
-  return Json{{"op", "facts"}, {"seq", u.number}, {"prev", prev}, {"time", u.time}, {"tag", u.tag},
-              {"changes", std::move(changes)}};
+  Json j{{"op", "facts"}};
+  if (u.replayed) j["replayed"] = true;  // sent again after a restart or to a resuming client
+  j["seq"] = u.number;
+  j["prev"] = prev;
+  j["time"] = u.time;
+  j["tag"] = u.tag;
+  j["changes"] = std::move(changes);
+  return j;
 }
 
 Json divergence(const Divergence& d) {
