@@ -50,7 +50,7 @@ vantage_core_module(world
   LIBRARIES assimp::assimp ${urdfdom_LIBRARIES})
 target_include_directories(vantage_core_world PRIVATE ${urdfdom_INCLUDE_DIRS})
 vantage_core_module(queries
-  SOURCES src/queries/geometry.cpp src/queries/collision.cpp src/queries/reach.cpp src/queries/reach_truth.cpp src/queries/reach_areas.cpp
+  SOURCES src/queries/geometry.cpp src/queries/collision.cpp src/queries/reach.cpp
           src/queries/ray_scene.cpp src/queries/visibility/sampling.cpp src/queries/visibility/kept_views.cpp
           src/queries/visibility/pixel_grid.cpp src/queries/visibility/visibility.cpp
   DEPENDS vantage_core_world
@@ -129,6 +129,19 @@ foreach(_m ${_modules})
 endforeach()
 set_target_properties(vantage_testing PROPERTIES EXPORT_NAME testing OUTPUT_NAME vantage_testing)
 vantage_set_warnings(vantage_testing)
+
+# Test and bench support, never in the library users link: the reachability ground truth
+# (known-answer scenes, anthropometric working areas) and mesh import as the engine does it.
+# Its headers name core internals (the scene, the reach search): what the bench may use of
+# them goes through here.
+file(MAKE_DIRECTORY ${_module_roots}/support)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/src/support ${_module_roots}/support/support SYMBOLIC)
+add_library(vantage_bench_support STATIC src/support/reach_truth.cpp src/support/reach_areas.cpp src/support/mesh_import.cpp)
+add_library(vantage::bench_support ALIAS vantage_bench_support)
+target_include_directories(vantage_bench_support PUBLIC ${_module_roots}/support
+  $<TARGET_PROPERTY:vantage_core_queries,INTERFACE_INCLUDE_DIRECTORIES> ${urdfdom_INCLUDE_DIRS})
+target_link_libraries(vantage_bench_support PUBLIC vantage_core PRIVATE fcl embree)
+vantage_set_warnings(vantage_bench_support)
 
 add_library(vantage_catch_main STATIC src/testing/catch_main.cpp)
 add_library(vantage::catch_main ALIAS vantage_catch_main)

@@ -52,6 +52,7 @@ vantage_add_test(visibility_accuracy_test visibility_accuracy_test.cpp)
 vantage_add_test(kinematics_test kinematics_test.cpp)
 vantage_add_test(runtime_parts_test runtime_parts_test.cpp)
 vantage_add_test(reach_search_test reach_search_test.cpp)
+target_link_libraries(reach_search_test PRIVATE vantage::bench_support)
 if(VANTAGE_SANITIZE)  # a Debug build under sanitizers: fewer known-answer scenes, the same checks
   target_compile_definitions(reach_search_test PRIVATE VANTAGE_REACH_TRUTH_CASES=3)
 endif()

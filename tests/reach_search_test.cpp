@@ -10,8 +10,8 @@
 #include <thread>
 
 #include "queries/geometry.hpp"
-#include "queries/reach_areas.hpp"
-#include "queries/reach_truth.hpp"
+#include "support/reach_areas.hpp"
+#include "support/reach_truth.hpp"
 
 using namespace vantage;
 using namespace vantage::core;

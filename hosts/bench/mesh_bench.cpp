@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "vantage/error.hpp"
-#include "world/mesh_loader.hpp"
+#include "support/mesh_import.hpp"
 
 namespace vantage::bench {
 namespace {
@@ -71,7 +71,7 @@ bool runMeshBench(const std::string& mesh_dir, int files, std::ostringstream& md
         const MeshLimits limits = limits_for(i);
         const auto t0 = Clock::now();
         try {
-          (void)core::loadMesh(path.string(), 1.0, limits);
+          support::importMesh(path.string(), 1.0, limits);
         } catch (const InputError& e) {
           std::cerr << "vantage-bench: " << e.what() << "\n";
           ok = false;

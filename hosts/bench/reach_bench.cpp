@@ -8,8 +8,8 @@
 #include <random>
 #include <vector>
 
-#include "queries/reach_areas.hpp"
-#include "queries/reach_truth.hpp"
+#include "support/reach_areas.hpp"
+#include "support/reach_truth.hpp"
 #include "vantage/engine.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 

@@ -1,4 +1,4 @@
-#include "queries/reach_truth.hpp"
+#include "support/reach_truth.hpp"
 
 #include <chrono>
 #include <cmath>

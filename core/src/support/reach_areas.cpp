@@ -1,4 +1,4 @@
-#include "queries/reach_areas.hpp"
+#include "support/reach_areas.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,7 @@
 #include <random>
 
 #include "queries/geometry.hpp"
-#include "queries/reach_truth.hpp"
+#include "support/reach_truth.hpp"
 #include "world/bodies.hpp"
 
 namespace vantage::core::reach_areas {
