@@ -44,14 +44,14 @@ target_include_directories(vantage_core_changes INTERFACE $<BUILD_INTERFACE:${_m
 vantage_core_module(process
   SOURCES src/process/child.cpp)
 vantage_core_module(world
-  SOURCES src/world/admission.cpp src/world/bodies.cpp src/world/bounds.cpp src/world/kinematics.cpp src/world/mesh_loader.cpp src/world/scene.cpp
+  SOURCES src/world/admission.cpp src/world/bodies.cpp src/world/bounds.cpp src/world/kinematics.cpp src/world/mesh_loader.cpp src/world/mesh_importer.cpp src/world/scene.cpp
           src/world/spatial_grid.cpp src/world/urdf_check.cpp
   DEPENDS vantage_core_process
   LIBRARIES assimp::assimp ${urdfdom_LIBRARIES})
 target_include_directories(vantage_core_world PRIVATE ${urdfdom_INCLUDE_DIRS})
 vantage_core_module(queries
-  SOURCES src/queries/geometry.cpp src/queries/collision.cpp src/queries/reach.cpp
-          src/queries/ray_scene.cpp src/queries/visibility/sampling.cpp src/queries/visibility/kept_views.cpp
+  SOURCES src/queries/geometry.cpp src/queries/collision.cpp src/queries/reach.cpp src/queries/reach_search.cpp
+          src/queries/ray_scene.cpp src/queries/ray_casts.cpp src/queries/visibility/sampling.cpp src/queries/visibility/kept_views.cpp
           src/queries/visibility/pixel_grid.cpp src/queries/visibility/visibility.cpp
   DEPENDS vantage_core_world
   LIBRARIES fcl embree Threads::Threads)
@@ -69,7 +69,7 @@ vantage_core_module(loading
   LIBRARIES Boost::filesystem ${CMAKE_DL_LIBS})
 target_compile_definitions(vantage_core_loading PRIVATE VANTAGE_INSTALL_PLUGIN_DIR="${VANTAGE_INSTALL_PLUGIN_DIR}")
 vantage_core_module(knowledge
-  SOURCES src/knowledge/knowledge_base.cpp src/knowledge/journal.cpp src/knowledge/rdf.cpp src/knowledge/subscriptions.cpp src/knowledge/publication.cpp
+  SOURCES src/knowledge/knowledge_base.cpp src/knowledge/query.cpp src/knowledge/journal.cpp src/knowledge/rdf.cpp src/knowledge/subscriptions.cpp src/knowledge/publication.cpp
           src/knowledge/sparql_mirror.cpp
   DEPENDS vantage_core_changes
   LIBRARIES SQLite::SQLite3 PkgConfig::SERD nlohmann_json::nlohmann_json Threads::Threads)

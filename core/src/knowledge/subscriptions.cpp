@@ -4,29 +4,20 @@
 #include <array>
 #include <optional>
 
+#include "knowledge/patterns.hpp"
 #include "vantage/error.hpp"
 
 namespace vantage::core {
 namespace {
 
 using Triple = std::array<std::string, 3>;
-const std::string kSelf = "?self";
-
 Triple tripleOf(const FactRecord& f) { return {f.subject, f.predicate, f.object}; }
 
 // Binds @p pattern's variables to @p t's terms, consistently with @p bindings; false when the
 // pattern does not match.
 bool unify(const TriplePattern& pattern, const Triple& t, Bindings& bindings) {
-  for (int k = 0; k < 3; ++k) {
-    const std::string& term = pattern[k];
-    if (!isVariable(term)) {
-      if (term != t[k]) return false;
-      continue;
-    }
-    auto [it, fresh] = bindings.try_emplace(term, t[k]);
-    if (!fresh && it->second != t[k]) return false;
-  }
-  return true;
+  std::vector<std::string> bound;
+  return core::unify(pattern, t, bindings, bound);
 }
 
 // @p pattern with the variables @p bindings gives replaced by their values.
