@@ -43,6 +43,7 @@ vantage_add_test(config_errors_test config_errors_test.cpp)
 vantage_add_test(tabletop_test tabletop_test.cpp)
 vantage_add_test(beliefs_test beliefs_test.cpp)
 vantage_add_test(hardening_test hardening_test.cpp)
+vantage_add_test(mesh_import_test mesh_import_test.cpp)
 vantage_add_test(isolation_test isolation_test.cpp)
 vantage_add_test(paper_fig5_test paper_fig5_test.cpp)
 vantage_add_test(paper_fig6_test paper_fig6_test.cpp)
@@ -58,6 +59,8 @@ if(VANTAGE_SANITIZE)  # a Debug build under sanitizers: fewer known-answer scene
 endif()
 vantage_add_test(serve_test serve_test.cpp)
 target_link_libraries(serve_test PRIVATE vantage::serve Boost::boost)
+vantage_add_test(serve_streams_test serve_streams_test.cpp)
+target_link_libraries(serve_streams_test PRIVATE vantage::serve Boost::boost)
 
 # The command line, as a user runs it.
 add_test(NAME "cli: run, check, plugins and bad input"
@@ -98,6 +101,8 @@ vantage_add_test(query_test query_test.cpp)
 vantage_add_test(journal_test journal_test.cpp)
 vantage_add_test(scene_restore_test scene_restore_test.cpp)
 target_link_libraries(journal_test PRIVATE SQLite::SQLite3)
+vantage_add_test(journal_snapshot_test journal_snapshot_test.cpp)
+target_link_libraries(journal_snapshot_test PRIVATE SQLite::SQLite3)
 
 # Crash recovery drives the command line as a separate process that it kills.
 vantage_add_test(crash_recovery_test crash_recovery_test.cpp)
