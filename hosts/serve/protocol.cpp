@@ -363,9 +363,8 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
         s.pose = pose;
         if (a.contains("height")) s.state.height = finiteNumber(a["height"], join(f, "height"));
         if (auto posture = optionalString(a, "posture", f)) {
-          if (*posture == "standing") s.state.posture = sdk::Posture::Standing;
-          else if (*posture == "sitting") s.state.posture = sdk::Posture::Sitting;
-          else throw UpdateError(join(f, "posture"), "expected standing or sitting, got '" + *posture + "'");
+          if (const std::string problem = sdk::readPosture(*posture, s.state.posture); !problem.empty())
+            throw UpdateError(join(f, "posture"), problem);
         }
         if (a.contains("gaze")) {
           s.state.gaze_target = parseGaze(a["gaze"], join(f, "gaze"));
@@ -443,9 +442,11 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
         } else if (key == "joints") {
           u.joints = parseJoints(value, join(f, key));
         } else if (key == "posture") {
-          if (value == "standing") u.posture = sdk::Posture::Standing;
-          else if (value == "sitting") u.posture = sdk::Posture::Sitting;
-          else throw UpdateError(join(f, key), "expected standing or sitting, got " + value.dump());
+          sdk::Posture read = sdk::Posture::Standing;
+          const std::string problem =
+              value.is_string() ? sdk::readPosture(value.get<std::string>(), read) : "expected 'standing' or 'sitting', got " + value.dump();
+          if (!problem.empty()) throw UpdateError(join(f, key), problem);
+          u.posture = read;
         } else {
           throw UpdateError(join(f, key), "unknown field of an agent update (it has: gaze, pointing, joints, posture)");
         }

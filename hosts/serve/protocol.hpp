@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "vantage/bounds.hpp"
 #include "vantage/engine.hpp"
 #include "vantage/error.hpp"
 #include "vantage/host/fact_json.hpp"
@@ -20,7 +21,7 @@ using Json = nlohmann::ordered_json;
 struct FrameConvention {
   std::string world = "world";  ///< the fixed frame; "" is taken as it too
   double quaternion_tolerance = 1e-3;  ///< |norm - 1| above this is an error, below it is normalized
-  double scene_bound = 1e4;  ///< metres: a translation beyond this on any axis is an error
+  double scene_bound = kSceneBoundMetres;  ///< metres: a translation beyond this on any axis is an error
 };
 
 /// A parsed `update` message.

@@ -32,7 +32,7 @@ Json agentRecord(const AgentSpec& a) {
   Json j{{"id", a.id}, {"kind", a.kind == EntityKind::Robot ? "robot" : "human"}, {"pose", poseRecord(a.pose)}};
   if (a.kind == EntityKind::Human) {
     j["height"] = a.state.height;
-    j["posture"] = a.state.posture == sdk::Posture::Sitting ? "sitting" : "standing";
+    j["posture"] = sdk::toString(a.state.posture);
   }
   if (Json g = targetRecord(a.state.gaze_target, a.state.gaze_entity); !g.is_null()) j["gaze"] = g;
   if (a.state.pointing) j["pointing"] = pointingRecord(a.state.pointing);
@@ -199,7 +199,7 @@ Json PerceptionRecorder::take(double at, const std::string& label) {
       if (a.gaze_set) j["gaze"] = targetRecord(a.gaze, a.gaze_entity);
       if (a.pointing_set) j["pointing"] = pointingRecord(a.pointing);
       if (!a.joints.empty()) j["joints"] = a.joints;
-      if (a.posture) j["posture"] = *a.posture == sdk::Posture::Sitting ? "sitting" : "standing";
+      if (a.posture) j["posture"] = sdk::toString(*a.posture);
       agents[a.id] = std::move(j);
     }
     step["agents"] = std::move(agents);

@@ -281,9 +281,8 @@ class ScenarioParser {
     }
     if (n["posture"]) {
       const std::string p = r_.str(n["posture"], field + ".posture");
-      if (p == "standing") a.state.posture = sdk::Posture::Standing;
-      else if (p == "sitting") a.state.posture = sdk::Posture::Sitting;
-      else r_.fail(n["posture"], field + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
+      if (const std::string problem = sdk::readPosture(p, a.state.posture); !problem.empty())
+        r_.fail(n["posture"], field + ".posture", problem);
     }
     if (n["gaze"]) {
       a.state.gaze_target = gaze(n["gaze"], field + ".gaze");
@@ -420,9 +419,9 @@ class ScenarioParser {
         if (const YAML::Node posture = kv.second["posture"]) {
           if (kindOf(id) != EntityKind::Human) r_.fail(posture, f + ".posture", "only a human has a posture");
           const std::string p = r_.str(posture, f + ".posture");
-          if (p == "standing") u.posture = sdk::Posture::Standing;
-          else if (p == "sitting") u.posture = sdk::Posture::Sitting;
-          else r_.fail(posture, f + ".posture", "expected 'standing' or 'sitting', got '" + p + "'");
+          sdk::Posture read = sdk::Posture::Standing;
+          if (const std::string problem = sdk::readPosture(p, read); !problem.empty()) r_.fail(posture, f + ".posture", problem);
+          u.posture = read;
         }
         s.agents.push_back(std::move(u));
       }

@@ -124,4 +124,16 @@ inline const char* toString(EntityKind kind) {
   return "?";
 }
 
+/// Printable name of a posture ("standing", "sitting"): what scenarios and vantage.v1 write.
+inline const char* toString(Posture posture) { return posture == Posture::Sitting ? "sitting" : "standing"; }
+
+/// The posture a name gives, or what is wrong with the name (every reader of perception
+/// says the same): @p posture is set only when "" is returned.
+inline std::string readPosture(const std::string& name, Posture& posture) {
+  if (name == "standing") posture = Posture::Standing;
+  else if (name == "sitting") posture = Posture::Sitting;
+  else return "expected 'standing' or 'sitting', got '" + name + "'";
+  return "";
+}
+
 }  // namespace vantage::sdk
