@@ -26,7 +26,7 @@ void IsGraspable::evaluate(const vantage::sdk::EvaluationContext& context, const
   const double aperture =
       context.scene.kind(agent) == vantage::sdk::EntityKind::Human ? human_aperture_ : robot_aperture_;
   if (narrowest <= aperture && size.maxCoeff() <= max_length_)
-    out.state({object, "isGraspable", "true", agent, {{"width", narrowest}}});
+    out.state({.subject = object, .predicate = "isGraspable", .object = "true", .model = agent, .measurement = {{"width", narrowest}}});
 }
 
 VANTAGE_EXPORT_RELATION(IsGraspable)

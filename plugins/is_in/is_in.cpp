@@ -21,7 +21,7 @@ void IsIn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
   const sdk::Aabb a = context.scene.box(inner);
   const sdk::Aabb b = context.scene.box(outer);
   if (!sdk::boxes::inside(a, b, tolerance_)) return;
-  out.state({inner, "isIn", outer, "", {{"volume_ratio", a.volume() / b.volume()}}});
+  out.state({.subject = inner, .predicate = "isIn", .object = outer, .measurement = {{"volume_ratio", a.volume() / b.volume()}}});
 }
 
 // Inside means overlapping, within the tolerance.

@@ -40,10 +40,18 @@ void IsLocatedAt::evaluate(const sdk::EvaluationContext& context, const sdk::Ent
   const sdk::Pose base = context.scene.pose(agent);
   const sdk::Vec3 local = base.inverse() * context.scene.box(object).center();
   const double distance = std::hypot(local.x(), local.y());
-  out.state({object, distance <= near_distance_ ? "isNear" : "isFar", agent, agent, {{"distance", distance}}});
+  out.state({.subject = object,
+             .predicate = distance <= near_distance_ ? "isNear" : "isFar",
+             .object = agent,
+             .model = agent,
+             .measurement = {{"distance", distance}}});
   if (distance < 1e-9) return;  // at the agent's own position: no bearing
   const double bearing = std::atan2(local.y(), local.x()) * 180.0 / M_PI;
-  out.state({object, "isLocatedAt", sectorName(bearing, sectors_), agent, {{"bearing", bearing}, {"distance", distance}}});
+  out.state({.subject = object,
+             .predicate = "isLocatedAt",
+             .object = sectorName(bearing, sectors_),
+             .model = agent,
+             .measurement = {{"bearing", bearing}, {"distance", distance}}});
 }
 
 }  // namespace vantage::plugins

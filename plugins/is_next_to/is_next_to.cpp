@@ -33,7 +33,7 @@ void IsNextTo::evaluate(const sdk::EvaluationContext& context, const sdk::Entity
   const bool near_a = box_a.expanded(reach_factor_ * box_a.largestDimension()).intersects(box_b);
   const bool near_b = box_b.expanded(reach_factor_ * box_b.largestDimension()).intersects(box_a);
   if (!near_a && !near_b) return;
-  out.state({a, "isNextTo", b, "", {{"gap", box_a.distanceTo(box_b)}}});
+  out.state({.subject = a, .predicate = "isNextTo", .object = b, .measurement = {{"gap", box_a.distanceTo(box_b)}}});
 }
 
 // Next to means within reach_factor of one's own largest dimension.

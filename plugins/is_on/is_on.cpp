@@ -21,7 +21,7 @@ void IsOn::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
   const sdk::Aabb a = context.scene.box(upper);
   const sdk::Aabb b = context.scene.box(lower);
   if (!sdk::boxes::restsOn(a, b, contact_tolerance_)) return;
-  out.state({upper, "isOn", lower, "", {{"gap", a.min.z() - b.max.z()}}});
+  out.state({.subject = upper, .predicate = "isOn", .object = lower, .measurement = {{"gap", a.min.z() - b.max.z()}}});
 }
 
 // Resting on means touching within the tolerance.

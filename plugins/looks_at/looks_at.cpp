@@ -15,7 +15,7 @@ void LooksAt::evaluate(const sdk::EvaluationContext& context, const sdk::EntityI
   if (!attention) return;
   const sdk::Visibility v = context.geometry.visibility(agent, *attention, object, threshold_);
   if (v.status == sdk::Visibility::Status::Seen)
-    out.state({agent, "looksAt", object, agent, sdk::perspective::measurement(v)});
+    out.state({.subject = agent, .predicate = "looksAt", .object = object, .model = agent, .measurement = sdk::perspective::measurement(v)});
 }
 
 }  // namespace vantage::plugins

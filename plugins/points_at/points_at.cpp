@@ -23,7 +23,7 @@ void PointsAt::evaluate(const sdk::EvaluationContext& context, const sdk::Entity
   if (on_axis || v.status == sdk::Visibility::Status::Seen) {
     sdk::Measurement m = sdk::perspective::measurement(v);
     m.emplace_back("on_axis", on_axis);
-    out.state({agent, "pointsAt", object, agent, std::move(m)});
+    out.state({.subject = agent, .predicate = "pointsAt", .object = object, .model = agent, .measurement = std::move(m)});
   }
 }
 

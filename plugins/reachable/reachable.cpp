@@ -48,7 +48,7 @@ void Reachable::evaluate(const sdk::EvaluationContext& context, const sdk::Entit
     const sdk::Vec3 p = r.end_effector_pose.translation();
     m.emplace_back("end_effector_pose", std::vector<double>{p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()});
   }
-  out.state({object, "isReachable", sdk::toString(r.status), agent, std::move(m)});
+  out.state({.subject = object, .predicate = "isReachable", .object = sdk::toString(r.status), .model = agent, .measurement = std::move(m)});
 }
 
 }  // namespace vantage::plugins

@@ -14,7 +14,11 @@ void Sees::evaluate(const sdk::EvaluationContext& context, const sdk::EntityId& 
   if (!eyes) return;
   const sdk::Visibility v = context.geometry.visibility(agent, *eyes, object, threshold_);
   const bool seen = v.status == sdk::Visibility::Status::Seen;
-  out.state({object, "isVisible", seen ? "true" : "false", agent, sdk::perspective::measurement(v)});
+  out.state({.subject = object,
+             .predicate = "isVisible",
+             .object = seen ? "true" : "false",
+             .model = agent,
+             .measurement = sdk::perspective::measurement(v)});
 }
 
 }  // namespace vantage::plugins

@@ -16,15 +16,17 @@ using MeasureValue = std::variant<double, bool, std::string, std::vector<std::st
 /// Named measurements, in the order the relation gave them.
 using Measurement = std::vector<std::pair<std::string, MeasureValue>>;
 
-/// A symbolic fact `subject predicate object`, in one agent's model or in all of them.
+/// A symbolic fact `subject predicate object`, in one agent's model or in all of them. Build it
+/// with its fields named (`{.subject = o, .predicate = "isOn", .object = t}`): the object and
+/// the model are both strings, and a positional list would let them swap unnoticed.
 struct Fact {
   std::string subject;
   std::string predicate;
   std::string object;
-  /// The agent whose model the fact belongs to; empty means every agent's model.
-  std::string model;
-  /// What the relation measured to decide (not part of the fact's identity).
-  Measurement measurement;
+  /// The agent whose model the fact belongs to; empty (left out) means every agent's model.
+  std::string model = {};
+  /// What the relation measured to decide (not part of the fact's identity); may be left out.
+  Measurement measurement = {};
 };
 
 /// Where a relation states its facts. A relation never writes the knowledge base itself:

@@ -16,7 +16,9 @@
 
 namespace vantage::sdk {
 
-/// How expensive one evaluation is; the scheduler and the bench report it.
+/// How expensive one evaluation is, as the plugin's author judges it: informative, shown by
+/// `vantage plugins` (optional; Cheap unless set). It does not change scheduling: the trigger
+/// does (an expensive relation is made `on_demand`, as reachability is).
 enum class CostClass { Cheap, Moderate, Expensive };
 
 /// When the scheduler evaluates a relation. A deployment may override it.
