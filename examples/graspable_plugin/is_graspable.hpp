@@ -17,5 +17,5 @@ class IsGraspable final : public vantage::sdk::ParameterizedRelation<IsGraspable
                 const vantage::sdk::EntityId& agent, vantage::sdk::FactSink& out) const override;
 
  private:
-  double human_aperture_ = 0.10, robot_aperture_ = 0.08, max_length_ = 0.40;
+  double human_aperture_{}, robot_aperture_{}, max_length_{};  // set by configure(), from parameters()
 };

@@ -16,7 +16,7 @@ class IsIn final : public sdk::ParameterizedRelation<IsIn> {
   std::optional<sdk::Locality> locality() const override;
 
  private:
-  double tolerance_ = 0.01;
+  double tolerance_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

@@ -25,8 +25,8 @@ class IsLocatedAt final : public sdk::ParameterizedRelation<IsLocatedAt> {
   static std::string sectorName(double bearing_deg, int sectors);
 
  private:
-  int sectors_ = 4;
-  double near_distance_ = 1.0;
+  int sectors_{};  // set by configure(), from parameters()
+  double near_distance_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

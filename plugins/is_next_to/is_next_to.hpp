@@ -22,9 +22,9 @@ class IsNextTo final : public sdk::ParameterizedRelation<IsNextTo> {
   std::optional<sdk::Locality> locality() const override;
 
  private:
-  double reach_factor_ = 0.5;
-  double contact_tolerance_ = 0.03;
-  double containment_tolerance_ = 0.01;
+  double reach_factor_{};  // set by configure(), from parameters()
+  double contact_tolerance_{};  // set by configure(), from parameters()
+  double containment_tolerance_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

@@ -16,7 +16,7 @@ class IsOn final : public sdk::ParameterizedRelation<IsOn> {
   std::optional<sdk::Locality> locality() const override;
 
  private:
-  double contact_tolerance_ = 0.03;
+  double contact_tolerance_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

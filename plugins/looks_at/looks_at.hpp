@@ -16,8 +16,8 @@ class LooksAt final : public sdk::ParameterizedRelation<LooksAt> {
                 sdk::FactSink& out) const override;
 
  private:
-  double threshold_ = 0.5;
-  bool furniture_ = false;
+  double threshold_{};  // set by configure(), from parameters()
+  bool furniture_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

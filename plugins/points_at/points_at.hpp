@@ -17,9 +17,9 @@ class PointsAt final : public sdk::ParameterizedRelation<PointsAt> {
                 sdk::FactSink& out) const override;
 
  private:
-  double threshold_ = 0.5;
-  bool furniture_ = false;
-  double aperture_ = 30.0;
+  double threshold_{};  // set by configure(), from parameters()
+  bool furniture_{};  // set by configure(), from parameters()
+  double aperture_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

@@ -26,9 +26,9 @@ class Reachable final : public sdk::ParameterizedRelation<Reachable> {
     options_.max_solves = max_solves_;
     options_.start_overlap = start_overlap_;
   }
-  double tolerance_ = 0.05;
-  int max_solves_ = 32;
-  double start_overlap_ = 0.03;
+  double tolerance_{};  // set by configure(), from parameters()
+  int max_solves_{};  // set by configure(), from parameters()
+  double start_overlap_{};  // set by configure(), from parameters()
   sdk::ReachOptions options_;
 };
 

@@ -15,7 +15,7 @@ class Sees final : public sdk::ParameterizedRelation<Sees> {
                 sdk::FactSink& out) const override;
 
  private:
-  double threshold_ = 0.5;
+  double threshold_{};  // set by configure(), from parameters()
 };
 
 }  // namespace vantage::plugins

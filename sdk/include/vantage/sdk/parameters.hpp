@@ -13,8 +13,8 @@
 ///     p.number("near_distance", &IsLocatedAt::near_distance_, 1.0, "near within this distance", "m", 0, 100);
 ///   }
 ///  private:
-///   int sectors_ = 4;
-///   double near_distance_ = 1.0;
+///   int sectors_{};             // set by configure(): the default is written once, above
+///   double near_distance_{};
 /// };
 /// @endcode
 /// A parameter that several relations must agree on (isOn's contact tolerance, which
