@@ -6,46 +6,9 @@
 // @foxglove/ws-protocol package's browser build is not loadable without a bundler.
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
-
-const $ = (id) => document.getElementById(id);
-const params = new URLSearchParams(location.search);
-const token = params.get("token");
-const base = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/`;
-const url = (extra = "") => {
-  const q = new URLSearchParams();
-  if (token) q.set("token", token);
-  for (const [k, v] of Object.entries(extra)) q.set(k, v);
-  const s = q.toString();
-  return s ? `${base}?${s}` : base;
-};
-
-// ---- state ----------------------------------------------------------------------------
-const state = {
-  models: new Map(), // model -> Map(key -> fact)
-  changed: new Set(), // keys (model|s|p|o) of the last delta
-  seq: 0,
-  time: 0,
-  past: null, // scene time shown from history, or null for live
-  pastFacts: null, // model -> [facts]
-  agents: new Map(), // id -> {eyes: {transform, fov}}
-  picked: null,
-  inset: null, // {left, top, width, height} of the agent's view on the page, while viewing as one
-};
-window.vantageViewer = state; // read by the browser test
-
-const keyOf = (f) => `${f.model}|${f.subject}|${f.predicate}|${f.object}`;
-
-function banner(text) {
-  const b = $("banner");
-  b.textContent = text;
-  b.hidden = !text;
-}
-function setStatus(kind, text) {
-  const s = $("status");
-  s.className = `status ${kind}`;
-  s.textContent = text;
-  s.dataset.state = kind;
-}
+import { $, banner, state } from "./viewer_state.js";
+import { renderTables as renderFactTables, shownModels } from "./facts_tables.js";
+import { connectFoxglove, connectVantage, request, setHooks, updateClock } from "./links.js";
 
 // ---- 3D -----------------------------------------------------------------------------------
 const canvas = $("scene");
@@ -545,201 +508,6 @@ function renderPicked() {
   box.append(ul);
 }
 
-// ---- facts tables ---------------------------------------------------------------------
-function shownModels() {
-  if (state.past !== null && state.pastFacts) return state.pastFacts;
-  return new Map([...state.models].map(([m, facts]) => [m, [...facts.values()]]));
-}
-function measurementText(m) {
-  return Object.entries(m ?? {})
-    .map(([k, v]) => `${k}=${Array.isArray(v) ? `[${v.join(",")}]` : typeof v === "number" ? +v.toFixed(3) : v}`)
-    .join(" ");
-}
-function renderTables() {
-  const filter = $("filter").value.trim().toLowerCase();
-  const root = $("tables");
-  root.replaceChildren();
-  for (const [model, facts] of [...shownModels()].sort(([a], [b]) => a.localeCompare(b))) {
-    const h = document.createElement("h2");
-    h.textContent = `${model}'s model${state.past !== null ? ` at t = ${state.past}` : ""}`;
-    const table = document.createElement("table");
-    table.dataset.model = model;
-    table.innerHTML = "<thead><tr><th>subject</th><th>predicate</th><th>object</th><th>measurement</th><th>since</th><th>source</th></tr></thead>";
-    const body = document.createElement("tbody");
-    const sorted = [...facts].sort((a, b) => keyOf(a).localeCompare(keyOf(b)));
-    for (const f of sorted) {
-      const text = `${f.subject} ${f.predicate} ${f.object}`.toLowerCase();
-      if (filter && !text.includes(filter)) continue;
-      const tr = document.createElement("tr");
-      tr.dataset.fact = `${f.subject} ${f.predicate} ${f.object}`;
-      if (state.past === null && state.changed.has(keyOf(f))) tr.className = "changed";
-      if (state.past !== null) tr.className = "past";
-      const source = f.inferred ? `rule ${f.rule}` : f.relation;
-      for (const [cls, v] of [["", f.subject], ["", f.predicate], ["", f.object], ["m", measurementText(f.measurement)], ["", Number(f.since).toFixed(2)], ["", source]]) {
-        const td = document.createElement("td");
-        if (cls) td.className = cls;
-        td.textContent = v;
-        tr.append(td);
-      }
-      body.append(tr);
-    }
-    table.append(body);
-    root.append(h, table);
-  }
-  renderPicked();
-}
-$("filter").addEventListener("input", renderTables);
-
-// ---- vantage.v1 -----------------------------------------------------------------------
-let vantage = null;
-let nextId = 1;
-const pending = new Map();
-function request(message) {
-  const id = `v${nextId++}`;
-  return new Promise((resolve, reject) => {
-    pending.set(id, { resolve, reject });
-    vantage.send(JSON.stringify({ ...message, id }));
-  });
-}
-function applyDelta(d) {
-  if (d.seq <= state.seq && state.seq !== 0) return; // already had it
-  state.changed = new Set();
-  for (const c of d.changes) {
-    if (!state.models.has(c.model)) state.models.set(c.model, new Map());
-    const facts = state.models.get(c.model);
-    if (c.op === "remove") facts.delete(keyOf(c));
-    else {
-      const { op, ...fact } = c;
-      facts.set(keyOf(fact), fact);
-      state.changed.add(keyOf(fact));
-    }
-  }
-  state.seq = d.seq;
-  state.time = d.time;
-  updateClock();
-  if (state.past === null) {
-    renderTables();
-    applyTint();
-  }
-}
-function applySnapshot(s) {
-  state.models = new Map(Object.entries(s.models).map(([m, facts]) => [m, new Map(facts.map((f) => [keyOf(f), f]))]));
-  state.seq = s.seq;
-  state.time = s.time;
-  updateClock();
-  renderTables();
-  applyTint();
-}
-function updateClock() {
-  const from = state.past !== null && state.posesFrom != null ? `; 3D as this page saw it from t = ${state.posesFrom.toFixed(2)}` : "";
-  $("clock").textContent =
-    state.past !== null ? `t = ${Number(state.past).toFixed(2)} (history${from})` : `t = ${Number(state.time).toFixed(2)}, seq ${state.seq}`;
-  $("clock").classList.toggle("history", state.past !== null);
-  const t = $("timeline");
-  t.max = String(state.time);
-  if (state.past === null) t.value = String(state.time);
-}
-async function refreshAgents() {
-  const s = await request({ op: "scene" });
-  for (const e of s.entities) {
-    if (e.kind === "object") continue;
-    state.agents.set(e.id, e);
-    for (const [select, text] of [[$("view-as"), `as ${e.id}`], [$("tint"), `seen by ${e.id}`]]) {
-      if ([...select.options].some((o) => o.value === e.id)) continue;
-      const o = document.createElement("option");
-      o.value = e.id;
-      o.textContent = text;
-      select.append(o);
-    }
-  }
-}
-
-let retry = 0;
-function connectVantage() {
-  setStatus("connecting", "connecting");
-  // Coming back after a drop: every delta after the last one handled, or a gap and a snapshot.
-  const ws = new WebSocket(state.seq ? url({ resume_from: state.seq }) : url(), ["vantage.v1"]);
-  vantage = ws;
-  let first = !state.seq;
-  ws.onmessage = async (ev) => {
-    const m = JSON.parse(ev.data);
-    if (m.id && pending.has(m.id)) {
-      const p = pending.get(m.id);
-      pending.delete(m.id);
-      if (m.op === "error") p.reject(new Error(m.message));
-      else p.resolve(m);
-      if (m.op === "error") banner(`server: ${m.field ? `${m.field}: ` : ""}${m.message}`);
-      return;
-    }
-    switch (m.op) {
-      case "welcome":
-        retry = 0;
-        setStatus("live", "live");
-        banner("");
-        if (first) {
-          first = false;
-          applySnapshot(await request({ op: "snapshot" }));
-        }
-        refreshAgents();
-        break;
-      case "facts":
-        applyDelta(m);
-        // A new model is a new agent: it can be looked through.
-        if ([...state.models.keys()].some((a) => !state.agents.has(a))) refreshAgents().catch(() => {});
-        break;
-      case "gap":
-        banner(`missed updates: ${m.message}; reloaded the models`);
-        break;
-      case "snapshot":
-        applySnapshot(m);
-        break;
-      case "status":
-        banner(`server: ${m.message}`);
-        break;
-      case "error":
-        banner(`server: ${m.field ? `${m.field}: ` : ""}${m.message}`);
-        break;
-    }
-  };
-  ws.onclose = () => {
-    for (const p of pending.values()) p.reject(new Error("connection lost"));
-    pending.clear();
-    setStatus("offline", "offline, reconnecting");
-    setTimeout(connectVantage, Math.min(5000, 250 * 2 ** retry++));
-  };
-}
-
-// ---- foxglove.websocket.v1: /scene and /tf ---------------------------------------------
-function connectFoxglove() {
-  const ws = new WebSocket(url(), ["foxglove.websocket.v1"]);
-  ws.binaryType = "arraybuffer";
-  const subscriptions = new Map(); // subscription id -> topic
-  let next = 1;
-  ws.onmessage = (ev) => {
-    if (typeof ev.data === "string") {
-      const m = JSON.parse(ev.data);
-      if (m.op === "advertise") {
-        const wanted = m.channels.filter((c) => c.topic === "/scene" || c.topic === "/tf");
-        const subs = wanted.map((c) => ({ id: next++, channelId: c.id }));
-        wanted.forEach((c, i) => subscriptions.set(subs[i].id, c.topic));
-        if (subs.length) ws.send(JSON.stringify({ op: "subscribe", subscriptions: subs }));
-      } else if (m.op === "status" && m.level >= 2) banner(`server: ${m.message}`);
-      return;
-    }
-    // Message data: opcode 1, subscription id (u32 LE), timestamp (u64 LE), payload.
-    const view = new DataView(ev.data);
-    if (view.getUint8(0) !== 1) return;
-    const topic = subscriptions.get(view.getUint32(1, true));
-    const payload = JSON.parse(new TextDecoder().decode(new Uint8Array(ev.data, 13)));
-    if (topic === "/scene") applySceneUpdate(payload);
-    else if (topic === "/tf") applyTransforms(payload);
-  };
-  ws.onclose = () => {
-    // Geometry comes again whole on the next subscription.
-    setTimeout(connectFoxglove, 1000);
-  };
-}
-
 // ---- the past -------------------------------------------------------------------------
 const timeline = $("timeline");
 let historyRequest = 0;
@@ -776,5 +544,18 @@ function goLive() {
 }
 $("live").addEventListener("click", goLive);
 
+function renderTables() {
+  renderFactTables(renderPicked);
+}
+$("filter").addEventListener("input", renderTables);
+
+setHooks({
+  factsChanged: () => {
+    renderTables();
+    applyTint();
+  },
+  sceneUpdate: applySceneUpdate,
+  transforms: applyTransforms,
+});
 connectVantage();
 connectFoxglove();
