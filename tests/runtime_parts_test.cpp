@@ -154,30 +154,31 @@ TEST_CASE("binding: the deployment and the test harness refuse the same configur
   setting.where = {"deployment.yaml", 7};
   setting.parameters["margin"] = ParameterSetting{"0.8", {"deployment.yaml", 8}};
   d.relations["brokenLocality"] = setting;
-  try {
-    core::bind(d, loader, false);
-    FAIL("bound");
-  } catch (const InputError& e) {
-    CHECK(e.line() == 7);
-    CHECK_THAT(e.what(), Catch::Contains("rejected its configuration: its locality() is not finite"));
-  }
-  CHECK_THROWS_WITH((sdk::testing::HarnessBase(BrokenLocality::descriptor(), std::make_unique<BrokenLocality>(), {},
-                                               {{"margin", 0.8}}, 1)),
-                    Catch::Contains("its locality() is not finite"));
+  // What bind() refuses, as "line: message"; "" when it binds.
+  auto refusal = [&] {
+    try {
+      core::bind(d, loader, false);
+      return std::string();
+    } catch (const InputError& e) {
+      return std::to_string(e.line()) + ": " + e.what();
+    }
+  };
+  auto harness = [](double margin) {
+    return sdk::testing::HarnessBase(BrokenLocality::descriptor(), std::make_unique<BrokenLocality>(), {},
+                                     {{"margin", margin}}, 1);
+  };
+  CHECK_THAT(refusal(), Catch::StartsWith("7: ") && Catch::Contains("rejected its configuration: its locality() is not finite"));
+  CHECK_THROWS_WITH(harness(0.8), Catch::Contains("its locality() is not finite"));
   // Out of range: the file's line in a deployment, the parameter's name in the harness.
   d.relations["brokenLocality"].parameters["margin"] = ParameterSetting{"2", {"deployment.yaml", 8}};
-  try {
-    core::bind(d, loader, false);
-    FAIL("bound");
-  } catch (const InputError& e) {
-    CHECK(e.line() == 8);
-    CHECK_THAT(e.what(), Catch::Contains("relations.brokenLocality.margin: 2 is outside [0, 1]"));
-  }
+  CHECK_THAT(refusal(), Catch::StartsWith("8: ") && Catch::Contains("relations.brokenLocality.margin: 2 is outside [0, 1]"));
   CHECK_THROWS_WITH(core::parameterValues(BrokenLocality::descriptor(), {{"margin", 2.0}}), Catch::Contains("margin: 2"));
   CHECK_THROWS_WITH(core::parameterValues(BrokenLocality::descriptor(), {{"width", 1.0}}),
                     Catch::Contains("has no parameter 'width'"));
   // Within its promise, both bind it with the value set.
   d.relations["brokenLocality"].parameters["margin"] = ParameterSetting{"0.25", {"deployment.yaml", 8}};
+  CHECK(refusal().empty());
+  CHECK_NOTHROW(harness(0.25));
   const core::Binding binding = core::bind(d, loader, false);
   REQUIRE(binding.relations.size() == 1);
   CHECK(binding.relations[0].info.parameters.at("margin") == 0.25);

@@ -11,12 +11,6 @@
 #include "world/admission.hpp"
 
 namespace vantage {
-std::string joinedNames(const std::vector<std::string>& items) {
-  std::string out;
-  for (const auto& i : items) out += (out.empty() ? "" : ", ") + i;
-  return out.empty() ? "none" : out;
-}
-
 Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std::make_unique<Impl>()) {
   setVisibilitySampling(options.visibility);
   if (options.on_hang) impl_->scheduler.setHangReport(options.on_hang);
@@ -241,7 +235,7 @@ std::vector<FactChange> Engine::query(const std::string& relation, const EntityI
                                       double time) {
   if (!impl_->scheduler.has(relation)) {
     std::vector<std::string> names = impl_->scheduler.relationNames();
-    throw UsageError("relation", "no relation '" + relation + "' is running (running: " + joinedNames(names) + ")");
+    throw UsageError("relation", "no relation '" + relation + "' is running (running: " + core::joinedNames(names) + ")");
   }
   // Perception reported since the last step is applied first, so the answer is current;
   // both go into one update.
@@ -282,7 +276,7 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
   }
   if (!options.model.empty()) {
     if (std::find(models.begin(), models.end(), options.model) == models.end())
-      throw UsageError("model", "no model '" + options.model + "' (models: " + joinedNames(models) + ")");
+      throw UsageError("model", "no model '" + options.model + "' (models: " + core::joinedNames(models) + ")");
     models = {options.model};
   }
   std::vector<QueryAnswer> out;

@@ -23,9 +23,6 @@
 
 namespace vantage {
 
-// "a, b, c", or "none".
-std::string joinedNames(const std::vector<std::string>& items);
-
 struct Engine::Impl {
   core::PluginLoader loader;  // declared before the scheduler: the libraries outlive the relations
   core::Scene scene;

@@ -310,14 +310,14 @@ void HostCore::resume(Client& client, std::uint64_t from, const Json& request_id
         prev = u.number;
       }
     } else {
-      auto first = std::find_if(ring_.begin(), ring_.end(), [&](const RingEntry& e) { return e.seq > from; });
+      auto first = std::find_if(ring_.begin(), ring_.end(), [&](const RingEntry& e) { return e.update->number > from; });
       const bool none_missed = first == ring_.end() ? last_delta_ <= from : first->prev <= from;
       if (!none_missed) {
         gap = "deltas after seq " + std::to_string(from) + " up to " +
-              std::to_string(first == ring_.end() ? last_delta_ : first->prev) + " are no longer held (the ring_ keeps " +
+              std::to_string(first == ring_.end() ? last_delta_ : first->prev) + " are no longer held (the ring keeps " +
               std::to_string(options_.ring_size) + "; configure a journal to keep them all)";
       } else {
-        for (auto it = first; it != ring_.end() && it->seq <= upto; ++it) replayed.push_back(again(*it->update, it->prev));
+        for (auto it = first; it != ring_.end() && it->update->number <= upto; ++it) replayed.push_back(again(*it->update, it->prev));
       }
     }
   }
@@ -343,7 +343,7 @@ void HostCore::onUpdate(const FactUpdate& u) {
   last_update_clock_ = std::chrono::steady_clock::now();  // the scene clock runs on from here
   if (u.changes.empty()) return;
   auto message = std::make_shared<const std::string>(fact_json::delta(u, last_delta_).dump());
-  ring_.push_back({u.number, last_delta_, message, std::make_shared<const FactUpdate>(u)});
+  ring_.push_back({last_delta_, std::make_shared<const FactUpdate>(u)});
   while (ring_.size() > options_.ring_size) ring_.pop_front();
   last_delta_ = u.number;
   count(&ServerStats::deltas);

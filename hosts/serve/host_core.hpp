@@ -200,9 +200,8 @@ class HostCore {
 
   // The delta log: the last deltas (for resume without a journal) and the last seq.
   struct RingEntry {
-    std::uint64_t seq, prev;
-    std::shared_ptr<const std::string> message;  // as sent live
-    std::shared_ptr<const FactUpdate> update;    // to send it again, marked replayed
+    std::uint64_t prev;                        // seq of the delta before it
+    std::shared_ptr<const FactUpdate> update;  // its seq is the update's number
   };
   std::deque<RingEntry> ring_;
   std::uint64_t last_delta_ = 0;  // seq of the last delta published

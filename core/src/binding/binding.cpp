@@ -11,12 +11,6 @@
 namespace vantage::core {
 namespace {
 
-std::string joined(const std::vector<std::string>& items) {
-  std::string out;
-  for (const auto& i : items) out += (out.empty() ? "" : ", ") + i;
-  return out.empty() ? "none" : out;
-}
-
 // A setting's text read as @p spec's type and checked against it.
 double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& setting, const std::string& relation) {
   const std::string& text = setting.text;
@@ -68,7 +62,7 @@ void checkSettings(const Deployment& d, const PluginLoader& loader) {
       const auto& contract = contractRelationNames();
       if (std::find(contract.begin(), contract.end(), name) == contract.end())
         throw InputError(setting.where.file, setting.where.line,
-                         "unknown relation '" + name + "' (available: " + joined(available) + ")");
+                         "unknown relation '" + name + "' (available: " + joinedNames(available) + ")");
       if (setting.enabled.value_or(true)) missing.push_back({name, &setting});
       continue;
     }
@@ -80,7 +74,7 @@ void checkSettings(const Deployment& d, const PluginLoader& loader) {
         std::vector<std::string> names{"enabled", "trigger", "period", "isolation", "deadline"};
         for (const auto& p : desc.parameters) names.push_back(p.name);
         throw InputError(value.where.file, value.where.line,
-                         "relation '" + name + "' has no parameter '" + param + "' (it has: " + joined(names) + ")");
+                         "relation '" + name + "' has no parameter '" + param + "' (it has: " + joinedNames(names) + ")");
       }
     }
     if (setting.trigger == sdk::Trigger::Periodic && !setting.period && desc.trigger != sdk::Trigger::Periodic)
@@ -133,7 +127,7 @@ std::vector<Rule> bindRules(const Deployment& d, const PluginLoader& loader) {
       if (!produced.count(pattern[1]))
         throw InputError(r.where.file, r.where.line,
                          "rule '" + r.rule.name + "' uses predicate '" + pattern[1] +
-                             "', which no relation or rule produces (known: " + joined({produced.begin(), produced.end()}) + ")");
+                             "', which no relation or rule produces (known: " + joinedNames({produced.begin(), produced.end()}) + ")");
     rules.push_back(r.rule);
   }
   return rules;
@@ -170,6 +164,12 @@ std::map<std::string, double> sharedValues(const Deployment& d, const PluginLoad
 }
 
 }  // namespace
+
+std::string joinedNames(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& i : items) out += (out.empty() ? "" : ", ") + i;
+  return out.empty() ? "none" : out;
+}
 
 std::string parameterProblem(const sdk::ParameterSpec& spec, double value) {
   if (spec.type == sdk::ParameterType::Choice) {

@@ -30,6 +30,9 @@ struct Binding {
   std::vector<Rule> rules;               ///< the built-in rules (unless off), then the deployment's
 };
 
+/// "a, b, c", or "none": names listed in an error message.
+std::string joinedNames(const std::vector<std::string>& items);
+
 /// Whether @p value is one @p spec takes (its type, range or choices): "" when it is, else
 /// what is wrong ("2.5 is not a valid integer in [1, 10]").
 std::string parameterProblem(const sdk::ParameterSpec& spec, double value);

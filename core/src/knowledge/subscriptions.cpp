@@ -63,15 +63,18 @@ void Subscriptions::deliver(const FactUpdate& update) {
   if (!queries_.empty() && !update.changes.empty()) {
     std::map<std::string, std::vector<const FactChange*>> by_model;
     for (const auto& c : update.changes) by_model[c.fact.model].push_back(&c);
+    // A model's facts, read from the knowledge base at most once per update, when a join needs them.
+    std::map<std::string, std::optional<std::vector<FactRecord>>> facts;
     for (auto& [id, sub] : queries_)
       for (const auto& [model, changes] : by_model)
-        if (sub.model.empty() || sub.model == model) refresh(id, sub, model, changes, update.time);
+        if (sub.model.empty() || sub.model == model) refresh(id, sub, model, changes, update.time, facts[model]);
   }
   for (const auto& [id, callback] : updates_) callback(update);
 }
 
 void Subscriptions::refresh(int id, QuerySubscription& sub, const std::string& model,
-                            const std::vector<const FactChange*>& changes, double time) {
+                            const std::vector<const FactChange*>& changes, double time,
+                            std::optional<std::vector<FactRecord>>& facts) {
   // What the update did to each fact in the end: a fact removed and added again in one update
   // (or the reverse) did nothing an answer can see.
   std::map<Triple, std::pair<FactChange::Op, const FactChange*>> first_last;
@@ -103,7 +106,8 @@ void Subscriptions::refresh(int id, QuerySubscription& sub, const std::string& m
   try {
     if (sub.over_limits.count(model)) {
       // Its answers were not kept: matched again whole.
-      auto now = matchQuery(sub.query, model, kb_.facts(model));
+      if (!facts) facts = kb_.facts(model);
+      auto now = matchQuery(sub.query, model, *facts);
       std::set<QueryAnswer> fresh(std::make_move_iterator(now.begin()), std::make_move_iterator(now.end()));
       std::set_difference(answers.begin(), answers.end(), fresh.begin(), fresh.end(), std::back_inserter(gone));
       std::set_difference(fresh.begin(), fresh.end(), answers.begin(), answers.end(), std::back_inserter(came));
@@ -114,9 +118,8 @@ void Subscriptions::refresh(int id, QuerySubscription& sub, const std::string& m
         if (std::any_of(a.facts.begin(), a.facts.end(), [&](const FactRecord& f) { return removed.count(tripleOf(f)) != 0; }))
           gone.push_back(a);
       // Every new answer grounds an added fact in one of its patterns: each added fact in each
-      // pattern it matches, joined with the rest of the query over the model (fetched only when
-      // the query has more than one pattern).
-      std::optional<std::vector<FactRecord>> facts;
+      // pattern it matches, joined with the rest of the query over the model's facts (read only
+      // when the query has more than one pattern, and once per update for every subscription).
       std::set<QueryAnswer> found;
       for (const FactRecord* f : added)
         for (std::size_t i = 0; i < sub.query.size(); ++i) {

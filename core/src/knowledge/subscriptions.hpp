@@ -1,11 +1,13 @@
 #pragma once
 // Subscriptions: who hears of each knowledge-base update (its changes one by one, the whole
 // update, or the answers of a query as they start and stop holding). A query's answers are
-// kept per model and brought up to date from the update's changes alone: an answer that
-// grounds a removed fact goes, and an added fact is joined with the rest of the query.
+// kept per model and brought up to date from the update's changes: an answer that grounds a
+// removed fact goes, and an added fact is joined with the rest of the query (a one-pattern
+// query needs nothing else; a join reads the model's facts, once per update).
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -45,8 +47,9 @@ class Subscriptions {
     std::map<std::string, std::set<QueryAnswer>> answers;  // per model, as last announced
     std::set<std::string> over_limits;                     // models whose answers exceeded the limits
   };
+  // @p facts: the model's facts, read into it the first time they are needed.
   void refresh(int id, QuerySubscription& sub, const std::string& model, const std::vector<const FactChange*>& changes,
-               double time);
+               double time, std::optional<std::vector<FactRecord>>& facts);
 
   const KnowledgeBase& kb_;
   std::vector<std::string>* notices_ = nullptr;

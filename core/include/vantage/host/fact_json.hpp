@@ -24,8 +24,6 @@ struct Divergence;
 
 namespace fact_json {
 
-using Json = nlohmann::ordered_json;
-
 /// A fact.
 Json fact(const FactRecord& fact);
 /// A fact change: `op`, then the fact's fields.
