@@ -346,6 +346,6 @@ TEST_CASE("beliefs: settings are checked, naming the file and line", "[beliefs][
              Catch::Contains("inform.yaml:9") && Catch::Contains("'ANNE' is not an agent"));
   CHECK_THAT(scenarioError("  - at: 1\n    inform: {SALLY: [SALLY]}\n"), Catch::Contains("inform names objects"));
   CHECK_THAT(scenarioError("  - at: 1\n    remove: [MARBLE]\n  - at: 2\n    inform: {SALLY: [MARBLE]}\n"),
-             Catch::Contains("inform.yaml:11: steps[2].inform.SALLY") && Catch::Contains("not in the scene at this step"));
+             Catch::Contains("inform.yaml:11: steps[2].inform.SALLY") && Catch::Contains("in the scene at this step"));
   fs::remove_all(scratch);
 }

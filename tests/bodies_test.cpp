@@ -65,10 +65,10 @@ TEST_CASE("robot specs must name what the URDF has", "[bodies]") {
   CHECK_THROWS_WITH(e.addAgent(bad), Catch::Contains("panda_arm.urdf") && Catch::Contains("no joint 'elbow'"));
   bad = panda();
   bad.camera->link = "head_camera";
-  CHECK_THROWS_WITH(e.addAgent(bad), Catch::Contains("camera link 'head_camera'"));
+  CHECK_THROWS_WITH(e.addAgent(bad), Catch::Contains("camera.link: 'head_camera' is not a link of"));
   bad = panda();
   bad.end_effectors = {"gripper"};
-  CHECK_THROWS_WITH(e.addAgent(bad), Catch::Contains("end effector 'gripper'"));
+  CHECK_THROWS_WITH(e.addAgent(bad), Catch::Contains("end_effectors[0]: 'gripper' is not a link of"));
   CHECK(e.step(0).empty());  // nothing was added
 }
 

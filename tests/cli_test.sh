@@ -64,7 +64,7 @@ bad_plugins=$("$vantage" --plugin-path "$root/tests/data" plugins)
 printf '%s\n' "$bad_plugins" | grep -q "^  isOn" || fail "plugins with an extra path lost the real ones"
 
 # Bad input: exit code 2, the file and line on stderr, nothing on stdout, no crash.
-for case in "unknown_key.yaml:5:unknown key 'colour'" "unknown_id.yaml:10:unknown id 'GHOST'" \
+for case in "unknown_key.yaml:5:unknown key 'colour'" "unknown_id.yaml:10:no entity 'GHOST' in the scene" \
             "nan_pose.yaml:5:is not a finite number" "missing_mesh.yaml:7:mesh file not found" \
             "malformed.yaml:5:malformed YAML" "unknown_relation.yaml:5:unknown relation 'isOnTop'" \
             "unknown_parameter.yaml:6:has no parameter 'tolerence'"; do

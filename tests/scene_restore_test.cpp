@@ -30,7 +30,7 @@ std::map<std::string, std::vector<std::string>> knowledge(const Engine& e) {
 
 // A scenario step's perception, as a perception client sends it: one update, then its informs.
 void admit(Engine& e, const ScenarioStep& s) {
-  e.apply(core::perceptionOf(s));
+  e.apply(s.perception);
   for (const auto& [agent, objects] : s.informs)
     for (const auto& o : objects) e.inform(agent, o);
 }

@@ -75,7 +75,7 @@ TEST_CASE("tabletop: stack, contain, separate, move, take", "[e2e]") {
 
 TEST_CASE("a posture change in a step keeps the agent and its on-demand facts", "[e2e]") {
   const Scenario scenario = loadScenario(std::string(VANTAGE_TEST_DATA_DIR) + "/posture_change.yaml");
-  REQUIRE(scenario.steps[1].agents.at(0).posture == sdk::Posture::Sitting);
+  REQUIRE(scenario.steps[1].perception.agents.at(0).value.posture == sdk::Posture::Sitting);
   ScenarioReplay replay(scenario, testing::realPlugins());
   Engine& e = replay.engine();
   auto top = [&] {

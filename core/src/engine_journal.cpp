@@ -48,7 +48,7 @@ void Engine::Impl::restoreScene(Engine& engine) {
   restoring = true;
   for (std::size_t i = 0; i < parsed.size(); ++i) {
     try {
-      engine.apply(core::perceptionOf(parsed[i]));
+      engine.apply(parsed[i].perception);
     } catch (const std::exception& e) {
       restoring = false;
       throw InputError(journal->path(), 0, "the perception recorded with update " + std::to_string(steps[i].update) +

@@ -397,10 +397,10 @@ ParsedUpdate parseUpdate(const Json& msg, const Engine& engine, const FrameConve
             if (!fov.is_array() || fov.size() != 2) throw UpdateError(ff, "expected [horizontal, vertical] degrees");
             h = finiteNumber(fov[0], index(ff, 0));
             v = finiteNumber(fov[1], index(ff, 1));
-            if (h <= 0 || h >= 180 || v <= 0 || v >= 180) throw UpdateError(ff, "angles must be in (0, 180) degrees");
           };
           angles("fov", cam.fov_h, cam.fov_v);
           angles("foa", cam.foa_h, cam.foa_v);
+          if (!c.contains("foa")) cam.narrowAttention();
           s.camera = cam;
         }
         out.update.add_agents.push_back({std::move(s), f});

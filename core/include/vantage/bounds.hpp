@@ -42,7 +42,17 @@ std::string id(const std::string& id);
 std::string humanHand(const std::string& hand);
 /// A file path given in perception: not empty, no NUL byte, at most 4096 bytes.
 std::string path(const std::string& path);
-/// A camera's fields: each angle in (0, 180) degrees; its offset a pose within bounds.
-std::string camera(const CameraSpec& camera);
+/// What is wrong with a part of a value: the part's field, relative to the value (`fov`),
+/// and the reason; no reason when the value is accepted.
+struct PartProblem {
+  std::string field;
+  std::string reason;
+  explicit operator bool() const { return !reason.empty(); }
+};
+
+/// A camera: each field angle above 0 and below 180 degrees (a camera's image is a plane; a
+/// wider sensor is several cameras), the field of attention within the field of view, its
+/// offset a pose within bounds. Fields named as a camera spells them: `fov`, `foa`, `pose`.
+PartProblem camera(const CameraSpec& camera);
 
 }  // namespace vantage::bounds

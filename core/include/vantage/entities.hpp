@@ -38,6 +38,12 @@ struct CameraSpec {
   Pose offset = Pose::Identity();
   double fov_h = 60.0, fov_v = 45.0; ///< field of view, degrees
   double foa_h = 30.0, foa_v = 30.0; ///< field of attention, degrees
+
+  /// The field of attention, when none is given: the default, narrowed to the field of view.
+  void narrowAttention() {
+    foa_h = foa_h < fov_h ? foa_h : fov_h;
+    foa_v = foa_v < fov_v ? foa_v : fov_v;
+  }
 };
 
 /// A perceived agent.

@@ -2,12 +2,14 @@
 /// @file scenario.hpp
 /// @brief Scenario files (`vantage-scenario/1`): a scene and a timeline of perception reports.
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "vantage/deployment.hpp"
 #include "vantage/entities.hpp"
+#include "vantage/error.hpp"
 #include "vantage/perception.hpp"
 
 namespace vantage {
@@ -20,17 +22,26 @@ struct QuerySpec {
   SourceRef where;
 };
 
-/// One step of the timeline, applied in this order: remove, add, move, agents, then the
-/// engine steps, then the queries run.
+/// The line of each field of a file, so that an error naming a field (`steps[2].move.MUG`)
+/// names the line it is on.
+struct FieldLines {
+  std::map<std::string, int> lines;
+  /// The line of @p field, else of the nearest field enclosing it (`a.b[2].c` -> `a.b[2]` ->
+  /// `a.b` -> `a`); 0 when none is known.
+  int lineOf(std::string field) const;
+  /// The error `file:line: field: what` for @p field.
+  InputError place(const std::string& file, const std::string& field, const std::string& what) const;
+};
+
+/// One step of the timeline: its perception applied as one update (remove, add, move,
+/// agents; its items named by their fields, `steps[2].move.MUG`), then the engine steps,
+/// then the queries run.
 struct ScenarioStep {
   double at = 0.0;
   std::string label;
   SourceRef where;
-  std::vector<EntityId> remove;
-  std::vector<ObjectSpec> add_objects;
-  std::vector<AgentSpec> add_agents;
-  std::vector<std::pair<EntityId, Pose>> moves;
-  std::vector<AgentUpdate> agents;
+  PerceptionUpdate perception;
+  FieldLines lines;  ///< of the step's fields
   std::vector<QuerySpec> queries;
   /// Agents told where objects are (`inform: {SALLY: [MARBLE]}`), before the step's update.
   std::vector<std::pair<EntityId, std::vector<EntityId>>> informs;
@@ -53,9 +64,16 @@ struct Scenario {
   std::vector<ObjectSpec> objects;
   std::vector<ScenarioStep> steps;
   std::vector<KnowledgeImport> imports;
+  FieldLines lines;  ///< of the initial scene's fields (`agents[0].pose`, `objects[1].shape`)
+
+  /// The initial scene as one perception update, its items named `agents[i]`, `objects[i]`.
+  PerceptionUpdate initialScene() const;
 };
 
 /// Reads and checks @p path; throws InputError naming the file, line and field at fault.
+/// What the perception means (ids in the scene at each step, joints against the robot's
+/// URDF, heights, cameras, targets) is checked by the engine's own admission of each
+/// update, the check a live host's updates get, and its errors are placed on their lines.
 Scenario loadScenario(const std::string& path);
 
 }  // namespace vantage

@@ -213,15 +213,4 @@ Json PerceptionRecorder::take(double at, const std::string& label) {
   return step;
 }
 
-PerceptionUpdate perceptionOf(const ScenarioStep& s) {
-  PerceptionUpdate u;
-  const std::string where = s.where.file + ":" + std::to_string(s.where.line);
-  for (const auto& id : s.remove) u.remove.push_back({id, where + " remove '" + id + "'"});
-  for (const auto& a : s.add_agents) u.add_agents.push_back({a, where + " add '" + a.id + "'"});
-  for (const auto& o : s.add_objects) u.add_objects.push_back({o, where + " add '" + o.id + "'"});
-  for (const auto& m : s.moves) u.moves.push_back({m, where + " move '" + m.first + "'"});
-  for (const auto& a : s.agents) u.agents.push_back({a, where + " agents '" + a.id + "'"});
-  return u;
-}
-
 }  // namespace vantage::core

@@ -48,9 +48,6 @@ class PerceptionRecorder {
 std::vector<ScenarioStep> readRecordedSteps(const std::vector<std::string>& steps, const std::string& source,
                                             const MeshLimits& limits);
 
-// The perception of one recorded step, as Engine::apply() takes it.
-PerceptionUpdate perceptionOf(const ScenarioStep& step);
-
 // A pose written by poseRecord(), read back as a scenario's poses are (the same numbers give
 // the same bits: a recorded belief and the recorded scene agree when they agreed).
 Pose readRecordedPose(const std::string& text, const std::string& source);

@@ -8,13 +8,25 @@
 #include "world/mesh_loader.hpp"
 #include "config/yaml_support.hpp"
 #include "config/recording.hpp"
+#include "world/admission.hpp"
+#include "world/scene.hpp"
 
 namespace vantage {
 namespace {
 namespace fs = std::filesystem;
 using core::YamlReader;
-using core::RobotModel;
-using core::jointValueProblem;
+
+// Records the line of @p n and of every node within it, named as errors name fields
+// (`field.key`, `field[i]`).
+void noteLines(const YAML::Node& n, const std::string& field, FieldLines& lines) {
+  if (n.Mark().line >= 0) lines.lines.emplace(field, n.Mark().line + 1);
+  if (n.IsMap()) {
+    for (const auto& kv : n)
+      if (kv.first.IsScalar()) noteLines(kv.second, field + "." + kv.first.Scalar(), lines);
+  } else if (n.IsSequence()) {
+    for (std::size_t i = 0; i < n.size(); ++i) noteLines(n[i], field + "[" + std::to_string(i) + "]", lines);
+  }
+}
 
 class ScenarioParser {
  public:
@@ -61,14 +73,16 @@ class ScenarioParser {
       r_.expectSequence(agents, "agents");
       for (std::size_t i = 0; i < agents.size(); ++i) {
         s.agents.push_back(agent(agents[i], "agents[" + std::to_string(i) + "]"));
-        declare(agents[i], s.agents.back().id, true);
+        declare(s.agents.back().id, true);
+        noteLines(agents[i], "agents[" + std::to_string(i) + "]", s.lines);
       }
     }
     if (const YAML::Node objects = root["objects"]) {
       r_.expectSequence(objects, "objects");
       for (std::size_t i = 0; i < objects.size(); ++i) {
         s.objects.push_back(object(objects[i], "objects[" + std::to_string(i) + "]"));
-        declare(objects[i], s.objects.back().id, false);
+        declare(s.objects.back().id, false);
+        noteLines(objects[i], "objects[" + std::to_string(i) + "]", s.lines);
       }
     }
     if (const YAML::Node imports = root["import"]) {
@@ -114,8 +128,6 @@ class ScenarioParser {
         last = s.steps.back().at;
       }
     }
-    for (const auto& t : named_targets_)
-      if (!ever_.count(t.id)) r_.fail(t.node, t.field, "no entity '" + t.id + "' in this scenario to look or point at");
     return s;
   }
 
@@ -126,15 +138,14 @@ class ScenarioParser {
     return path.lexically_normal().string();
   }
 
-  void declare(const YAML::Node& n, const EntityId& id, bool agent) {
-    if (agents_.count(id) || objects_.count(id)) r_.fail(n["id"], "id", "'" + id + "' is already used");
-    (agent ? agents_ : objects_).insert(id);
-    ever_.insert(id);
-  }
+  // Ids already in the scene are the admission's to refuse.
+  void declare(const EntityId& id, bool agent) { (agent ? agents_ : objects_).insert(id); }
 
+  // For what is not perception (inform, query): a perception update's ids are the
+  // admission's to check.
   void expectKnown(const YAML::Node& n, const std::string& field, const EntityId& id) const {
     if (!agents_.count(id) && !objects_.count(id))
-      r_.fail(n, field, "unknown id '" + id + "' (not in the scene at this step)");
+      r_.fail(n, field, "no entity '" + id + "' in the scene at this step");
   }
 
   Shape shape(const YAML::Node& n, const std::string& field) {
@@ -228,9 +239,7 @@ class ScenarioParser {
   // A target named by entity (`target: MUG`), followed as it moves; "" for a point.
   std::string targetEntity(const YAML::Node& n, const std::string& field) {
     if (!n.IsMap() || !n["target"] || !n["target"].IsScalar()) return "";
-    const std::string id = r_.identifier(n["target"], field + ".target");
-    named_targets_.push_back({id, n["target"], field + ".target"});
-    return id;
+    return r_.identifier(n["target"], field + ".target");
   }
 
   std::optional<sdk::Pointing> pointing(const YAML::Node& n, const std::string& field, EntityKind kind) {
@@ -239,8 +248,6 @@ class ScenarioParser {
     sdk::Pointing p;
     p.hand = kind == EntityKind::Human ? "right" : "";
     if (n["hand"]) p.hand = r_.str(n["hand"], field + ".hand");
-    if (kind == EntityKind::Human)
-      if (const std::string problem = bounds::humanHand(p.hand); !problem.empty()) r_.fail(n["hand"], field + ".hand", problem);
     if (!n["target"]) r_.fail(n, field, "missing 'target'");
     if (n["target"].IsScalar()) p.target_entity = targetEntity(n, field);
     else p.target = r_.vec3(n["target"], field + ".target");
@@ -274,11 +281,7 @@ class ScenarioParser {
     for (const char* key : {"urdf", "joints", "camera", "end_effectors"})
       if (n[key] && human) r_.fail(n[key], field + "." + key, "only a robot has " + std::string(key));
 
-    if (n["height"]) {
-      a.state.height = r_.number(n["height"], field + ".height");
-      if (const std::string problem = bounds::humanHeight(a.state.height); !problem.empty())
-        r_.fail(n["height"], field + ".height", problem);
-    }
+    if (n["height"]) a.state.height = r_.number(n["height"], field + ".height");
     if (n["posture"]) {
       const std::string p = r_.str(n["posture"], field + ".posture");
       if (const std::string problem = sdk::readPosture(p, a.state.posture); !problem.empty())
@@ -289,10 +292,7 @@ class ScenarioParser {
       a.state.gaze_entity = targetEntity(n["gaze"], field + ".gaze");
     }
     if (n["pointing"]) a.state.pointing = pointing(n["pointing"], field + ".pointing", a.kind);
-    if (n["urdf"]) {
-      a.urdf = resolve(r_.str(n["urdf"], field + ".urdf"));
-      if (const auto why = YamlReader::fileProblem(a.urdf); !why.empty()) r_.fail(n["urdf"], field + ".urdf", why);
-    }
+    if (n["urdf"]) a.urdf = resolve(r_.str(n["urdf"], field + ".urdf"));
     if (n["joints"]) a.joints = joints(n["joints"], field + ".joints");
     if (const YAML::Node cam = n["camera"]) {
       r_.checkKeys(cam, field + ".camera", {"link", "pose", "fov", "foa"});
@@ -304,46 +304,17 @@ class ScenarioParser {
         if (!f) return;
         const std::string fld = field + ".camera." + key;
         if (!f.IsSequence() || f.size() != 2) r_.fail(f, fld, "expected [horizontal, vertical] in degrees");
-        h = r_.positive(f[0], fld + "[0]");
-        v = r_.positive(f[1], fld + "[1]");
-        // A camera's image is a plane: its field spans less than 180 degrees either way.
-        if (h >= 180 || v >= 180)
-          r_.fail(f, fld, "a camera's field is below 180 degrees either way (got " + f[0].as<std::string>() + " x " +
-                              f[1].as<std::string>() + "); a wider sensor is several cameras");
+        h = r_.number(f[0], fld + "[0]");
+        v = r_.number(f[1], fld + "[1]");
       };
       angles("fov", c.fov_h, c.fov_v);
       angles("foa", c.foa_h, c.foa_v);
-      if (cam["foa"] && (c.foa_h > c.fov_h || c.foa_v > c.fov_v))
-        r_.fail(cam["foa"], field + ".camera.foa", "the field of attention lies within the field of view (" +
-                                                       std::to_string(static_cast<int>(c.fov_h)) + " x " +
-                                                       std::to_string(static_cast<int>(c.fov_v)) + " degrees)");
+      if (!cam["foa"]) c.narrowAttention();
       a.camera = c;
     }
     if (const YAML::Node ee = n["end_effectors"]) {
       r_.expectSequence(ee, field + ".end_effectors");
       for (const auto& e : ee) a.end_effectors.push_back(r_.str(e, field + ".end_effectors"));
-    }
-    // The URDF's own names and limits, checked here so that `check` and `run` agree and the
-    // error points at this file's line.
-    if (!a.urdf.empty()) {
-      const auto model = RobotModel::load(a.urdf, mesh_limits_);  // a bad URDF is an error naming it
-      models_[a.id] = model;
-      if (const YAML::Node j = n["joints"])
-        for (const auto& kv : j)
-          if (const std::string problem = jointValueProblem(*model, kv.first.Scalar(), a.joints.at(kv.first.Scalar()));
-              !problem.empty())
-            r_.fail(kv.second, field + ".joints." + kv.first.Scalar(), problem);
-      if (a.camera && !a.camera->link.empty() && !model->hasLink(a.camera->link))
-        r_.fail(n["camera"]["link"], field + ".camera.link", "'" + a.camera->link + "' is not a link of " + model->file());
-      if (const YAML::Node ee = n["end_effectors"])
-        for (std::size_t i = 0; i < ee.size(); ++i)
-          if (!model->hasLink(a.end_effectors[i]))
-            r_.fail(ee[i], field + ".end_effectors[" + std::to_string(i) + "]",
-                    "'" + a.end_effectors[i] + "' is not a link of " + model->file());
-    } else if (a.camera && !a.camera->link.empty()) {
-      r_.fail(n["camera"]["link"], field + ".camera.link", "a camera link needs the robot's 'urdf'");
-    } else if (n["joints"]) {
-      r_.fail(n["joints"], field + ".joints", "joints need the robot's 'urdf'");
     }
     kinds_[a.id] = a.kind;
     return a;
@@ -353,6 +324,7 @@ class ScenarioParser {
     r_.checkKeys(n, field, {"at", "label", "move", "agents", "remove", "add", "query", "inform"});
     ScenarioStep s;
     s.where = r_.where(n);
+    noteLines(n, field, s.lines);
     if (!n["at"]) r_.fail(n, field, "missing 'at' (the step's time in seconds)");
     s.at = r_.number(n["at"], field + ".at");
     // Unlabelled, a step is labelled by its number from 1: the number `--at` takes.
@@ -360,12 +332,12 @@ class ScenarioParser {
 
     if (const YAML::Node remove = n["remove"]) {
       r_.expectSequence(remove, field + ".remove");
-      for (const auto& id : remove) {
-        const EntityId e = r_.identifier(id, field + ".remove");
-        expectKnown(id, field + ".remove", e);
+      for (std::size_t i = 0; i < remove.size(); ++i) {
+        const std::string f = field + ".remove[" + std::to_string(i) + "]";
+        const EntityId e = r_.identifier(remove[i], f);
         agents_.erase(e);
         objects_.erase(e);
-        s.remove.push_back(e);
+        s.perception.remove.push_back({e, f});
       }
     }
     if (const YAML::Node add = n["add"]) {
@@ -373,11 +345,11 @@ class ScenarioParser {
       for (std::size_t i = 0; i < add.size(); ++i) {
         const std::string f = field + ".add[" + std::to_string(i) + "]";
         if (add[i].IsMap() && add[i]["kind"]) {
-          s.add_agents.push_back(agent(add[i], f));
-          declare(add[i], s.add_agents.back().id, true);
+          s.perception.add_agents.push_back({agent(add[i], f), f});
+          declare(s.perception.add_agents.back().value.id, true);
         } else {
-          s.add_objects.push_back(object(add[i], f));
-          declare(add[i], s.add_objects.back().id, false);
+          s.perception.add_objects.push_back({object(add[i], f), f});
+          declare(s.perception.add_objects.back().value.id, false);
         }
       }
     }
@@ -385,15 +357,13 @@ class ScenarioParser {
       r_.expectMap(move, field + ".move");
       for (const auto& kv : move) {
         const EntityId id = r_.identifier(kv.first, field + ".move");
-        expectKnown(kv.first, field + ".move", id);
-        s.moves.emplace_back(id, r_.pose(kv.second, field + ".move." + id));
+        s.perception.moves.push_back({{id, r_.pose(kv.second, field + ".move." + id)}, field + ".move." + id});
       }
     }
     if (const YAML::Node agents = n["agents"]) {
       r_.expectMap(agents, field + ".agents");
       for (const auto& kv : agents) {
         const EntityId id = r_.identifier(kv.first, field + ".agents");
-        if (!agents_.count(id)) r_.fail(kv.first, field + ".agents", "'" + id + "' is not an agent in the scene");
         const std::string f = field + ".agents." + id;
         r_.checkKeys(kv.second, f, {"gaze", "pointing", "joints", "posture"});
         AgentUpdate u;
@@ -407,23 +377,14 @@ class ScenarioParser {
           u.pointing_set = true;
           u.pointing = pointing(kv.second["pointing"], f + ".pointing", kindOf(id));
         }
-        if (const YAML::Node j = kv.second["joints"]) {
-          u.joints = joints(j, f + ".joints");
-          const auto model = models_.find(id);
-          if (model == models_.end()) r_.fail(j, f + ".joints", "'" + id + "' has no URDF: it has no joints");
-          for (const auto& jv : j)
-            if (const std::string problem = jointValueProblem(*model->second, jv.first.Scalar(), u.joints.at(jv.first.Scalar()));
-                !problem.empty())
-              r_.fail(jv.second, f + ".joints." + jv.first.Scalar(), problem);
-        }
+        if (const YAML::Node j = kv.second["joints"]) u.joints = joints(j, f + ".joints");
         if (const YAML::Node posture = kv.second["posture"]) {
-          if (kindOf(id) != EntityKind::Human) r_.fail(posture, f + ".posture", "only a human has a posture");
           const std::string p = r_.str(posture, f + ".posture");
           sdk::Posture read = sdk::Posture::Standing;
           if (const std::string problem = sdk::readPosture(p, read); !problem.empty()) r_.fail(posture, f + ".posture", problem);
           u.posture = read;
         }
-        s.agents.push_back(std::move(u));
+        s.perception.agents.push_back({std::move(u), f});
       }
     }
     if (const YAML::Node inform = n["inform"]) {
@@ -470,15 +431,7 @@ class ScenarioParser {
   std::string dir_;
   std::set<EntityId> agents_, objects_;
   std::map<EntityId, EntityKind> kinds_;
-  std::map<EntityId, std::shared_ptr<const RobotModel>> models_;  // robots with a URDF, by id
   MeshLimits mesh_limits_;  // the deployment's, once it is read
-  struct NamedTarget {
-    EntityId id;
-    YAML::Node node;
-    std::string field;
-  };
-  std::vector<NamedTarget> named_targets_;
-  std::set<EntityId> ever_;  // every id declared, in the scene or in a step  // gaze and pointing targets named by entity, checked at the end
 };
 
 // A recording's text as YAML; a syntax error names its line.
@@ -525,14 +478,61 @@ Shape readRecordedShape(const std::string& text, const std::string& source, cons
 
 }  // namespace core
 
+int FieldLines::lineOf(std::string field) const {
+  while (!field.empty()) {
+    if (auto it = lines.find(field); it != lines.end()) return it->second;
+    const std::size_t cut = field.find_last_of(".[");
+    if (cut == std::string::npos) break;
+    field.resize(cut);
+  }
+  return 0;
+}
+
+InputError FieldLines::place(const std::string& file, const std::string& field, const std::string& what) const {
+  return InputError(file, lineOf(field), field.empty() ? what : field + ": " + what);
+}
+
+PerceptionUpdate Scenario::initialScene() const {
+  PerceptionUpdate u;
+  for (std::size_t i = 0; i < agents.size(); ++i) u.add_agents.push_back({agents[i], "agents[" + std::to_string(i) + "]"});
+  for (std::size_t i = 0; i < objects.size(); ++i) u.add_objects.push_back({objects[i], "objects[" + std::to_string(i) + "]"});
+  return u;
+}
+
+namespace {
+
+// Admits @p update to @p scene and applies it, as Engine::apply() does; an error is placed
+// on the line of its field.
+void admitPlaced(core::Scene& scene, const PerceptionUpdate& update, const FieldLines& lines, const std::string& file,
+                 const MeshLimits& limits) {
+  try {
+    core::admit(scene, update, limits).applyTo(scene);
+  } catch (const UsageError& e) {
+    throw lines.place(file, e.field(), e.message());
+  } catch (const InputError& e) {
+    if (e.field().empty()) throw;
+    throw lines.place(file, e.field(), e.what());  // a mesh or URDF file named by a field
+  }
+}
+
+}  // namespace
+
 Scenario loadScenario(const std::string& path) {
   if (const auto why = YamlReader::fileProblem(path, "scenario file"); !why.empty()) throw InputError(path, 0, why);
+  Scenario scenario;
   try {
-    return ScenarioParser(path).parse();
+    scenario = ScenarioParser(path).parse();
   } catch (const YAML::Exception& e) {
     // Anything yaml-cpp itself rejects past parsing (a malformed key, for instance).
     throw InputError(path, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
   }
+  // What the perception means, checked by the admission every update gets, step after step
+  // on a scene of its own: the errors a run would meet, before any plugin is loaded.
+  core::Scene scene;
+  const MeshLimits limits = scenario.deployment.meshLimits();
+  admitPlaced(scene, scenario.initialScene(), scenario.lines, scenario.file, limits);
+  for (const auto& step : scenario.steps) admitPlaced(scene, step.perception, step.lines, scenario.file, limits);
+  return scenario;
 }
 
 }  // namespace vantage

@@ -37,35 +37,23 @@ ScenarioReplay::ScenarioReplay(Scenario scenario, EngineOptions options)
   engine_ = std::make_unique<Engine>(deployment, std::move(options));
   // A scene the journal restored is the scenario's scene and what came after it.
   if (engine_->restoredScene()) return;
-  for (const auto& a : scenario_.agents) engine_->addAgent(a);
-  for (const auto& o : scenario_.objects) engine_->addObject(o);
+  applyPlaced(scenario_.initialScene(), scenario_.lines);
+}
+
+void ScenarioReplay::applyPlaced(const PerceptionUpdate& update, const FieldLines& lines) {
+  try {
+    engine_->apply(update);
+  } catch (const UsageError& error) {
+    throw lines.place(scenario_.file, error.field(), error.message());
+  } catch (const InputError& error) {
+    if (error.field().empty()) throw;
+    throw lines.place(scenario_.file, error.field(), error.what());  // a mesh or URDF file named by a field
+  }
 }
 
 void ScenarioReplay::admit(const ScenarioStep& s) {
   Engine& e = *engine_;
-  try {
-    for (const auto& id : s.remove) e.remove(id);
-    for (const auto& a : s.add_agents) e.addAgent(a);
-    for (const auto& o : s.add_objects) e.addObject(o);
-    for (const auto& [id, pose] : s.moves) e.move(id, pose);
-    for (const auto& u : s.agents) {
-      if (u.gaze_set && !u.gaze_entity.empty()) e.setGazeAt(u.id, u.gaze_entity);
-      else if (u.gaze_set) e.setGaze(u.id, u.gaze);
-      if (u.pointing_set) e.setPointing(u.id, u.pointing);
-      if (!u.joints.empty()) e.setJoints(u.id, u.joints);
-      if (u.posture) {
-        PerceptionUpdate posture;
-        AgentUpdate change;
-        change.id = u.id;
-        change.posture = u.posture;
-        posture.agents.push_back({change, "posture of '" + u.id + "'"});
-        e.apply(posture);
-      }
-    }
-  } catch (const UsageError& error) {
-    // Whatever the engine refuses that the parser let through: the step's line.
-    throw InputError(s.where.file, s.where.line, "step '" + s.label + "': " + error.what());
-  }
+  applyPlaced(s.perception, s.lines);
   for (const auto& [agent, objects] : s.informs)
     for (const auto& object : objects) {
       try {

@@ -48,7 +48,7 @@ Entity prepareAgent(const AgentSpec& agent, const std::string& field, const Mesh
   const bool human = agent.kind == EntityKind::Human;
   if (human)
     if (const std::string p = bounds::humanHeight(agent.state.height); !p.empty())
-      throw UpdateError(field + ".height", "agent '" + agent.id + "': " + p);
+      throw UpdateError(field + ".height", p);
   if (agent.state.gaze_target)
     if (const std::string p = bounds::position(*agent.state.gaze_target); !p.empty())
       throw UpdateError(field + ".gaze.target", "the gaze target of '" + agent.id + "' " + p);
@@ -62,9 +62,15 @@ Entity prepareAgent(const AgentSpec& agent, const std::string& field, const Mesh
   if (!human && !agent.urdf.empty())
     if (const std::string p = bounds::path(agent.urdf); !p.empty()) throw UpdateError(field + ".urdf", "the URDF path " + p);
   if (agent.camera)
-    if (const std::string p = bounds::camera(*agent.camera); !p.empty()) throw UpdateError(field + ".camera", "the camera's " + p);
+    if (const bounds::PartProblem p = bounds::camera(*agent.camera)) throw UpdateError(field + ".camera." + p.field, p.reason);
   if (human && (agent.camera || !agent.urdf.empty() || !agent.joints.empty() || !agent.end_effectors.empty()))
     throw UpdateError(field, "agent '" + agent.id + "' is a human: only a robot has a URDF, joints, a camera or end effectors");
+  if (!human && agent.urdf.empty()) {
+    if (agent.camera && !agent.camera->link.empty())
+      throw UpdateError(field + ".camera.link", "a camera link needs the robot's 'urdf'");
+    if (!agent.joints.empty()) throw UpdateError(field + ".joints", "joints need the robot's 'urdf'");
+    if (!agent.end_effectors.empty()) throw UpdateError(field + ".end_effectors", "end effectors need the robot's 'urdf'");
+  }
   Entity e;
   e.id = agent.id;
   e.kind = agent.kind;
@@ -81,8 +87,8 @@ Entity prepareAgent(const AgentSpec& agent, const std::string& field, const Mesh
     }
     try {
       checkRobotSpec(*e.robot, agent);
-    } catch (const std::invalid_argument& error) {
-      throw UpdateError(field, std::string(agent.urdf) + ": " + error.what());
+    } catch (const UpdateError& error) {
+      throw UpdateError(field + "." + error.field(), error.message());
     }
   }
   return e;
@@ -130,6 +136,15 @@ AdmittedUpdate admit(const Scene& scene, const PerceptionUpdate& update, const M
   for (std::size_t i = 0; i < update.add_objects.size(); ++i) {
     const std::string field = itemField(update.add_objects[i].field, "add", update.add_agents.size() + i);
     take(prepareObject(update.add_objects[i].value, field, limits), field);
+  }
+  // An added agent may look or point at what the same update adds after it.
+  for (std::size_t i = 0; i < update.add_agents.size(); ++i) {
+    const sdk::AgentState& state = update.add_agents[i].value.state;
+    const std::string field = itemField(update.add_agents[i].field, "add", i);
+    if (!state.gaze_entity.empty() && !kindOf(state.gaze_entity))
+      throw UpdateError(field + ".gaze.target", "no entity '" + state.gaze_entity + "' to look at");
+    if (state.pointing && !state.pointing->target_entity.empty() && !kindOf(state.pointing->target_entity))
+      throw UpdateError(field + ".pointing.target", "no entity '" + state.pointing->target_entity + "' to point at");
   }
   for (std::size_t i = 0; i < update.moves.size(); ++i) {
     const auto& [id, pose] = update.moves[i].value;

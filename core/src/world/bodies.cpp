@@ -444,12 +444,13 @@ std::string jointValueProblem(const RobotModel& model, const std::string& name, 
 void checkRobotSpec(const RobotModel& model, const AgentSpec& spec) {
   for (const auto& [name, value] : spec.joints)
     if (const std::string problem = jointValueProblem(model, name, value); !problem.empty())
-      throw InputError(model.file(), 0, "robot '" + spec.id + "': " + problem);
+      throw UpdateError("joints." + name, problem);
   if (spec.camera && !spec.camera->link.empty() && !model.hasLink(spec.camera->link))
-    throw InputError(model.file(), 0, "robot '" + spec.id + "': camera link '" + spec.camera->link + "' is not in this URDF");
-  for (const auto& link : spec.end_effectors)
-    if (!model.hasLink(link))
-      throw InputError(model.file(), 0, "robot '" + spec.id + "': end effector '" + link + "' is not a link of this URDF");
+    throw UpdateError("camera.link", "'" + spec.camera->link + "' is not a link of " + model.file());
+  for (std::size_t i = 0; i < spec.end_effectors.size(); ++i)
+    if (!model.hasLink(spec.end_effectors[i]))
+      throw UpdateError("end_effectors[" + std::to_string(i) + "]",
+                        "'" + spec.end_effectors[i] + "' is not a link of " + model.file());
 }
 
 AgentBody robotBody(const Pose& base, const AgentSpec& spec, const RobotModel* model, const sdk::AgentState& state) {

@@ -83,8 +83,9 @@ class RobotModel {
 // pointing link. Without a model, a robot is a bare sensor: a camera and no parts.
 AgentBody robotBody(const Pose& base, const AgentSpec& spec, const RobotModel* model, const sdk::AgentState& state);
 
-// Checks that the joints, camera link and end effectors a spec names exist in the model;
-// throws std::invalid_argument saying which does not.
+// Checks that the joints, camera link and end effectors a spec names exist in the model and
+// that its joint values are within the URDF's limits; throws UpdateError naming the spec's
+// field (`joints.panda_joint2`, `camera.link`, `end_effectors[1]`).
 void checkRobotSpec(const RobotModel& model, const AgentSpec& spec);
 
 // What is wrong with @p value (degrees for a revolute joint, metres for a prismatic one) for

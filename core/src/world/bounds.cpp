@@ -97,12 +97,23 @@ std::string path(const std::string& path) {
   return "";
 }
 
-std::string camera(const CameraSpec& camera) {
-  for (double angle : {camera.fov_h, camera.fov_v, camera.foa_h, camera.foa_v})
-    if (!(std::isfinite(angle) && angle > 0.0 && angle < 180.0))
-      return "field angles must be in (0, 180) degrees, not " + number(angle);
-  if (std::string p = pose(camera.offset); !p.empty()) return "offset " + p;
-  return "";
+PartProblem camera(const CameraSpec& camera) {
+  const struct {
+    const char* field;
+    double h, v;
+  } fields[] = {{"fov", camera.fov_h, camera.fov_v}, {"foa", camera.foa_h, camera.foa_v}};
+  for (const auto& f : fields) {
+    for (double angle : {f.h, f.v})
+      if (!(std::isfinite(angle) && angle > 0.0)) return {f.field, "field angles are above 0 degrees, not " + number(angle)};
+    if (f.h >= 180.0 || f.v >= 180.0)
+      return {f.field, "a camera's field is below 180 degrees either way (got " + number(f.h) + " x " + number(f.v) +
+                           "); a wider sensor is several cameras"};
+  }
+  if (camera.foa_h > camera.fov_h || camera.foa_v > camera.fov_v)
+    return {"foa", "the field of attention lies within the field of view (" + number(camera.fov_h) + " x " +
+                       number(camera.fov_v) + " degrees)"};
+  if (std::string p = pose(camera.offset); !p.empty()) return {"pose", "the camera's offset " + p};
+  return {};
 }
 
 }  // namespace vantage::bounds

@@ -45,6 +45,8 @@ class ScenarioReplay {
 
  private:
   void admit(const ScenarioStep& step);
+  // Engine::apply(), its errors placed on the lines of their fields in the scenario.
+  void applyPlaced(const PerceptionUpdate& update, const FieldLines& lines);
 
   Scenario scenario_;
   std::vector<ScenarioStep> steps_;
