@@ -222,3 +222,35 @@ TEST_CASE("admission: an update is applied whole or not at all, its error naming
   CHECK(scene.pose("CUP").translation().z() == 1);
   CHECK(removed.empty());
 }
+
+TEST_CASE("admission: the test harness refuses the perception an engine refuses, in the same words", "[admission][binding]") {
+  sdk::testing::HarnessBase h(BrokenLocality::descriptor(), std::make_unique<BrokenLocality>(), {}, {{"margin", 0.1}}, 1);
+  Engine engine;
+  // What each refuses, as its message (without the field, which each names its own way).
+  auto refused = [](auto&& call) {
+    try {
+      call();
+      return std::string();
+    } catch (const UsageError& e) {
+      return e.message();
+    }
+  };
+  sdk::testing::EntitySpec giant;
+  giant.id = "GIANT";
+  giant.kind = EntityKind::Human;
+  giant.agent.height = 10;
+  AgentSpec giant_spec;
+  giant_spec.id = "GIANT";
+  giant_spec.state.height = 10;
+  const std::string words = refused([&] { engine.addAgent(giant_spec); });
+  CHECK(words == "a human's height is from 0.5 to 2.5 m, not 10");
+  CHECK(refused([&] { h.add(giant); }) == words);
+  CHECK(refused([&] { h.move("GHOST", Pose::Identity()); }) == refused([&] { engine.move("GHOST", Pose::Identity()); }));
+  CHECK(refused([&] { h.remove("GHOST"); }) == "no entity 'GHOST' in the scene");
+  CHECK(refused([&] { h.gaze("GHOST", Vec3(1, 0, 1)); }) == refused([&] { engine.setGaze("GHOST", Vec3(1, 0, 1)); }));
+  // Accepted, it is in the harness's scene.
+  giant.agent.height = 1.9;
+  h.add(giant);
+  CHECK(h.scene().contains("GIANT"));
+  CHECK(refused([&] { h.add(giant); }) == "'GIANT' is already in the scene");
+}

@@ -35,13 +35,8 @@ double parseParameter(const sdk::ParameterSpec& spec, const ParameterSetting& se
   }
   if (used == 0 || used != text.size() || !std::isfinite(value))
     throw InputError(setting.where.file, setting.where.line, field + ": expected a number, got '" + text + "'");
-  if (spec.type == sdk::ParameterType::Integer && value != std::floor(value))
-    throw InputError(setting.where.file, setting.where.line, field + ": expected an integer, got '" + text + "'");
-  if (value < spec.min || value > spec.max) {
-    std::ostringstream msg;
-    msg << field << ": " << text << " is outside [" << spec.min << ", " << spec.max << "]";
-    throw InputError(setting.where.file, setting.where.line, msg.str());
-  }
+  if (const std::string problem = parameterProblem(spec, value); !problem.empty())
+    throw InputError(setting.where.file, setting.where.line, field + ": " + problem);
   return value;
 }
 
@@ -178,10 +173,14 @@ std::string parameterProblem(const sdk::ParameterSpec& spec, double value) {
     return known ? "" : "expected one of " + sdk::choiceNames(spec) + ", got " + std::to_string(value);
   }
   if (spec.type == sdk::ParameterType::Boolean) return value == 0.0 || value == 1.0 ? "" : "expected 0 or 1 (false or true)";
-  if (!std::isfinite(value) || value < spec.min || value > spec.max ||
-      (spec.type == sdk::ParameterType::Integer && value != std::floor(value)))
-    return std::to_string(value) + " is not a valid " + sdk::toString(spec.type) + " in [" + std::to_string(spec.min) +
-           ", " + std::to_string(spec.max) + "]";
+  std::ostringstream text;
+  text << value;
+  if (!std::isfinite(value)) return "expected a finite number, got " + text.str();
+  if (spec.type == sdk::ParameterType::Integer && value != std::floor(value)) return "expected an integer, got " + text.str();
+  if (value < spec.min || value > spec.max) {
+    text << " is outside [" << spec.min << ", " << spec.max << "]";
+    return text.str();
+  }
   return "";
 }
 

@@ -7,7 +7,7 @@
 
 #include "binding/binding.hpp"
 #include "queries/geometry.hpp"
-#include "world/mesh_loader.hpp"
+#include "world/admission.hpp"
 #include "loading/plugin_loader.hpp"
 #include "world/scene.hpp"
 #include "scheduling/scheduler.hpp"
@@ -22,17 +22,35 @@ struct HarnessBase::Impl {
   std::vector<std::string> violations;
   double time = 0.0;
 
+  // Every change through the admission a deployment's perception gets: the same checks,
+  // the same errors (UsageError naming the field), the same entities built.
+  void apply(const PerceptionUpdate& update) { core::admit(scene, update, {}).applyTo(scene); }
+
   void add(const EntitySpec& spec) {
-    core::Entity e;
-    e.id = spec.id;
-    e.kind = spec.kind;
-    e.pose = spec.pose;
-    e.shape = spec.shape;
-    e.movable = spec.movable;
-    e.agent = spec.agent;
-    if (auto* mesh = std::get_if<MeshShape>(&e.shape); mesh && mesh->triangles.empty())
-      e.shape = core::loadMesh(mesh->path, mesh->scale);
-    scene.add(std::move(e));
+    PerceptionUpdate u;
+    if (isAgent(spec.kind)) {
+      AgentSpec a;
+      a.id = spec.id;
+      a.kind = spec.kind;
+      a.pose = spec.pose;
+      a.state = spec.agent;
+      u.add_agents.push_back({std::move(a), "entity '" + spec.id + "'"});
+    } else {
+      ObjectSpec o;
+      o.id = spec.id;
+      o.shape = spec.shape;
+      o.pose = spec.pose;
+      o.movable = spec.movable;
+      u.add_objects.push_back({std::move(o), "entity '" + spec.id + "'"});
+    }
+    apply(u);
+  }
+
+  void change(AgentUpdate change, const std::string& what) {
+    PerceptionUpdate u;
+    const std::string field = what + " of '" + change.id + "'";
+    u.agents.push_back({std::move(change), field});
+    apply(u);
   }
 
   Delta toDelta(const std::vector<core::BaseChange>& changes) {
@@ -77,12 +95,30 @@ HarnessBase::~HarnessBase() = default;
 FactSet HarnessBase::facts() const { return FactSet{impl_->scheduler.currentFacts(true)}; }
 
 void HarnessBase::move(const EntityId& id, const Vec3& xyz, const Vec3& rpy_deg) { move(id, poseAt(xyz, rpy_deg)); }
-void HarnessBase::move(const EntityId& id, const Pose& pose) { impl_->scene.setPose(id, pose); }
+void HarnessBase::move(const EntityId& id, const Pose& pose) {
+  PerceptionUpdate u;
+  u.moves.push_back({{id, pose}, "move '" + id + "'"});
+  impl_->apply(u);
+}
 void HarnessBase::add(const EntitySpec& entity) { impl_->add(entity); }
-void HarnessBase::remove(const EntityId& id) { impl_->scene.remove(id); }
-void HarnessBase::gaze(const EntityId& agent, std::optional<Vec3> target) { impl_->scene.setGaze(agent, target); }
+void HarnessBase::remove(const EntityId& id) {
+  PerceptionUpdate u;
+  u.remove.push_back({id, "remove '" + id + "'"});
+  impl_->apply(u);
+}
+void HarnessBase::gaze(const EntityId& agent, std::optional<Vec3> target) {
+  AgentUpdate a;
+  a.id = agent;
+  a.gaze_set = true;
+  a.gaze = target;
+  impl_->change(std::move(a), "gaze");
+}
 void HarnessBase::point(const EntityId& agent, std::optional<Pointing> pointing) {
-  impl_->scene.setPointing(agent, std::move(pointing));
+  AgentUpdate a;
+  a.id = agent;
+  a.pointing_set = true;
+  a.pointing = std::move(pointing);
+  impl_->change(std::move(a), "pointing");
 }
 
 Delta HarnessBase::step() {
