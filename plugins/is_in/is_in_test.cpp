@@ -17,7 +17,7 @@ SceneBuilder crate() { return SceneBuilder{}.box("CRATE", {0.3, 0.3, 0.3}).at({0
 
 TEST_CASE("an object wholly inside a box is in it", "[isIn]") {
   RelationHarness<IsIn> h{crate().sphere("BALL", 0.05).at({0.05, 0, 0.85}).build()};
-  CHECK(h.facts().contains({"BALL", "isIn", "CRATE", "*"}));
+  CHECK(h.facts().contains({"BALL", "isIn", "CRATE", ""}));
   CHECK_FALSE(h.facts().contains({"CRATE", "isIn", "BALL"}));
   CHECK(h.contractViolations().empty());
 }

@@ -18,7 +18,7 @@ SceneBuilder table() { return SceneBuilder{}.box("TABLE", {1.2, 0.8, 0.05}).at({
 
 TEST_CASE("an object resting on the table is on it", "[isOn]") {
   RelationHarness<IsOn> h{table().box("CUP", {0.08, 0.08, 0.1}).at({0.1, 0, 0.80}).build()};
-  CHECK(h.facts().contains({"CUP", "isOn", "TABLE", "*"}));
+  CHECK(h.facts().contains({"CUP", "isOn", "TABLE", ""}));
   CHECK_FALSE(h.facts().contains({"TABLE", "isOn", "CUP"}));
   CHECK(h.facts().size() == 1);
   CHECK(h.contractViolations().empty());

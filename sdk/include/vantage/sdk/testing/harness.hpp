@@ -26,21 +26,23 @@
 
 namespace vantage::sdk::testing {
 
-/// A fact to look for. An empty model matches any model; "*" matches only facts stated
-/// for every agent's model.
+/// A fact to look for. Its model means what a Fact's does: "" is every agent's model, an
+/// agent's id that agent's model; left out, the pattern matches a fact in any model.
 struct FactPattern {
-  FactPattern(std::string s, std::string p, std::string o, std::string m = "")
+  FactPattern(std::string s, std::string p, std::string o) : subject(std::move(s)), predicate(std::move(p)), object(std::move(o)) {}
+  FactPattern(std::string s, std::string p, std::string o, std::string m)
       : subject(std::move(s)), predicate(std::move(p)), object(std::move(o)), model(std::move(m)) {}
 
   std::string subject;
   std::string predicate;
   std::string object;
-  std::string model;
+  std::optional<std::string> model;  ///< nullopt: any model
 
   bool matches(const Fact& f) const {
-    const bool model_ok = model.empty() || (model == "*" ? f.model.empty() : f.model == model);
-    return model_ok && f.subject == subject && f.predicate == predicate && f.object == object;
+    return (!model || f.model == *model) && f.subject == subject && f.predicate == predicate && f.object == object;
   }
+  /// The model as failure messages show it: `every agent`, an agent's id, or `any`.
+  std::string modelName() const { return !model ? "any" : model->empty() ? "every agent" : *model; }
 };
 
 /// A set of facts, with lookups.
@@ -82,7 +84,7 @@ class FactSet {
   std::string describe() const {
     std::string out;
     for (const auto& f : facts_)
-      out += f.subject + " " + f.predicate + " " + f.object + " [" + (f.model.empty() ? "*" : f.model) + "]\n";
+      out += f.subject + " " + f.predicate + " " + f.object + " [" + (f.model.empty() ? "every agent" : f.model) + "]\n";
     return out;
   }
 

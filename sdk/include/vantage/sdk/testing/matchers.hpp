@@ -16,7 +16,7 @@ class HasFactMatcher : public Catch::MatcherBase<FactSet> {
   bool match(const FactSet& facts) const override { return facts.contains(pattern_); }
   std::string describe() const override {
     return "holds " + pattern_.subject + " " + pattern_.predicate + " " + pattern_.object +
-           (pattern_.model.empty() ? "" : " [" + pattern_.model + "]");
+           " [" + pattern_.modelName() + "]";
   }
 
  private:
