@@ -136,7 +136,8 @@ vantage_set_warnings(vantage_testing)
 # them goes through here.
 file(MAKE_DIRECTORY ${_module_roots}/support)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/src/support ${_module_roots}/support/support SYMBOLIC)
-add_library(vantage_bench_support STATIC src/support/reach_truth.cpp src/support/reach_areas.cpp src/support/mesh_import.cpp)
+add_library(vantage_bench_support STATIC src/support/reach_truth.cpp src/support/reach_areas.cpp src/support/mesh_import.cpp
+  src/support/ray_ceiling.cpp)
 add_library(vantage::bench_support ALIAS vantage_bench_support)
 target_include_directories(vantage_bench_support PUBLIC ${_module_roots}/support
   $<TARGET_PROPERTY:vantage_core_queries,INTERFACE_INCLUDE_DIRECTORIES> ${urdfdom_INCLUDE_DIRS})

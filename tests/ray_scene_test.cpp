@@ -10,6 +10,9 @@
 #include <string>
 
 #include "queries/ray_scene.hpp"
+#include "support/ray_ceiling.hpp"
+#include "vantage/diagnostics.hpp"
+#include "vantage/engine.hpp"
 #include "scene_entities.hpp"
 #include "world/scene.hpp"
 
@@ -124,4 +127,45 @@ TEST_CASE("the first hit of a ray is the nearest box along it, across chunks, th
   rays.sync(scene);
   CHECK(rays.chunks() == 0);
   CHECK_FALSE(rays.cast(Vec3(0, 0, 1), Vec3(1, 0, 0), "", {}));
+}
+
+TEST_CASE("the scene's geometry, flattened, is what the ray scene holds; the raw ceiling casts the window pattern on it",
+          "[rays][bench]") {
+  Engine engine;
+  ObjectSpec crate;
+  crate.id = "CRATE";
+  crate.shape = sdk::BoxShape{{1, 1, 1}};
+  crate.pose = Pose(Eigen::Translation3d(3, 0, 1));
+  engine.addObject(crate);
+  AgentSpec sensor;  // a robot without a URDF: a bare camera 1 m above its base, looking along +x
+  sensor.id = "EYE";
+  sensor.kind = EntityKind::Robot;
+  engine.addAgent(sensor);
+  engine.step(0);
+  const SceneGeometry g = Diagnostics(engine).sceneGeometry();
+  REQUIRE(g.triangles.size() == 12 * 3);  // the box's 12 triangles: the sensor has no body
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (std::size_t i = 0; i < g.vertices.size(); i += 3) {
+    const Vec3 v(g.vertices[i], g.vertices[i + 1], g.vertices[i + 2]);
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  CHECK(lo.isApprox(Vec3(2.5, -0.5, 0.5)));
+  CHECK(hi.isApprox(Vec3(3.5, 0.5, 1.5)));
+  REQUIRE(g.eyes.size() == 1);
+  CHECK(g.eyes[0].pose.translation().isApprox(Vec3(0, 0, 1)));
+  REQUIRE(g.objects.size() == 1);
+
+  const support::RayCeiling c = support::measureRayCeiling(g, 1, 20, 1000);
+  CHECK(c.triangles == 12);
+  CHECK(c.views == 1);  // the crate, in the camera's field
+  CHECK(c.rays >= 1000);
+  CHECK(c.rays % 400 == 0);  // whole passes of one 20 x 20 window
+  CHECK(c.mrays_per_s > 0);
+  // Behind the camera, no view: nothing is cast.
+  engine.move("CRATE", Pose(Eigen::Translation3d(-3, 0, 1)));
+  engine.step(1);
+  const support::RayCeiling behind = support::measureRayCeiling(Diagnostics(engine).sceneGeometry(), 1, 20, 1000);
+  CHECK(behind.views == 0);
+  CHECK(behind.rays == 0);
 }

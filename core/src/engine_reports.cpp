@@ -142,6 +142,17 @@ RayThroughput Diagnostics::measureRayThroughput(std::size_t rays, unsigned seed)
   return {single, packet, static_cast<std::uint64_t>(rays)};
 }
 
+SceneGeometry Diagnostics::sceneGeometry() const {
+  const auto& scene = engine_.impl_->scene;
+  SceneGeometry out;
+  core::appendWorldTriangles(scene, out.vertices, out.triangles);
+  for (const auto& [id, e] : scene.all()) {
+    if (e.body) out.eyes.push_back({id, e.body->eyes.pose, e.body->eyes.field});
+    else if (!std::holds_alternative<sdk::NoShape>(e.shape)) out.objects.push_back(e.world_box);
+  }
+  return out;
+}
+
 std::map<std::string, std::uint64_t> Diagnostics::lastStepEvaluations() const {
   const auto& impl = *engine_.impl_;
   std::map<std::string, std::uint64_t> out;

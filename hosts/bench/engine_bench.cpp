@@ -166,7 +166,8 @@ RayEfficiency rayEfficiency(const BuiltScene& s, const vantage::EngineOptions& o
   r.ms = msSince(t0);
   r.rays = vantage::Diagnostics(*engine).raysCast() - rays0;
   r.achieved_mrays = static_cast<double>(r.rays) / r.ms / 1000.0;
-  r.ceiling = vantage::Diagnostics(*engine).measureRayThroughput(1 << 20, seed);
+  r.own_scene = vantage::Diagnostics(*engine).measureRayThroughput(1 << 20, seed);
+  r.ceiling = vantage::support::measureRayCeiling(vantage::Diagnostics(*engine).sceneGeometry(), engine->threads());
   return r;
 }
 

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "scenes.hpp"
+#include "support/ray_ceiling.hpp"
 #include "vantage/diagnostics.hpp"
 #include "vantage/engine.hpp"
 
@@ -93,7 +94,8 @@ struct RayEfficiency {
   double achieved_mrays = 0;  // by the visibility queries of a full recomputation
   std::uint64_t rays = 0;
   double ms = 0;
-  vantage::RayThroughput ceiling;
+  vantage::RayThroughput own_scene;  // the engine's own ray scene, random points: the layout's cost
+  vantage::support::RayCeiling ceiling;  // raw Embree on the same triangles: the target's measure
 };
 
 struct MethodAccuracy {

@@ -166,8 +166,8 @@ int main(int argc, char** argv) {
      << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   full_md << "| scene | engine full recomputation p50 / p99 / max (ms) | naive full (ms, p50) | one object moves, engine p50 (% of full) | facts | engine heap (MiB) |\n"
           << "| --- | --- | --- | --- | --- | --- |\n";
-  rays_md << "| scene | visibility rays | rays/s achieved | ceiling, one at a time | ceiling, packets of 16 | achieved / packet ceiling |\n"
-          << "| --- | --- | --- | --- | --- | --- |\n";
+  rays_md << "| scene | triangles | visibility rays | rays/s achieved | ceiling: raw Embree, flat BVH, occluded packets of 16 | achieved / ceiling | the engine's own ray scene, packets of 16 |\n"
+          << "| --- | --- | --- | --- | --- | --- | --- |\n";
   accuracy_md << "| scene | method | sees over all pairs (ms) | views compared | mean / worst error | same decision | mean error, targets under 2 deg (views) |\n"
               << "| --- | --- | --- | --- | --- | --- | --- |\n";
   bool all_equal = true;
@@ -247,11 +247,13 @@ int main(int argc, char** argv) {
       const RayEfficiency e = rayEfficiency(s, options, seed);
       efficiency[spec.name] = e;
       std::cout << spec.name << ": visibility queries " << e.rays << " rays in " << fmt(e.ms, 1) << " ms = "
-                << fmt(e.achieved_mrays) << " Mrays/s; ceiling on the same scene " << fmt(e.ceiling.single_mrays_per_s)
-                << " Mrays/s one at a time, " << fmt(e.ceiling.packet_mrays_per_s) << " in packets of 16\n";
-      rays_md << "| " << spec.name << " | " << e.rays << " | " << fmt(e.achieved_mrays) << " M | "
-              << fmt(e.ceiling.single_mrays_per_s) << " M | " << fmt(e.ceiling.packet_mrays_per_s) << " M | "
-              << fmt(100 * e.achieved_mrays / std::max(1e-9, e.ceiling.packet_mrays_per_s), 0) << "% |\n";
+                << fmt(e.achieved_mrays) << " Mrays/s; ceiling on the same " << e.ceiling.triangles
+                << " triangles (raw Embree, one flat BVH, occluded packets of 16, the engine's window pattern over "
+                << e.ceiling.views << " views) " << fmt(e.ceiling.mrays_per_s) << " Mrays/s; the engine's own ray scene "
+                << fmt(e.own_scene.packet_mrays_per_s) << " in packets of 16\n";
+      rays_md << "| " << spec.name << " | " << e.ceiling.triangles << " | " << e.rays << " | " << fmt(e.achieved_mrays) << " M | "
+              << fmt(e.ceiling.mrays_per_s) << " M | " << fmt(100 * e.achieved_mrays / std::max(1e-9, e.ceiling.mrays_per_s), 0)
+              << "% | " << fmt(e.own_scene.packet_mrays_per_s) << " M |\n";
 
       if (!no_accuracy && !large) {
         for (const auto& m : visibilityAccuracy(s, options)) {
@@ -321,11 +323,11 @@ int main(int argc, char** argv) {
     target("10 agents / 1000 objects: full recomputation p99 under 100 ms", large, large && full99 < 100,
            large ? fmt(full99, 1) + " ms" + (full99 < 100 ? "" : ", " + fmt(full99 / 100, 1) + "x over") : "");
     const auto e = efficiency.find(scenes.back().name);
-    const bool rays = e != efficiency.end() && e->second.ceiling.packet_mrays_per_s > 0;
-    const double share = rays ? e->second.achieved_mrays / e->second.ceiling.packet_mrays_per_s : 0;
-    target("visibility queries reach 50% of the ray ceiling (" + (rays ? e->first : std::string("-")) +
-               " scene, against packets of 16)",
-           rays, share >= 0.5, rays ? fmt(100 * share, 0) + "%" : "");
+    const bool rays = e != efficiency.end() && e->second.ceiling.mrays_per_s > 0;
+    const double share = rays ? e->second.achieved_mrays / e->second.ceiling.mrays_per_s : 0;
+    target("visibility rays reach 50% of the ray ceiling (" + (rays ? e->first : std::string("-")) +
+               " scene: raw Embree, one flat BVH of its triangles, occluded packets of 16)",
+           rays, share >= 0.5, rays ? fmt(100 * share, 0) + "%" + (share >= 0.5 ? "" : ", " + fmt(0.5 / std::max(share, 1e-9), 1) + "x short") : "");
     target("20,000 reachability IK solves a second on one core (Panda)", reach.has_value(),
            reach && reach->solves_per_s >= 20000,
            reach ? fmt(reach->solves_per_s, 0) + " solves/s" +
@@ -345,7 +347,7 @@ int main(int argc, char** argv) {
   std::cout << "targets:\n" << targets.str() << "peak memory " << peakRssKiB() / 1024 << " MiB\n";
 
   md << "\nFull recomputation (the engine's own path, every view traced anew) and memory:\n\n" << full_md.str();
-  md << "\nVisibility ray throughput against the ceiling (the same ray-casting scene):\n\n" << rays_md.str();
+  md << "\nVisibility ray throughput against the ceiling (raw Embree on the same triangles):\n\n" << rays_md.str();
   md << "\nPer-agent beliefs against one shared scene (the same trace on two engines, this run):\n\n" << beliefs_md.str();
   if (!no_accuracy) md << "\nVisibility accuracy against a dense reference (160 x 160 rays a view):\n\n" << accuracy_md.str();
   if (reach)

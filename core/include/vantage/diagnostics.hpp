@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "vantage/engine.hpp"
+#include "vantage/sdk/scene_view.hpp"
 
 namespace vantage {
 
@@ -24,6 +25,22 @@ struct RayThroughput {
   double single_mrays_per_s = 0;  ///< rtcIntersect1, one ray at a time
   double packet_mrays_per_s = 0;  ///< rtcIntersect16, coherent packets from one eye
   std::uint64_t rays = 0;         ///< cast by each of the two
+};
+
+/// The scene as visibility casts rays into it, flattened: every shape (objects, agents' body
+/// parts) as world-frame triangles, with the viewpoints and the objects' boxes. What an
+/// independent ray caster needs to measure the hardware's ceiling on the same triangles.
+struct SceneGeometry {
+  std::vector<float> vertices;          ///< x, y, z of each vertex, metres, world frame
+  std::vector<std::uint32_t> triangles;  ///< three vertex indices a triangle
+  /// An agent's eyes: its camera's pose (looking along +x, y left, z up) and field.
+  struct Eye {
+    EntityId agent;
+    Pose pose = Pose::Identity();
+    sdk::ViewField field;
+  };
+  std::vector<Eye> eyes;
+  std::vector<sdk::Aabb> objects;  ///< world boxes of the objects with a shape
 };
 
 /// The kept views of visibility (see docs/configuration.md, `visibility.kept_views_mib`).
@@ -65,6 +82,8 @@ class Diagnostics {
   /// random objects, through the same ray-casting scene the visibility queries use: the
   /// ceiling their throughput is measured against. Runs on the engine's threads() at once.
   RayThroughput measureRayThroughput(std::size_t rays, unsigned seed) const;
+  /// The scene's geometry as the ray-casting scene holds it now (see SceneGeometry).
+  SceneGeometry sceneGeometry() const;
 
  private:
   const Engine& engine_;

@@ -101,6 +101,20 @@ std::vector<std::pair<std::string, std::pair<const Shape*, Pose>>> partsOf(const
 
 }  // namespace
 
+void appendWorldTriangles(const Scene& scene, std::vector<float>& vertices, std::vector<std::uint32_t>& triangles) {
+  for (const auto& [id, entity] : scene.all())
+    for (const auto& [part, shape_pose] : partsOf(entity)) {
+      const Triangles t = tessellate(*shape_pose.first);
+      const auto base = static_cast<std::uint32_t>(vertices.size() / 3);
+      for (const Vec3& v : t.vertices) {
+        const Vec3 w = shape_pose.second * v;
+        for (int k = 0; k < 3; ++k) vertices.push_back(static_cast<float>(w[k]));
+      }
+      for (const auto& tri : t.triangles)
+        for (int k = 0; k < 3; ++k) triangles.push_back(base + tri[k]);
+    }
+}
+
 std::string shapeKey(const Shape& shape) {
   std::ostringstream k;
   k.precision(9);

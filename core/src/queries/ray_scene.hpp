@@ -149,4 +149,9 @@ class RayScene {
 // A key equal for equal shapes: primitives by their dimensions, meshes by identity.
 std::string shapeKey(const Shape& shape);
 
+// Appends every shape of @p scene the ray scene holds (objects, agents' body parts),
+// tessellated as the ray scene tessellates it, in world coordinates: x, y, z per vertex,
+// three indices per triangle.
+void appendWorldTriangles(const Scene& scene, std::vector<float>& vertices, std::vector<std::uint32_t>& triangles);
+
 }  // namespace vantage::core

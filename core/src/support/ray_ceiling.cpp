@@ -1,0 +1,180 @@
+#include "support/ray_ceiling.hpp"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+
+namespace vantage::support {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Whether @p point (world) lies within @p eye's field.
+bool inField(const SceneGeometry::Eye& eye, const Vec3& point) {
+  const Vec3 q = eye.pose.inverse() * point;
+  if (q.x() <= 0) return false;
+  const double deg = 180.0 / M_PI;
+  if (eye.field.shape == sdk::ViewField::Shape::Cone)
+    return std::atan2(std::hypot(q.y(), q.z()), q.x()) * deg <= 0.5 * eye.field.horizontal_deg;
+  return std::abs(std::atan2(q.y(), q.x())) * deg <= 0.5 * eye.field.horizontal_deg &&
+         std::abs(std::atan2(q.z(), q.x())) * deg <= 0.5 * eye.field.vertical_deg;
+}
+
+// Where a ray from @p o along unit @p d leaves @p box; nullopt when it misses it.
+std::optional<double> exitDistance(const sdk::Aabb& box, const Vec3& o, const Vec3& d) {
+  double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-12) {
+      if (o[k] < box.min[k] || o[k] > box.max[k]) return std::nullopt;
+      continue;
+    }
+    double a = (box.min[k] - o[k]) / d[k], b = (box.max[k] - o[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  if (t0 > t1) return std::nullopt;
+  return t1;
+}
+
+// The rays of one view's window, appended to @p packets (16 lanes each, the last padded
+// with copies of the last ray).
+void appendWindow(const Vec3& eye, const sdk::Aabb& box, int window, std::vector<RTCRay16>& packets) {
+  const Vec3 centre = 0.5 * (box.min + box.max);
+  const Vec3 f = (centre - eye).normalized();
+  const Vec3 helper = std::abs(f.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
+  const Vec3 r = f.cross(helper).normalized(), u = r.cross(f);
+  double a_lo = 1e9, a_hi = -1e9, b_lo = 1e9, b_hi = -1e9;
+  for (int i = 0; i < 8; ++i) {
+    const Vec3 corner(i & 1 ? box.max.x() : box.min.x(), i & 2 ? box.max.y() : box.min.y(), i & 4 ? box.max.z() : box.min.z());
+    const Vec3 q = corner - eye;
+    const double forward = q.dot(f);
+    if (forward <= 1e-6) return;  // the eye is at or inside the box
+    a_lo = std::min(a_lo, std::atan2(q.dot(r), forward));
+    a_hi = std::max(a_hi, std::atan2(q.dot(r), forward));
+    b_lo = std::min(b_lo, std::atan2(q.dot(u), forward));
+    b_hi = std::max(b_hi, std::atan2(q.dot(u), forward));
+  }
+  const double beyond = (centre - eye).norm() + 0.5 * (box.max - box.min).norm();
+  int lane = 16;
+  for (int i = 0; i < window; ++i)
+    for (int j = 0; j < window; ++j) {
+      const double a = a_lo + (i + 0.5) / window * (a_hi - a_lo), b = b_lo + (j + 0.5) / window * (b_hi - b_lo);
+      const Vec3 d = (f + std::tan(a) * r + std::tan(b) * u).normalized();
+      if (lane == 16) {
+        packets.emplace_back();
+        lane = 0;
+      }
+      RTCRay16& p = packets.back();
+      p.org_x[lane] = static_cast<float>(eye.x());
+      p.org_y[lane] = static_cast<float>(eye.y());
+      p.org_z[lane] = static_cast<float>(eye.z());
+      p.dir_x[lane] = static_cast<float>(d.x());
+      p.dir_y[lane] = static_cast<float>(d.y());
+      p.dir_z[lane] = static_cast<float>(d.z());
+      p.tnear[lane] = 0.0f;
+      p.tfar[lane] = static_cast<float>(exitDistance(box, eye, d).value_or(beyond));
+      p.mask[lane] = 0xFFFFFFFFu;
+      p.time[lane] = 0.0f;
+      p.flags[lane] = 0;
+      p.id[lane] = 0;
+      ++lane;
+    }
+  RTCRay16& last = packets.back();
+  for (int k = lane; k < 16; ++k) {
+    last.org_x[k] = last.org_x[lane - 1];
+    last.org_y[k] = last.org_y[lane - 1];
+    last.org_z[k] = last.org_z[lane - 1];
+    last.dir_x[k] = last.dir_x[lane - 1];
+    last.dir_y[k] = last.dir_y[lane - 1];
+    last.dir_z[k] = last.dir_z[lane - 1];
+    last.tnear[k] = 0.0f;
+    last.tfar[k] = last.tfar[lane - 1];
+    last.mask[k] = 0xFFFFFFFFu;
+    last.time[k] = 0.0f;
+    last.flags[k] = 0;
+    last.id[k] = 0;
+  }
+}
+
+}  // namespace
+
+RayCeiling measureRayCeiling(const SceneGeometry& scene, unsigned threads, int window, std::uint64_t min_rays) {
+  RayCeiling out;
+  out.triangles = scene.triangles.size() / 3;
+  if (out.triangles == 0 || scene.eyes.empty() || scene.objects.empty()) return out;
+  RTCDevice device = rtcNewDevice(nullptr);
+  if (!device) throw std::runtime_error("Embree: no device");
+  const auto t_build = Clock::now();
+  RTCScene flat = rtcNewScene(device);
+  rtcSetSceneBuildQuality(flat, RTC_BUILD_QUALITY_HIGH);
+  RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                        scene.vertices.size() / 3));
+  std::copy(scene.vertices.begin(), scene.vertices.end(), v);
+  auto* idx = static_cast<unsigned*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), out.triangles));
+  std::copy(scene.triangles.begin(), scene.triangles.end(), idx);
+  rtcCommitGeometry(g);
+  rtcAttachGeometry(flat, g);
+  rtcReleaseGeometry(g);
+  rtcCommitScene(flat);
+  out.build_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_build).count();
+
+  // One pass: every object in each eye's field, at most about 4 million rays held.
+  std::vector<std::pair<const Vec3*, const sdk::Aabb*>> views;
+  std::vector<Vec3> eyes;
+  eyes.reserve(scene.eyes.size());
+  for (const auto& eye : scene.eyes) eyes.push_back(eye.pose.translation());
+  for (std::size_t e = 0; e < scene.eyes.size(); ++e)
+    for (const auto& box : scene.objects)
+      if (inField(scene.eyes[e], 0.5 * (box.min + box.max))) views.emplace_back(&eyes[e], &box);
+  const std::size_t per_view = static_cast<std::size_t>(window) * window;
+  const std::size_t stride = std::max<std::size_t>(1, views.size() * per_view / 4'000'000 + 1);
+  std::vector<RTCRay16> packets;
+  for (std::size_t i = 0; i < views.size(); i += stride) {
+    appendWindow(*views[i].first, *views[i].second, window, packets);
+    ++out.views;
+  }
+  if (packets.empty()) {
+    rtcReleaseScene(flat);
+    rtcReleaseDevice(device);
+    return out;
+  }
+  std::vector<std::array<float, 16>> tfar(packets.size());
+  for (std::size_t p = 0; p < packets.size(); ++p) std::copy(packets[p].tfar, packets[p].tfar + 16, tfar[p].begin());
+
+  threads = std::max(1u, threads);
+  auto pass = [&](std::size_t first, std::size_t last) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) int valid[16];
+    std::fill(valid, valid + 16, -1);
+    for (std::size_t p = first; p < last; ++p) {
+      std::copy(tfar[p].begin(), tfar[p].end(), packets[p].tfar);  // a hit set it to -inf
+      rtcOccluded16(valid, flat, &context, &packets[p]);
+    }
+  };
+  const std::uint64_t rays_per_pass = packets.size() * 16;
+  const auto t0 = Clock::now();
+  while (out.rays < min_rays) {
+    std::vector<std::thread> pool;
+    for (unsigned k = 1; k < threads; ++k) pool.emplace_back(pass, packets.size() * k / threads, packets.size() * (k + 1) / threads);
+    pass(0, packets.size() / threads);
+    for (auto& t : pool) t.join();
+    out.rays += rays_per_pass;
+  }
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  out.mrays_per_s = static_cast<double>(out.rays) / seconds / 1e6;
+  rtcReleaseScene(flat);
+  rtcReleaseDevice(device);
+  return out;
+}
+
+}  // namespace vantage::support
