@@ -169,3 +169,5 @@ add_test(NAME "layering: a core module cannot include the headers of one it may 
 # The live host against the campaign's hostile inputs (docs/reliability.md).
 vantage_add_test(serve_hardening_test serve_hardening_test.cpp)
 target_link_libraries(serve_hardening_test PRIVATE vantage::serve Boost::boost)
+vantage_add_test(perception_doors_test perception_doors_test.cpp)
+target_link_libraries(perception_doors_test PRIVATE vantage::serve)

@@ -129,7 +129,7 @@ TEST_CASE("the first hit of a ray is the nearest box along it, across chunks, th
   CHECK_FALSE(rays.cast(Vec3(0, 0, 1), Vec3(1, 0, 0), "", {}));
 }
 
-TEST_CASE("the scene's geometry, flattened, is what the ray scene holds; the raw ceiling casts the window pattern on it",
+TEST_CASE("the scene's geometry, flattened, is what the ray scene holds, and the raw ceiling casts the window pattern on it",
           "[rays][bench]") {
   Engine engine;
   ObjectSpec crate;
