@@ -12,7 +12,8 @@ Beliefs::Beliefs(const Scene& scene, const Geometry& geometry, BeliefSettings se
 
 bool Beliefs::perceivesScene(const EntityId& agent) const {
   if (settings_.perceivers.count(agent)) return true;
-  return scene_.contains(agent) && scene_.kind(agent) == EntityKind::Robot;
+  const Entity* e = scene_.find(agent);
+  return e && e->kind == EntityKind::Robot;
 }
 
 const Belief* Beliefs::of(const EntityId& agent, const EntityId& object) const {
@@ -22,21 +23,24 @@ const Belief* Beliefs::of(const EntityId& agent, const EntityId& object) const {
   return b == a->second.end() ? nullptr : &b->second;
 }
 
-bool Beliefs::knownToAll(const EntityId& id) const {
-  if (sdk::isAgent(scene_.kind(id))) return true;
-  return settings_.furniture_known && !scene_.movable(id);
+bool Beliefs::knownToAll(const EntityId& id) const { return knownToAll(scene_.entity(id)); }
+
+bool Beliefs::knownToAll(const Entity& e) const {
+  return sdk::isAgent(e.kind) || (settings_.furniture_known && !e.movable);
 }
 
 bool Beliefs::agrees(const EntityId& agent, const EntityId& id) const {
-  if (!scene_.contains(id)) return false;
-  if (knownToAll(id) || perceivesScene(agent)) return true;
+  const Entity* e = scene_.find(id);
+  if (!e) return false;
+  if (knownToAll(*e) || perceivesScene(agent)) return true;
   const Belief* b = of(agent, id);
   return b && b->located && b->agrees;
 }
 
 bool Beliefs::locates(const EntityId& agent, const EntityId& id) const {
-  if (!scene_.contains(id)) return false;
-  if (knownToAll(id) || perceivesScene(agent)) return true;
+  const Entity* e = scene_.find(id);
+  if (!e) return false;
+  if (knownToAll(*e) || perceivesScene(agent)) return true;
   const Belief* b = of(agent, id);
   return b && b->located;
 }
@@ -47,7 +51,7 @@ bool Beliefs::agreesOnAll(const EntityId& agent) const {
   std::size_t agreeing = 0, tracked = 0;
   if (a != beliefs_.end())
     for (const auto& [id, b] : a->second) agreeing += b.located && b.agrees;
-  for (const auto& id : scene_.ids(false)) tracked += !knownToAll(id);
+  for (const auto& [id, e] : scene_.all()) tracked += !knownToAll(e);
   return agreeing == tracked;
 }
 

@@ -106,6 +106,7 @@ class Beliefs {
   bool equalsScene(const Belief& b, const Entity& e) const;
   // Agents, and furniture when it is known: in every belief as the scene has them.
   bool knownToAll(const EntityId& id) const;
+  bool knownToAll(const Entity& entity) const;
 
   const Scene& scene_;
   const Geometry& geometry_;

@@ -217,11 +217,18 @@ void Scheduler::assign(State& s, const EntityId& agent, const BeliefView& view, 
   enum class Source { None, Shared, Evaluated };
   std::vector<Source> source(pairs.size(), Source::None);
   std::vector<Pair> to_evaluate;
+  // Whether the agent believes every object where the scene has it: a walk over every
+  // object, so asked once for all the pairs.
+  const bool reads_others = readsOthers(d);
+  std::optional<bool> agrees_on_all;
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const Pair& pair = pairs[i];
     if (!validIn(d, view, pair.first, pair.second) || !belongsTo(d, pair, agent)) continue;
-    const bool shared = beliefs_->agrees(agent, pair.first) && beliefs_->agrees(agent, pair.second) &&
-                        (!readsOthers(d) || beliefs_->agreesOnAll(agent));
+    bool shared = beliefs_->agrees(agent, pair.first) && beliefs_->agrees(agent, pair.second);
+    if (shared && reads_others) {
+      if (!agrees_on_all) agrees_on_all = beliefs_->agreesOnAll(agent);
+      shared = *agrees_on_all;
+    }
     if (shared) {
       source[i] = Source::Shared;
     } else if (!s.locality || nearIn(*s.locality, view, pair.first, pair.second)) {

@@ -27,7 +27,8 @@ void nearCandidates(const Scene& scene, const sdk::Locality& l, const sdk::Aabb&
 }
 
 bool Scheduler::fitsArgument(sdk::ArgumentKind kind, const EntityId& id) const {
-  return scene_.contains(id) && fitsKind(kind, scene_.kind(id));
+  const Entity* e = scene_.find(id);
+  return e && fitsKind(kind, e->kind);
 }
 
 bool Scheduler::validPair(const sdk::RelationDescriptor& d, const EntityId& a, const EntityId& b) const {

@@ -119,6 +119,7 @@ void Scene::add(Entity entity) {
   if (sdk::isAgent(entity.kind)) agent_ids_.insert(id);
   Entity& stored = entities_[id];
   stored = std::move(entity);
+  index_[id] = &stored;
   grid_.place(stored);
   if (existed) {
     mark(id, sdk::Aspect::Pose | sdk::Aspect::Shape);
@@ -139,6 +140,7 @@ void Scene::remove(const EntityId& id) {
   pending_.previous_boxes.emplace(id, it->second.world_box);
   if (sdk::isAgent(it->second.kind)) agent_ids_.erase(id);
   grid_.remove(it->second);
+  index_.erase(id);
   entities_.erase(it);
   followers_.erase(id);
   ++next_revision_;
@@ -215,9 +217,9 @@ void Scene::mark(const EntityId& id, sdk::AspectMask aspects) {
 ChangeSet Scene::takeChanges() { return std::exchange(pending_, ChangeSet{}); }
 
 const Entity& Scene::entity(const EntityId& id) const {
-  auto it = entities_.find(id);
-  if (it == entities_.end()) throw std::out_of_range("no entity '" + id + "' in the scene");
-  return it->second;
+  auto it = index_.find(id);
+  if (it == index_.end()) throw std::out_of_range("no entity '" + id + "' in the scene");
+  return *it->second;
 }
 
 Entity& Scene::mutableEntity(const EntityId& id) {
@@ -239,7 +241,7 @@ std::vector<EntityId> Scene::entities() const {
   for (const auto& kv : entities_) out.push_back(kv.first);
   return out;
 }
-bool Scene::contains(const EntityId& id) const { return entities_.count(id) != 0; }
+bool Scene::contains(const EntityId& id) const { return index_.count(id) != 0; }
 EntityKind Scene::kind(const EntityId& id) const { return entity(id).kind; }
 bool Scene::movable(const EntityId& id) const { return entity(id).movable; }
 Pose Scene::pose(const EntityId& id) const {

@@ -7,6 +7,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "world/bodies.hpp"
@@ -71,6 +72,11 @@ class Scene final : public sdk::SceneView {
   void setPosture(const EntityId& id, sdk::Posture posture);
 
   const Entity& entity(const EntityId& id) const;
+  // The entity, or nullptr when there is none: one lookup where contains() then entity() are two.
+  const Entity* find(const EntityId& id) const {
+    auto it = index_.find(id);
+    return it == index_.end() ? nullptr : it->second;
+  }
   const std::map<EntityId, Entity>& all() const { return entities_; }
   // Bumps on every change of any entity, its removal included.
   std::uint64_t revision() const { return next_revision_; }
@@ -123,6 +129,9 @@ class Scene final : public sdk::SceneView {
   void logChange(const EntityId& id);
 
   std::map<EntityId, Entity> entities_;
+  // The same entities by hash, for lookups: per pair and per ray, an ordered map's string
+  // comparisons cost more than the work they find (the map keeps the order iterations use).
+  std::unordered_map<EntityId, Entity*> index_;
   std::set<EntityId> agent_ids_;  // of entities_
   SpatialGrid grid_;              // of entities_
   ChangeSet pending_;
