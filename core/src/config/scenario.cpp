@@ -3,7 +3,6 @@
 #include <filesystem>
 #include <set>
 
-#include "world/bodies.hpp"
 #include "config/deployment_parse.hpp"
 #include "world/mesh_loader.hpp"
 #include "config/yaml_support.hpp"
