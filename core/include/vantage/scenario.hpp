@@ -31,6 +31,10 @@ struct FieldLines {
   int lineOf(std::string field) const;
   /// The error `file:line: field: what` for @p field.
   InputError place(const std::string& file, const std::string& field, const std::string& what) const;
+  /// Called in a catch block: rethrows the error being handled placed on its field's line in
+  /// @p file (an UpdateError, or an InputError naming the field that named its file); any
+  /// other error as it is.
+  [[noreturn]] void rethrowPlaced(const std::string& file) const;
 };
 
 /// One step of the timeline: its perception applied as one update (remove, add, move,

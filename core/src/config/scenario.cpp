@@ -23,7 +23,10 @@ void noteLines(const YAML::Node& n, const std::string& field, FieldLines& lines)
     for (const auto& kv : n)
       if (kv.first.IsScalar()) noteLines(kv.second, field + "." + kv.first.Scalar(), lines);
   } else if (n.IsSequence()) {
-    for (std::size_t i = 0; i < n.size(); ++i) noteLines(n[i], field + "[" + std::to_string(i) + "]", lines);
+    // Not inside a list of lists (an inline mesh's vertices and triangles): no error names
+    // one of its numbers, and a large mesh would file a line for each.
+    for (std::size_t i = 0; i < n.size(); ++i)
+      if (!n[i].IsSequence()) noteLines(n[i], field + "[" + std::to_string(i) + "]", lines);
   }
 }
 
@@ -491,6 +494,17 @@ InputError FieldLines::place(const std::string& file, const std::string& field, 
   return InputError(file, lineOf(field), field.empty() ? what : field + ": " + what);
 }
 
+void FieldLines::rethrowPlaced(const std::string& file) const {
+  try {
+    throw;
+  } catch (const UsageError& e) {
+    throw place(file, e.field(), e.message());
+  } catch (const InputError& e) {
+    if (e.field().empty()) throw;
+    throw place(file, e.field(), e.what());  // a mesh or URDF file named by a field
+  }
+}
+
 PerceptionUpdate Scenario::initialScene() const {
   PerceptionUpdate u;
   for (std::size_t i = 0; i < agents.size(); ++i) u.add_agents.push_back({agents[i], "agents[" + std::to_string(i) + "]"});
@@ -506,11 +520,8 @@ void admitPlaced(core::Scene& scene, const PerceptionUpdate& update, const Field
                  const MeshLimits& limits) {
   try {
     core::admit(scene, update, limits).applyTo(scene);
-  } catch (const UsageError& e) {
-    throw lines.place(file, e.field(), e.message());
-  } catch (const InputError& e) {
-    if (e.field().empty()) throw;
-    throw lines.place(file, e.field(), e.what());  // a mesh or URDF file named by a field
+  } catch (...) {
+    lines.rethrowPlaced(file);
   }
 }
 

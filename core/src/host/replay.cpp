@@ -43,11 +43,8 @@ ScenarioReplay::ScenarioReplay(Scenario scenario, EngineOptions options)
 void ScenarioReplay::applyPlaced(const PerceptionUpdate& update, const FieldLines& lines) {
   try {
     engine_->apply(update);
-  } catch (const UsageError& error) {
-    throw lines.place(scenario_.file, error.field(), error.message());
-  } catch (const InputError& error) {
-    if (error.field().empty()) throw;
-    throw lines.place(scenario_.file, error.field(), error.what());  // a mesh or URDF file named by a field
+  } catch (...) {
+    lines.rethrowPlaced(scenario_.file);
   }
 }
 

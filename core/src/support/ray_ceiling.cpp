@@ -2,6 +2,8 @@
 
 #include <embree3/rtcore.h>
 
+#include "queries/visibility/sampling.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,26 +27,26 @@ bool inField(const SceneGeometry::Eye& eye, const Vec3& point) {
          std::abs(std::atan2(q.z(), q.x())) * deg <= 0.5 * eye.field.vertical_deg;
 }
 
-// Where a ray from @p o along unit @p d leaves @p box; nullopt when it misses it.
-std::optional<double> exitDistance(const sdk::Aabb& box, const Vec3& o, const Vec3& d) {
-  double t0 = 0, t1 = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 3; ++k) {
-    if (std::abs(d[k]) < 1e-12) {
-      if (o[k] < box.min[k] || o[k] > box.max[k]) return std::nullopt;
-      continue;
-    }
-    double a = (box.min[k] - o[k]) / d[k], b = (box.max[k] - o[k]) / d[k];
-    if (a > b) std::swap(a, b);
-    t0 = std::max(t0, a);
-    t1 = std::min(t1, b);
-  }
-  if (t0 > t1) return std::nullopt;
-  return t1;
+// One lane of a packet: a ray from @p o along @p d, cut at @p tfar.
+void setLane(RTCRay16& p, int lane, const Vec3& o, const Vec3& d, float tfar) {
+  p.org_x[lane] = static_cast<float>(o.x());
+  p.org_y[lane] = static_cast<float>(o.y());
+  p.org_z[lane] = static_cast<float>(o.z());
+  p.dir_x[lane] = static_cast<float>(d.x());
+  p.dir_y[lane] = static_cast<float>(d.y());
+  p.dir_z[lane] = static_cast<float>(d.z());
+  p.tnear[lane] = 0.0f;
+  p.tfar[lane] = tfar;
+  p.mask[lane] = 0xFFFFFFFFu;
+  p.time[lane] = 0.0f;
+  p.flags[lane] = 0;
+  p.id[lane] = 0;
 }
 
 // The rays of one view's window, appended to @p packets (16 lanes each, the last padded
-// with copies of the last ray).
-void appendWindow(const Vec3& eye, const sdk::Aabb& box, int window, std::vector<RTCRay16>& packets) {
+// with copies of the last ray); false, and nothing appended, when the eye is at or inside
+// the box.
+bool appendWindow(const Vec3& eye, const sdk::Aabb& box, int window, std::vector<RTCRay16>& packets) {
   const Vec3 centre = 0.5 * (box.min + box.max);
   const Vec3 f = (centre - eye).normalized();
   const Vec3 helper = std::abs(f.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
@@ -54,7 +56,7 @@ void appendWindow(const Vec3& eye, const sdk::Aabb& box, int window, std::vector
     const Vec3 corner(i & 1 ? box.max.x() : box.min.x(), i & 2 ? box.max.y() : box.min.y(), i & 4 ? box.max.z() : box.min.z());
     const Vec3 q = corner - eye;
     const double forward = q.dot(f);
-    if (forward <= 1e-6) return;  // the eye is at or inside the box
+    if (forward <= 1e-6) return false;
     a_lo = std::min(a_lo, std::atan2(q.dot(r), forward));
     a_hi = std::max(a_hi, std::atan2(q.dot(r), forward));
     b_lo = std::min(b_lo, std::atan2(q.dot(u), forward));
@@ -62,44 +64,22 @@ void appendWindow(const Vec3& eye, const sdk::Aabb& box, int window, std::vector
   }
   const double beyond = (centre - eye).norm() + 0.5 * (box.max - box.min).norm();
   int lane = 16;
+  Vec3 d;
+  float tfar = 0;
   for (int i = 0; i < window; ++i)
     for (int j = 0; j < window; ++j) {
       const double a = a_lo + (i + 0.5) / window * (a_hi - a_lo), b = b_lo + (j + 0.5) / window * (b_hi - b_lo);
-      const Vec3 d = (f + std::tan(a) * r + std::tan(b) * u).normalized();
+      d = (f + std::tan(a) * r + std::tan(b) * u).normalized();
+      const auto inside = core::clipToBox(eye, d, std::numeric_limits<double>::infinity(), box);
+      tfar = static_cast<float>(inside ? inside->second : beyond);  // where the ray leaves the box
       if (lane == 16) {
         packets.emplace_back();
         lane = 0;
       }
-      RTCRay16& p = packets.back();
-      p.org_x[lane] = static_cast<float>(eye.x());
-      p.org_y[lane] = static_cast<float>(eye.y());
-      p.org_z[lane] = static_cast<float>(eye.z());
-      p.dir_x[lane] = static_cast<float>(d.x());
-      p.dir_y[lane] = static_cast<float>(d.y());
-      p.dir_z[lane] = static_cast<float>(d.z());
-      p.tnear[lane] = 0.0f;
-      p.tfar[lane] = static_cast<float>(exitDistance(box, eye, d).value_or(beyond));
-      p.mask[lane] = 0xFFFFFFFFu;
-      p.time[lane] = 0.0f;
-      p.flags[lane] = 0;
-      p.id[lane] = 0;
-      ++lane;
+      setLane(packets.back(), lane++, eye, d, tfar);
     }
-  RTCRay16& last = packets.back();
-  for (int k = lane; k < 16; ++k) {
-    last.org_x[k] = last.org_x[lane - 1];
-    last.org_y[k] = last.org_y[lane - 1];
-    last.org_z[k] = last.org_z[lane - 1];
-    last.dir_x[k] = last.dir_x[lane - 1];
-    last.dir_y[k] = last.dir_y[lane - 1];
-    last.dir_z[k] = last.dir_z[lane - 1];
-    last.tnear[k] = 0.0f;
-    last.tfar[k] = last.tfar[lane - 1];
-    last.mask[k] = 0xFFFFFFFFu;
-    last.time[k] = 0.0f;
-    last.flags[k] = 0;
-    last.id[k] = 0;
-  }
+  for (; lane < 16; ++lane) setLane(packets.back(), lane, eye, d, tfar);
+  return true;
 }
 
 }  // namespace
@@ -135,12 +115,10 @@ RayCeiling measureRayCeiling(const SceneGeometry& scene, unsigned threads, int w
     for (const auto& box : scene.objects)
       if (inField(scene.eyes[e], 0.5 * (box.min + box.max))) views.emplace_back(&eyes[e], &box);
   const std::size_t per_view = static_cast<std::size_t>(window) * window;
-  const std::size_t stride = std::max<std::size_t>(1, views.size() * per_view / 4'000'000 + 1);
+  const std::size_t stride = views.size() * per_view / 4'000'000 + 1;
   std::vector<RTCRay16> packets;
-  for (std::size_t i = 0; i < views.size(); i += stride) {
-    appendWindow(*views[i].first, *views[i].second, window, packets);
-    ++out.views;
-  }
+  for (std::size_t i = 0; i < views.size(); i += stride)
+    if (appendWindow(*views[i].first, *views[i].second, window, packets)) ++out.views;
   if (packets.empty()) {
     rtcReleaseScene(flat);
     rtcReleaseDevice(device);
