@@ -169,3 +169,34 @@ TEST_CASE("the scene's geometry, flattened, is what the ray scene holds, and the
   CHECK(behind.views == 0);
   CHECK(behind.rays == 0);
 }
+
+TEST_CASE("the raw ceiling's rays leave the head the eyes sit in: the flattened scene has no looked-through part",
+          "[rays][bench]") {
+  // A person looks at a ball 3 m ahead. Its eyes are inside its head: with the head in the
+  // flat BVH every ray would stop there, and the "ceiling" would time rays that travel 5 cm.
+  Engine engine;
+  ObjectSpec ball;
+  ball.id = "BALL";
+  ball.shape = sdk::SphereShape{0.5};
+  ball.pose = Pose(Eigen::Translation3d(3, 0, 1.6));
+  engine.addObject(ball);
+  AgentSpec person;
+  person.id = "HUMAN";
+  person.kind = EntityKind::Human;
+  person.pose = Pose::Identity();
+  engine.addAgent(person);
+  engine.step(0);
+  const SceneGeometry g = Diagnostics(engine).sceneGeometry();
+  REQUIRE(g.eyes.size() == 1);
+  const Vec3 eye = g.eyes[0].pose.translation();
+  for (std::size_t i = 0; i < g.vertices.size(); i += 3)  // nothing within 5 cm of the eyes
+    CHECK((Vec3(g.vertices[i], g.vertices[i + 1], g.vertices[i + 2]) - eye).norm() > 0.05);
+  const support::RayCeiling c = support::measureRayCeiling(g, 1, 20, 1000);
+  REQUIRE(c.views == 1);
+  // The window spans the ball's box as its corners project: about 11.6 deg each side of the
+  // centre (the box's near face, 2.43 m away, 0.5 m half-width), where the ball's disc spans
+  // asin(0.5 / 2.93) = 9.8 deg: the disc fills pi/4 (9.8 / 11.6)^2 = 0.56 of the window. With
+  // the head in the scene, every ray would meet it (1.0).
+  CHECK(c.met > 0.45);
+  CHECK(c.met < 0.65);
+}

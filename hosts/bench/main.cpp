@@ -249,7 +249,8 @@ int main(int argc, char** argv) {
       std::cout << spec.name << ": visibility queries " << e.rays << " rays in " << fmt(e.ms, 1) << " ms = "
                 << fmt(e.achieved_mrays) << " Mrays/s; ceiling on the same " << e.ceiling.triangles
                 << " triangles (raw Embree, one flat BVH, occluded packets of 16, the engine's window pattern over "
-                << e.ceiling.views << " views) " << fmt(e.ceiling.mrays_per_s) << " Mrays/s; the engine's own ray scene "
+                << e.ceiling.views << " views, " << fmt(100 * e.ceiling.met, 0) << "% of its rays meeting a surface) "
+                << fmt(e.ceiling.mrays_per_s) << " Mrays/s; the engine's own ray scene "
                 << fmt(e.own_scene.packet_mrays_per_s) << " in packets of 16\n";
       rays_md << "| " << spec.name << " | " << e.ceiling.triangles << " | " << e.rays << " | " << fmt(e.achieved_mrays) << " M | "
               << fmt(e.ceiling.mrays_per_s) << " M | " << fmt(100 * e.achieved_mrays / std::max(1e-9, e.ceiling.mrays_per_s), 0)

@@ -82,7 +82,9 @@ class Diagnostics {
   /// random objects, through the same ray-casting scene the visibility queries use: the
   /// ceiling their throughput is measured against. Runs on the engine's threads() at once.
   RayThroughput measureRayThroughput(std::size_t rays, unsigned seed) const;
-  /// The scene's geometry as the ray-casting scene holds it now (see SceneGeometry).
+  /// The scene's geometry as the ray-casting scene holds it now (see SceneGeometry), but the
+  /// body parts agents' own viewpoints look through (the head the eyes sit in, a pointing
+  /// hand and forearm).
   SceneGeometry sceneGeometry() const;
 
  private:

@@ -165,7 +165,8 @@ void RayScene::intersect16(const int* valid, RTCRayHit16& packet, RTCIntersectCo
 
 void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
                          const EntityId& viewer, const std::vector<std::string>& ignored,
-                         std::vector<const EntityId*>& hits, std::vector<float>* distances) const {
+                         std::vector<const EntityId*>& hits, std::vector<float>* distances,
+                         const std::vector<float>* lengths) const {
   const std::vector<unsigned> skipped = ignoredIds(viewer, ignored);
   SkipContext context;
   initContext(context, skipped);
@@ -179,7 +180,9 @@ void RayScene::castBatch(const Vec3& origin, const std::vector<Vec3>& directions
     const int n = static_cast<int>(std::min<std::size_t>(16, which.size() - first));
     for (int k = 0; k < 16; ++k) {
       valid[k] = k < n ? -1 : 0;
-      setRay16(packet.ray, k, origin, directions[which[first + std::min(k, n - 1)]]);
+      const std::size_t at = first + static_cast<std::size_t>(std::min(k, n - 1));
+      setRay16(packet.ray, k, origin, directions[which[at]]);
+      if (lengths) packet.ray.tfar[k] = (*lengths)[at];
       packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
       packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }

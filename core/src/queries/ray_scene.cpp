@@ -99,11 +99,22 @@ std::vector<std::pair<std::string, std::pair<const Shape*, Pose>>> partsOf(const
   return out;
 }
 
+// Whether a viewpoint of the entity's own looks through the part (its eyes sit in its head,
+// its pointing finger in its hand).
+bool lookedThrough(const Entity& e, const std::string& part) {
+  if (!e.body) return false;
+  auto in = [&](const sdk::Viewpoint& v) {
+    return std::find(v.ignored_parts.begin(), v.ignored_parts.end(), part) != v.ignored_parts.end();
+  };
+  return in(e.body->eyes) || in(e.body->attention) || (e.body->pointing && in(*e.body->pointing));
+}
+
 }  // namespace
 
 void appendWorldTriangles(const Scene& scene, std::vector<float>& vertices, std::vector<std::uint32_t>& triangles) {
   for (const auto& [id, entity] : scene.all())
     for (const auto& [part, shape_pose] : partsOf(entity)) {
+      if (lookedThrough(entity, part)) continue;
       const Triangles t = tessellate(*shape_pose.first);
       const auto base = static_cast<std::uint32_t>(vertices.size() / 3);
       for (const Vec3& v : t.vertices) {

@@ -47,11 +47,13 @@ class RayScene {
 
   // The batch forms of cast() and hitsAlone(): rays from one origin along directions[i] for
   // each i in @p which, traced 16 at a time. cast: hits[k] is the entity the k-th ray meets
-  // first (nullptr for none), and distances[k], when asked for, how far along the ray.
+  // first (nullptr for none), and distances[k], when asked for, how far along the ray; with
+  // @p lengths, the k-th ray stops after lengths[k] (a surface beyond is not met).
   // hitsAlone: alone[k] is whether the k-th ray meets @p entity.
   void castBatch(const Vec3& origin, const std::vector<Vec3>& directions, const std::vector<std::uint32_t>& which,
                  const EntityId& viewer, const std::vector<std::string>& ignored,
-                 std::vector<const EntityId*>& hits, std::vector<float>* distances = nullptr) const;
+                 std::vector<const EntityId*>& hits, std::vector<float>* distances = nullptr,
+                 const std::vector<float>* lengths = nullptr) const;
   void hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
                       const std::vector<std::uint32_t>& which, std::vector<char>& alone) const;
 
@@ -149,9 +151,10 @@ class RayScene {
 // A key equal for equal shapes: primitives by their dimensions, meshes by identity.
 std::string shapeKey(const Shape& shape);
 
-// Appends every shape of @p scene the ray scene holds (objects, agents' body parts),
-// tessellated as the ray scene tessellates it, in world coordinates: x, y, z per vertex,
-// three indices per triangle.
+// Appends every shape of @p scene the ray scene holds (objects, agents' body parts) but the
+// parts agents' own viewpoints look through (the head its eyes sit in, a pointing hand: a
+// ray from those eyes would stop there at once), tessellated as the ray scene tessellates
+// it, in world coordinates: x, y, z per vertex, three indices per triangle.
 void appendWorldTriangles(const Scene& scene, std::vector<float>& vertices, std::vector<std::uint32_t>& triangles);
 
 }  // namespace vantage::core

@@ -140,6 +140,14 @@ RayCeiling measureRayCeiling(const SceneGeometry& scene, unsigned threads, int w
     }
   };
   const std::uint64_t rays_per_pass = packets.size() * 16;
+  {
+    // One untimed pass first (it warms the caches the timed ones find warm): how many rays
+    // meet a surface before their end.
+    pass(0, packets.size());
+    std::uint64_t met = 0;
+    for (const auto& p : packets) met += static_cast<std::uint64_t>(std::count_if(p.tfar, p.tfar + 16, [](float t) { return t < 0; }));
+    out.met = static_cast<double>(met) / static_cast<double>(rays_per_pass);
+  }
   const auto t0 = Clock::now();
   while (out.rays < min_rays) {
     std::vector<std::thread> pool;

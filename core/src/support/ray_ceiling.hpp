@@ -17,6 +17,7 @@ struct RayCeiling {
   std::size_t triangles = 0;  // of the flat BVH
   std::size_t views = 0;      // eye-object windows in one pass
   double build_ms = 0;        // building the BVH (not timed in the rate)
+  double met = 0;             // the share of a pass's rays that met a surface before their end
 };
 
 // Casts windows of @p window x @p window rays over every (eye, object in its field) of

@@ -42,14 +42,25 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
   // something else needs the target-alone test.
   // A ray stopped beyond where it leaves the target's box, or that misses the box, does not
-  // meet the target either.
+  // meet the target either: a ray that misses the box is not cast, and the others stop just
+  // past where they leave it (the tolerance keeps a surface on the box's face).
   auto exitOf = [&](std::uint32_t k) {
     const auto inside = clipToBox(eye, sampling.directions[k], std::numeric_limits<double>::infinity(), box);
     return inside ? inside->second : -1.0;
   };
+  std::vector<float> lengths;
+  lengths.reserve(in_view.size());
+  std::size_t kept = 0;
+  for (const std::uint32_t k : in_view) {
+    const double exit = exitOf(k);
+    if (exit < 0) continue;
+    in_view[kept++] = k;
+    lengths.push_back(static_cast<float>(exit + 1e-4 * (1.0 + exit)));
+  }
+  in_view.resize(kept);
   std::vector<const EntityId*> hits;
   std::vector<float> distances;
-  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits, &distances);
+  rays_.castBatch(eye, sampling.directions, in_view, viewer, from.ignored_parts, hits, &distances, &lengths);
   std::vector<std::uint32_t> blocked;
   std::vector<const EntityId*> blockers;
   std::vector<float> blocked_at;
@@ -61,8 +72,6 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
       entry.seen_by.push_back(0);
       continue;
     }
-    const double exit = exitOf(in_view[i]);
-    if (exit < 0 || distances[i] > exit + 1e-4 * (1.0 + exit)) continue;
     blocked.push_back(in_view[i]);
     blockers.push_back(hits[i]);
     blocked_at.push_back(distances[i]);
@@ -170,9 +179,14 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   if (again.empty()) return true;
   std::vector<std::uint32_t> all(again.size());
   for (std::uint32_t k = 0; k < all.size(); ++k) all[k] = k;
+  // Each up to just past where it leaves the target's box, as when traced.
+  std::vector<float> lengths(again.size(), std::numeric_limits<float>::infinity());
+  for (std::size_t j = 0; j < again.size(); ++j)
+    if (const auto inside = clipToBox(eye, again[j], std::numeric_limits<double>::infinity(), box))
+      lengths[j] = static_cast<float>(inside->second + 1e-4 * (1.0 + inside->second));
   std::vector<const EntityId*> hits;
   std::vector<float> distances;
-  rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits, &distances);
+  rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits, &distances, &lengths);
   for (std::size_t j = 0; j < again.size(); ++j)
     entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target || supportAtContact(target, box, eye, again[j], distances[j])
                                   ? 0
