@@ -13,6 +13,8 @@
 #include <thread>
 
 #include "queries/geometry.hpp"
+#include "vantage/engine.hpp"
+#include "vantage/error.hpp"
 #include "world/scene.hpp"
 #include "vantage/sdk/testing/scene_builder.hpp"
 
@@ -74,6 +76,67 @@ TEST_CASE("the default sampling measures the visible ratio within 0.01 of a dens
             << ", worst " << worst << "\n";
   CHECK(worst < 0.01);
   CHECK(sum / cases < 0.003);
+}
+
+TEST_CASE("refining only near the threshold keeps every decision and moves shares by a few hundredths", "[visibility]") {
+  // The cases of the accuracy test, each evaluated with the full grid whenever the coarse
+  // samples disagree and with it only near the threshold: the same status every time, the
+  // share within 0.03, and fewer rays in all.
+  core::Scene scene;
+  core::Geometry geometry(scene);
+  scene.add(camera());
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::uint64_t rays_always = 0, rays_near = 0;
+  int coarse_only = 0;
+  for (int i = 0; i < 60; ++i) {
+    const double size = 0.02 * std::pow(50.0, unit(rng));
+    const double distance = std::max(0.5, size * 2) + 5.5 * unit(rng);
+    scene.add(object("T", sdk::BoxShape{Vec3(size, size * (0.5 + unit(rng)), size)},
+                     sdk::testing::poseAt({distance, 0, 1.0}, {0, 0, 360 * unit(rng)})));
+    const double at = 0.5 * distance;
+    const double edge = (unit(rng) - 0.5) * size * at / distance;
+    scene.add(object("OCC", sdk::CylinderShape{0.5 * distance, 2 * distance},
+                     sdk::testing::poseAt({at, edge - 0.5 * distance, 1.0})));
+    geometry.sync();
+    const auto eyes = *geometry.viewpoint("CAM", sdk::ViewKind::Eyes);
+    const double threshold = 0.3 + 0.4 * unit(rng);
+    const core::QueryMode scratch{false, true};
+    geometry.setRefineWithin(1.0);
+    std::uint64_t before = geometry.rays().raysCast();
+    const auto always = geometry.visibility("CAM", eyes, "T", threshold, scratch);
+    rays_always += geometry.rays().raysCast() - before;
+    geometry.setRefineWithin(0.15);
+    before = geometry.rays().raysCast();
+    const auto near = geometry.visibility("CAM", eyes, "T", threshold, scratch);
+    const std::uint64_t cast = geometry.rays().raysCast() - before;
+    rays_near += cast;
+    coarse_only += near.samples < always.samples;  // its samples: the coarse grid's
+    INFO("case " << i << ": threshold " << threshold << ", share " << always.ratio << " (full grid) " << near.ratio);
+    CHECK(near.status == always.status);
+    CHECK(std::abs(near.ratio - always.ratio) < 0.03);
+    CHECK(near.occluders.empty() == always.occluders.empty());
+    scene.remove("T");
+    scene.remove("OCC");
+  }
+  CHECK(coarse_only > 10);  // the coarse pass decided on its own that often
+  CHECK(rays_near < rays_always);
+}
+
+TEST_CASE("a refinement margin outside 0 to 1 is refused, naming the setting", "[visibility]") {
+  Engine engine;
+  VisibilitySampling sampling;
+  for (const double bad : {-0.1, 1.5, std::nan("")}) {
+    sampling.refine_within = bad;
+    try {
+      engine.setVisibilitySampling(sampling);
+      FAIL("accepted " << bad);
+    } catch (const UsageError& e) {
+      CHECK(std::string(e.what()).find("visibility.refine_within") != std::string::npos);
+    }
+  }
+  sampling.refine_within = 0.15;
+  CHECK_NOTHROW(engine.setVisibilitySampling(sampling));
 }
 
 TEST_CASE("the full grid reuses the coarse pass's rays and measures what every sample of it measures", "[visibility]") {

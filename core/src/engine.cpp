@@ -373,7 +373,11 @@ void Engine::setVisibilitySampling(const VisibilitySampling& sampling) {
                                 std::to_string(sampling.samples_per_axis));
   if (sampling.grid_width < 2 || sampling.grid_height < 2 || sampling.grid_width > 8192 || sampling.grid_height > 8192)
     throw UsageError("visibility.grid", "must be 2 to 8192 pixels a side");
+  if (!(sampling.refine_within >= 0.0 && sampling.refine_within <= 1.0))
+    throw UsageError("visibility.refine_within", "must be 0 to 1 (a share of the target), not " +
+                                                     std::to_string(sampling.refine_within));
   impl_->geometry.setSamplesPerAxis(sampling.samples_per_axis);
+  impl_->geometry.setRefineWithin(sampling.refine_within);
   impl_->geometry.setPixelGrid(sampling.method == VisibilitySampling::Method::PixelGrid ? sampling.grid_width : 0,
                                sampling.grid_height);
 }

@@ -10,6 +10,7 @@ namespace vantage::bench {
 using vantage::sdk::testing::poseAt;
 
 std::optional<double> g_kept_views_mib;
+std::optional<double> g_refine_within;
 
 namespace {
 
@@ -57,6 +58,11 @@ std::unique_ptr<vantage::Engine> makeEngine(const BuiltScene& s, const vantage::
   for (const auto& a : s.agents) e->addAgent(a);
   for (const auto& o : s.furniture) e->addObject(o);
   for (const auto& o : s.objects) e->addObject(o);
+  if (g_refine_within) {
+    vantage::VisibilitySampling sampling;
+    sampling.refine_within = *g_refine_within;
+    e->setVisibilitySampling(sampling);
+  }
   return e;
 }
 
@@ -201,6 +207,7 @@ std::vector<MethodAccuracy> visibilityAccuracy(const BuiltScene& s, const vantag
   for (const auto method : {vantage::VisibilitySampling::Method::Window, vantage::VisibilitySampling::Method::PixelGrid}) {
     vantage::VisibilitySampling sampling;
     sampling.method = method;
+    if (g_refine_within) sampling.refine_within = *g_refine_within;
     engine->setVisibilitySampling(sampling);
     MethodAccuracy m;
     m.method = method == vantage::VisibilitySampling::Method::Window

@@ -75,6 +75,8 @@ struct TraceResult {
 
 // The kept views' bound of every engine the bench builds (--kept-views-mib; unset: the default).
 extern std::optional<double> g_kept_views_mib;
+// The visibility refinement margin of every engine the bench builds (--refine-within; unset: the default).
+extern std::optional<double> g_refine_within;
 
 inline long peakRssKiB() {
   std::ifstream status("/proc/self/status");

@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
   app.add_option("--plugin-path", plugin_paths, "extra plugin directory");
   app.add_option("--kept-views-mib", g_kept_views_mib,
                  "the memory bound of visibility's kept views, MiB (0: none; default: the deployment default)");
+  app.add_option("--refine-within", g_refine_within,
+                 "visibility's refinement margin (VisibilitySampling::refine_within; default: the engine's, 1)")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--threads", threads, "the engine's threads (0: one per core; the naive baseline always runs on one)");
   bool serve_only = false, reach_only = false;
   app.add_flag("--reach", reach_only, "measure the reachability search only (needs --panda)");

@@ -42,6 +42,14 @@ struct VisibilitySampling {
   };
   Method method = Method::Window;
   int samples_per_axis = 40;
+  /// Of the window: when the half-resolution pass's samples disagree (some seen, some hidden
+  /// or out of the field), the full grid is traced only if the visible share is within this
+  /// of the query's threshold, or nothing was found hiding a target not seen. Farther, the
+  /// half-resolution share and decision stand (the full grid moves a share by a few
+  /// hundredths). 1 (the default): the full grid whenever the samples disagree, every share
+  /// within 0.01 of a dense reference. 0.15 halves the rays of a walk through a large scene
+  /// for shares within about 0.025, the same decisions (docs/performance.md).
+  double refine_within = 1.0;
   int grid_width = 320;
   int grid_height = 240;
 };

@@ -106,6 +106,9 @@ class Geometry final : public sdk::GeometryQueries {
   // Rays per axis of the sampling window around a target: the target's projection gets
   // about this squared many rays, whatever its size and distance.
   void setSamplesPerAxis(int n) { samples_per_axis_ = n; }
+  // How near the threshold a coarse pass's visible share must be for the full grid to be
+  // traced when its samples disagree (1: whenever they disagree).
+  void setRefineWithin(double share) { refine_within_ = share; }
   int samplesPerAxis() const { return samples_per_axis_; }
   // The paper's method instead of the window: a fixed @p width x @p height pixel grid over
   // each view's field (0 = off).
@@ -160,6 +163,9 @@ class Geometry final : public sdk::GeometryQueries {
   ReachSearch reach_{scene_, shapes_};
   bool prepared_ = false;  // whether sync() has built the shapes of every entity once
   int samples_per_axis_ = 40;
+  double refine_within_ = 1.0;
+  // Fewer coarse samples of the target than this always go on to the full grid.
+  static constexpr int kDecidedSamples = 64;
   int grid_width_ = 0, grid_height_ = 0;
 };
 

@@ -265,6 +265,14 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
                  &outside);
     tally = tallyOf(entry, uniform);
     if (uniform && tally.samples >= 8) return tally.result(threshold);
+    // Its samples disagree, but the full grid moves the visible share by a few hundredths
+    // (it resolves the coarse grid's boundary cells only): far from the threshold the
+    // decision stands, and the full grid is traced only near it, or to look for what hides a
+    // target the coarse pass saw hidden by nothing.
+    const double share = tally.total > 0 ? tally.visible / tally.total : 0.0;
+    if (tally.samples >= kDecidedSamples && std::abs(share - threshold) > refine_within_ &&
+        (share > threshold || !tally.hidden_by.empty()))
+      return tally.result(threshold);
     if (window.valid && 2 * coarse == samples_per_axis_) {
       // The coarse samples are samples of the full grid too: what they met stands.
       known.result.assign(static_cast<std::size_t>(samples_per_axis_ * samples_per_axis_), Known::kUnknown);
