@@ -292,3 +292,42 @@ TEST_CASE("kept views: a view leased by one query waits for it, others run along
   CHECK(views.stats().views == 2);
   CHECK(views.stats().leases == 3);
 }
+
+TEST_CASE("the field test agrees with the angles of its definition, for fields narrower and wider than a half turn",
+          "[visibility]") {
+  // Inside a rectangle field: azimuth atan2(y, x) within half the horizontal angle and
+  // elevation atan2(z, hypot(x, y)) within half the vertical; inside a cone: the angle from
+  // the axis within half its aperture. Directions near a boundary (within 1e-6 rad) are
+  // skipped: there the two roundings may differ.
+  std::mt19937 rng(41);
+  std::normal_distribution<double> g(0, 1);
+  int checked = 0;
+  for (const double h : {30.0, 120.0, 179.0, 180.0, 200.0, 270.0, 359.0, 360.0})
+    for (const double v : {20.0, 90.0, 180.0}) {
+      for (const auto shape : {sdk::ViewField::Shape::Rectangle, sdk::ViewField::Shape::Cone}) {
+        const sdk::ViewField field{shape, h, v};
+        const core::FieldTest test(field);
+        const double half_h = 0.5 * h * M_PI / 180, half_v = 0.5 * v * M_PI / 180;
+        for (int i = 0; i < 4000; ++i) {
+          const Vec3 d = Vec3(g(rng), g(rng), g(rng)).normalized();
+          bool inside = false;
+          double margin = 0;
+          if (shape == sdk::ViewField::Shape::Cone) {
+            const double off = std::acos(std::clamp(d.x(), -1.0, 1.0));
+            inside = off <= half_h;
+            margin = std::abs(off - half_h);
+          } else {
+            const double az = std::abs(std::atan2(d.y(), d.x())), el = std::abs(std::atan2(d.z(), std::hypot(d.x(), d.y())));
+            inside = az <= half_h && el <= half_v;
+            margin = std::min(std::abs(az - half_h), std::abs(el - half_v));
+          }
+          if (margin < 1e-6) continue;
+          INFO("field " << h << " x " << v << (shape == sdk::ViewField::Shape::Cone ? " cone" : " rectangle") << ", direction "
+                        << d.transpose());
+          CHECK(test.contains(d) == inside);
+          ++checked;
+        }
+      }
+    }
+  CHECK(checked > 150000);
+}

@@ -29,10 +29,11 @@ class FieldTest {
     cone_ = field.shape == sdk::ViewField::Shape::Cone;
     const double half_h = 0.5 * field.horizontal_deg * rad, half_v = 0.5 * field.vertical_deg * rad;
     cos_half_ = std::cos(std::min(half_h, M_PI));
-    // Beyond a right angle the tangent bound no longer holds: such fields keep atan2.
+    // Beyond a right angle the bound is on the directions behind: a direction is outside
+    // when it points backwards within (180 deg - half) of straight back.
     wide_ = half_h >= 0.5 * M_PI;
-    half_h_ = half_h;
-    tan_h_ = wide_ ? 0.0 : std::tan(half_h);
+    all_azimuths_ = half_h >= M_PI;
+    tan_h_ = wide_ ? (all_azimuths_ ? 0.0 : std::tan(M_PI - half_h)) : std::tan(half_h);
     all_elevations_ = half_v >= 0.5 * M_PI;
     tan_v_ = all_elevations_ ? 0.0 : std::tan(half_v);
   }
@@ -40,7 +41,7 @@ class FieldTest {
   bool contains(const Vec3& local) const {
     if (cone_) return local.x() >= cos_half_;
     if (wide_) {
-      if (std::abs(std::atan2(local.y(), local.x())) > half_h_) return false;
+      if (!all_azimuths_ && local.x() < 0 && std::abs(local.y()) < -local.x() * tan_h_) return false;
     } else if (local.x() <= 0 || std::abs(local.y()) > local.x() * tan_h_) {
       return false;
     }
@@ -48,8 +49,8 @@ class FieldTest {
   }
 
  private:
-  bool cone_ = false, wide_ = false, all_elevations_ = false;
-  double cos_half_ = 0, half_h_ = 0, tan_h_ = 0, tan_v_ = 0;
+  bool cone_ = false, wide_ = false, all_azimuths_ = false, all_elevations_ = false;
+  double cos_half_ = 0, tan_h_ = 0, tan_v_ = 0;
 };
 
 // Distance from point p to segment [a, b].
