@@ -279,13 +279,13 @@ TEST_CASE("kept views: a view leased by one query waits for it, others run along
   core::KeptViews views;
   const core::KeptViews::Key a{"CAM", "A", 0, 60, 45, ""}, b{"CAM", "B", 0, 60, 45, ""};
   std::optional<core::KeptViews::Lease> first(views.lease(a));
-  (*first)->samples.push_back(1);
-  std::thread other([&] { views.lease(b)->samples.push_back(2); });  // another view: not held up
+  (*first)->cells.push_back(1);
+  std::thread other([&] { views.lease(b)->cells.push_back(2); });  // another view: not held up
   other.join();
   std::size_t seen = 0;
-  std::thread same([&] { seen = views.lease(a)->samples.size(); });  // the same view: waits for the first
+  std::thread same([&] { seen = views.lease(a)->cells.size(); });  // the same view: waits for the first
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  (*first)->samples.push_back(3);
+  (*first)->cells.push_back(3);
   first.reset();
   same.join();
   CHECK(seen == 2);  // it saw the first lease's view whole, never half-written
@@ -330,4 +330,27 @@ TEST_CASE("the field test agrees with the angles of its definition, for fields n
       }
     }
   CHECK(checked > 150000);
+}
+
+TEST_CASE("a kept view's sums follow its cells as samples change what they met", "[visibility]") {
+  core::KeptView view;
+  view.reset(4);
+  view.set(0, core::KeptView::kSeen, 0.5);
+  view.set(1, core::KeptView::kSeen, 0.25);
+  const std::uint16_t box = view.hiddenBy("BOX");
+  view.set(2, box, 0.125);
+  view.set(3, core::KeptView::kOutside, 1.0);
+  CHECK(view.hiddenBy("BOX") == box);  // one code per occluder
+  CHECK(view.weight_by[core::KeptView::kSeen - core::KeptView::kOutside] == 0.75);
+  CHECK(view.count_by[box - core::KeptView::kOutside] == 1);
+  // The box moves away: its sample is seen now; the box's kind is empty and weighs exactly 0.
+  view.set(2, core::KeptView::kSeen, 0.125);
+  CHECK(view.count_by[box - core::KeptView::kOutside] == 0);
+  CHECK(view.weight_by[box - core::KeptView::kOutside] == 0.0);
+  CHECK(view.weight_by[core::KeptView::kSeen - core::KeptView::kOutside] == 0.875);
+  CHECK(view.count_by[0] == 1);
+  CHECK(view.weight_by[0] == 1.0);
+  view.set(3, core::KeptView::kMissed, 1.0);
+  CHECK(view.count_by[0] == 0);
+  CHECK(view.cells[3] == core::KeptView::kMissed);
 }

@@ -130,11 +130,9 @@ class Geometry final : public sdk::GeometryQueries {
     std::vector<int> result;
     std::vector<EntityId> occluders;
   };
-  // Traces the samples of @p sampling but those @p known gives; @p outside receives the
-  // indices of the samples of the target's projection outside the field.
+  // Traces the samples of @p sampling but those @p known gives.
   void traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
-                    const Sampling& sampling, KeptView& entry, const Known* known = nullptr,
-                    std::vector<std::uint32_t>* outside = nullptr) const;
+                    const Sampling& sampling, KeptView& entry, const Known* known = nullptr) const;
   static Tally tallyOf(const KeptView& entry, bool& uniform);
   // Brings @p entry up to date by recasting the rays motions may have changed; false when
   // the viewer or the target changed (or the change log no longer reaches back), and the

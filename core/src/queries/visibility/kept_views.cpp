@@ -2,16 +2,46 @@
 
 namespace vantage::core {
 
-std::uint16_t KeptView::occluderIndex(const EntityId& id) {
+void KeptView::reset(std::size_t cell_count) {
+  cells.assign(cell_count, kMissed);
+  occluders.clear();
+  weight_by.assign(2, 0.0);
+  count_by.assign(2, 0);
+}
+
+void KeptView::set(std::uint32_t cell, std::uint16_t code, double weight) {
+  const std::uint16_t was = cells[cell];
+  if (was == code) return;
+  if (was != kMissed) {
+    const std::size_t k = was - kOutside;
+    // A kind left with no sample weighs nothing: no residue of the subtractions remains.
+    weight_by[k] = --count_by[k] == 0 ? 0.0 : weight_by[k] - weight;
+  }
+  cells[cell] = code;
+  if (code != kMissed) {
+    const std::size_t k = code - kOutside;
+    if (k >= weight_by.size()) {
+      weight_by.resize(k + 1, 0.0);
+      count_by.resize(k + 1, 0);
+    }
+    weight_by[k] += weight;
+    ++count_by[k];
+  }
+}
+
+std::uint16_t KeptView::hiddenBy(const EntityId& id) {
   for (std::size_t k = 0; k < occluders.size(); ++k)
-    if (occluders[k] == id) return static_cast<std::uint16_t>(k + 1);
+    if (occluders[k] == id) return static_cast<std::uint16_t>(kSeen + k + 1);
+  // A code is two bytes: past 65,533 occluders in one view (a grid of millions of samples
+  // over a crowd), the last one named stands for the rest.
+  if (occluders.size() >= 0xFFFFu - kSeen) return static_cast<std::uint16_t>(kSeen + occluders.size());
   occluders.push_back(id);
-  return static_cast<std::uint16_t>(occluders.size());
+  return static_cast<std::uint16_t>(kSeen + occluders.size());
 }
 
 std::size_t KeptView::bytes() const {
-  std::size_t n = sizeof(KeptView) + samples.capacity() * sizeof(std::uint32_t) + weights.capacity() * sizeof(float) +
-                  seen_by.capacity() * sizeof(std::uint16_t) + occluders.capacity() * sizeof(EntityId);
+  std::size_t n = sizeof(KeptView) + cells.capacity() * sizeof(std::uint16_t) + occluders.capacity() * sizeof(EntityId) +
+                  weight_by.capacity() * sizeof(double) + count_by.capacity() * sizeof(int);
   for (const auto& o : occluders) n += o.capacity();
   return n;
 }

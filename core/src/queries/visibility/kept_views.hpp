@@ -18,20 +18,31 @@ namespace vantage::core {
 
 using sdk::EntityId;
 
-// One view of one target: for each sample of the target's projection inside the field, its
-// weight and what it met first.
+// One view of one target: what each sample of the grid traced met, one code a cell, and
+// the summed weight and count of each kind, so that a tally reads a few sums and a refresh
+// moves only the samples it recasts. Two bytes a sample: the weights are the window's and
+// are recomputed for the few samples a refresh moves.
 struct KeptView {
+  // A cell's code: not part of the target's projection; part of it outside the field; seen;
+  // kSeen + k: hidden by occluders[k - 1].
+  static constexpr std::uint16_t kMissed = 0, kOutside = 1, kSeen = 2;
+
   std::uint64_t epoch = 0;  // the ray scene's, when last brought up to date
   sdk::Pose view = sdk::Pose::Identity();
   int full_axis = 0;         // samples per axis configured then
   int samples_per_axis = 0;  // of the grid traced (the coarse one when it sufficed)
-  std::vector<std::uint32_t> samples;  // indices into the grid's directions
-  std::vector<float> weights;          // relative solid angles: float is ample, and small
-  std::vector<std::uint16_t> seen_by;  // 0: the target itself; k: occluders[k - 1]
+  std::vector<std::uint16_t> cells;  // by index into the grid's directions
   std::vector<EntityId> occluders;
-  double outside_weight = 0;  // of the samples of the projection outside the field
-  int outside_samples = 0;
-  std::uint16_t occluderIndex(const EntityId& id);
+  // By code - kOutside: the summed weight (relative solid angle) and count of the samples.
+  std::vector<double> weight_by;
+  std::vector<int> count_by;
+
+  // Every cell kMissed, nothing counted, no occluder.
+  void reset(std::size_t cell_count);
+  // Cell @p cell now met @p code (its sample weighing @p weight): the sums follow.
+  void set(std::uint32_t cell, std::uint16_t code, double weight);
+  // The code of a sample hidden by @p id.
+  std::uint16_t hiddenBy(const EntityId& id);
   // Bytes it holds, for the memory bound.
   std::size_t bytes() const;
 };

@@ -11,16 +11,10 @@
 namespace vantage::core {
 
 void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
-                            const sdk::Aabb& box, const Sampling& sampling, KeptView& entry, const Known* known,
-                            std::vector<std::uint32_t>* outside) const {
+                            const sdk::Aabb& box, const Sampling& sampling, KeptView& entry, const Known* known) const {
   const Vec3 eye = from.pose.translation();
   const Eigen::Matrix3d to_view = from.pose.linear().transpose();
-  entry.samples.clear();
-  entry.weights.clear();
-  entry.seen_by.clear();
-  entry.occluders.clear();
-  entry.outside_weight = 0;
-  entry.outside_samples = 0;
+  entry.reset(sampling.directions.size());
   const FieldTest field(from.field);
   std::vector<std::uint32_t> in_view, out_of_view;
   for (std::uint32_t k = 0; k < sampling.directions.size(); ++k) {
@@ -28,19 +22,13 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
     if (was == Known::kUnknown) {
       (field.contains(to_view * sampling.directions[k]) ? in_view : out_of_view).push_back(k);
     } else if (was == Known::kOutside) {
-      ++entry.outside_samples;
-      entry.outside_weight += sampling.weights[k];
-      if (outside) outside->push_back(k);
+      entry.set(k, KeptView::kOutside, sampling.weights[k]);
     } else if (was >= 0) {
-      entry.samples.push_back(k);
-      entry.weights.push_back(static_cast<float>(sampling.weights[k]));
-      entry.seen_by.push_back(was == 0 ? 0 : entry.occluderIndex(known->occluders[static_cast<std::size_t>(was) - 1]));
+      entry.set(k, was == 0 ? KeptView::kSeen : entry.hiddenBy(known->occluders[static_cast<std::size_t>(was) - 1]),
+                sampling.weights[k]);
     }
   }
 
-  // In the field, the scene ray comes first: when it meets the target, the target alone is
-  // met too; when it meets nothing, the target is not on that ray. Only a ray stopped by
-  // something else needs the target-alone test.
   // A ray stopped beyond where it leaves the target's box, or that misses the box, does not
   // meet the target either: a ray that misses the box is not cast, and the others stop just
   // past where they leave it (the tolerance keeps a surface on the box's face).
@@ -67,9 +55,7 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   for (std::size_t i = 0; i < in_view.size(); ++i) {
     if (!hits[i]) continue;
     if (*hits[i] == target) {
-      entry.samples.push_back(in_view[i]);
-      entry.weights.push_back(static_cast<float>(sampling.weights[in_view[i]]));
-      entry.seen_by.push_back(0);
+      entry.set(in_view[i], KeptView::kSeen, sampling.weights[in_view[i]]);
       continue;
     }
     blocked.push_back(in_view[i]);
@@ -80,41 +66,37 @@ void Geometry::traceSamples(const EntityId& viewer, const sdk::Viewpoint& from, 
   rays_.hitsAloneBatch(target, eye, sampling.directions, blocked, alone);
   for (std::size_t i = 0; i < blocked.size(); ++i) {
     if (!alone[i]) continue;
-    entry.samples.push_back(blocked[i]);
-    entry.weights.push_back(static_cast<float>(sampling.weights[blocked[i]]));
     const bool contact = supportAtContact(target, box, eye, sampling.directions[blocked[i]], blocked_at[i]);
-    entry.seen_by.push_back(contact ? 0 : entry.occluderIndex(*blockers[i]));
+    entry.set(blocked[i], contact ? KeptView::kSeen : entry.hiddenBy(*blockers[i]), sampling.weights[blocked[i]]);
   }
   std::erase_if(out_of_view, [&](std::uint32_t k) { return exitOf(k) < 0; });
   rays_.hitsAloneBatch(target, eye, sampling.directions, out_of_view, alone);
   for (std::size_t i = 0; i < out_of_view.size(); ++i) {
     if (!alone[i]) continue;
-    ++entry.outside_samples;
-    entry.outside_weight += sampling.weights[out_of_view[i]];
-    if (outside) outside->push_back(out_of_view[i]);
+    entry.set(out_of_view[i], KeptView::kOutside, sampling.weights[out_of_view[i]]);
   }
 }
 
 Geometry::Tally Geometry::tallyOf(const KeptView& entry, bool& uniform) {
   Tally tally;
-  tally.samples = static_cast<int>(entry.samples.size()) + entry.outside_samples;
-  tally.total = entry.outside_weight;
-  bool seen = false;
-  std::vector<double> hidden(entry.occluders.size() + 1, 0.0);  // by occluder index
-  for (std::size_t i = 0; i < entry.samples.size(); ++i) {
-    const double w = entry.weights[i];
-    tally.total += w, tally.in_field += w;
-    hidden[entry.seen_by[i]] += w;
-    seen = seen || entry.seen_by[i] == 0;
-  }
-  tally.visible = hidden[0];
   std::size_t occluders = 0;
-  for (std::size_t k = 1; k < hidden.size(); ++k)
-    if (hidden[k] > 0) {
-      tally.hidden_by[entry.occluders[k - 1]] += hidden[k];
+  for (std::size_t k = 0; k < entry.count_by.size(); ++k) {
+    if (entry.count_by[k] == 0) continue;
+    const double w = entry.weight_by[k];
+    tally.samples += entry.count_by[k];
+    tally.total += w;
+    if (k + KeptView::kOutside == KeptView::kOutside) continue;
+    tally.in_field += w;
+    if (k + KeptView::kOutside == KeptView::kSeen) {
+      tally.visible = w;
+    } else {
+      tally.hidden_by[entry.occluders[k + KeptView::kOutside - KeptView::kSeen - 1]] += w;
       ++occluders;
     }
-  const int kinds = seen + (occluders > 0) + (entry.outside_samples > 0);
+  }
+  const bool seen = entry.count_by.size() > 1 && entry.count_by[KeptView::kSeen - KeptView::kOutside] > 0;
+  const bool outside = !entry.count_by.empty() && entry.count_by[0] > 0;
+  const int kinds = seen + (occluders > 0) + outside;
   uniform = kinds == 1 && occluders <= 1;
   return tally;
 }
@@ -134,11 +116,11 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   std::vector<const sdk::Aabb*> boxes;  // movers now somewhere between the eye and the target
   for (const auto& id : *movers)
     if (scene_.contains(id) && mayCross(eye, box, scene_.entity(id).world_box)) boxes.push_back(&scene_.entity(id).world_box);
-  std::vector<std::uint16_t> moved;  // occluder indices of movers
+  std::vector<std::uint16_t> moved;  // codes of the samples movers hid
   for (std::size_t k = 0; k < entry.occluders.size(); ++k)
-    if (movers->count(entry.occluders[k])) moved.push_back(static_cast<std::uint16_t>(k + 1));
-  const bool blocked_by_mover = std::any_of(entry.seen_by.begin(), entry.seen_by.end(), [&](std::uint16_t k) {
-    return k != 0 && std::find(moved.begin(), moved.end(), k) != moved.end();
+    if (movers->count(entry.occluders[k])) moved.push_back(static_cast<std::uint16_t>(KeptView::kSeen + k + 1));
+  const bool blocked_by_mover = std::any_of(moved.begin(), moved.end(), [&](std::uint16_t code) {
+    return entry.count_by[code - KeptView::kOutside] > 0;
   });
   if (boxes.empty() && !blocked_by_mover) return true;
   const int n = entry.samples_per_axis;
@@ -154,14 +136,16 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   }
   std::vector<Vec3> again;
   std::vector<std::uint32_t> slots;
-  for (std::size_t i = 0; i < entry.samples.size(); ++i) {
-    const std::uint32_t k = entry.samples[i];
+  std::vector<double> weights;
+  for (std::uint32_t k = 0; k < entry.cells.size(); ++k) {
+    const std::uint16_t code = entry.cells[k];
+    if (code < KeptView::kSeen) continue;
     const int ci = static_cast<int>(k) / n, cj = static_cast<int>(k) % n;
-    bool recast = std::find(moved.begin(), moved.end(), entry.seen_by[i]) != moved.end();
+    bool recast = code != KeptView::kSeen && std::find(moved.begin(), moved.end(), code) != moved.end();
     auto covers = [&](const std::array<int, 4>& c) { return ci >= c[0] && ci <= c[1] && cj >= c[2] && cj <= c[3]; };
     const bool maybe = any_cell || std::any_of(cells.begin(), cells.end(), covers);
     if (!recast && !maybe) continue;
-    double weight = 0;
+    double weight = 1.0;  // the whole sphere's samples weigh the same
     const Vec3 d = window.valid ? window.direction(ci, cj, weight) : sphere.directions[k];
     if (!recast) {
       // Up to where the ray leaves the target's box: the target is met before that.
@@ -173,7 +157,8 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
     }
     if (recast) {
       again.push_back(d);
-      slots.push_back(static_cast<std::uint32_t>(i));
+      slots.push_back(k);
+      weights.push_back(weight);
     }
   }
   if (again.empty()) return true;
@@ -188,9 +173,11 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   std::vector<float> distances;
   rays_.castBatch(eye, again, all, viewer, from.ignored_parts, hits, &distances, &lengths);
   for (std::size_t j = 0; j < again.size(); ++j)
-    entry.seen_by[slots[j]] = !hits[j] || *hits[j] == target || supportAtContact(target, box, eye, again[j], distances[j])
-                                  ? 0
-                                  : entry.occluderIndex(*hits[j]);
+    entry.set(slots[j],
+              !hits[j] || *hits[j] == target || supportAtContact(target, box, eye, again[j], distances[j])
+                  ? KeptView::kSeen
+                  : entry.hiddenBy(*hits[j]),
+              weights[j]);
   return true;
 }
 
@@ -260,9 +247,7 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
   if (coarse < samples_per_axis_) {
     entry.samples_per_axis = coarse;
     const Window window = windowOf(eye, box, coarse, samples_per_axis_);
-    std::vector<std::uint32_t> outside;
-    traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse, samples_per_axis_), entry, nullptr,
-                 &outside);
+    traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse, samples_per_axis_), entry);
     tally = tallyOf(entry, uniform);
     if (uniform && tally.samples >= 8) return tally.result(threshold);
     // Its samples disagree, but the full grid moves the visible share by a few hundredths
@@ -276,10 +261,12 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
     if (window.valid && 2 * coarse == samples_per_axis_) {
       // The coarse samples are samples of the full grid too: what they met stands.
       known.result.assign(static_cast<std::size_t>(samples_per_axis_ * samples_per_axis_), Known::kUnknown);
-      for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(coarse * coarse); ++k)
-        known.result[window.fineIndex(k)] = Known::kNotTarget;
-      for (std::size_t i = 0; i < entry.samples.size(); ++i) known.result[window.fineIndex(entry.samples[i])] = entry.seen_by[i];
-      for (const auto k : outside) known.result[window.fineIndex(k)] = Known::kOutside;
+      for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(coarse * coarse); ++k) {
+        const std::uint16_t code = entry.cells[k];
+        known.result[window.fineIndex(k)] = code == KeptView::kMissed    ? Known::kNotTarget
+                                            : code == KeptView::kOutside ? Known::kOutside
+                                                                         : code - KeptView::kSeen;
+      }
       known.occluders = entry.occluders;
     }
   }
