@@ -1,5 +1,6 @@
 #include "engine_bench.hpp"
 
+#include <cmath>
 #include <iostream>
 #include <random>
 
@@ -243,6 +244,17 @@ std::vector<MethodAccuracy> visibilityAccuracy(const BuiltScene& s, const vantag
 
 // ---- the grid of sizes ----------------------------------------------------------------------
 
+double fittedExponent(const std::vector<std::pair<double, double>>& points) {
+  if (points.size() < 2) return 0.0;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (const auto& [n, t] : points) {
+    const double x = std::log(n), y = std::log(std::max(t, 1e-9));
+    sx += x, sy += y, sxx += x * x, sxy += x * y;
+  }
+  const double m = static_cast<double>(points.size());
+  return (m * sxy - sx * sy) / (m * sxx - sx * sx);
+}
+
 GridCell gridCell(int objects, int agents, const vantage::EngineOptions& options, unsigned seed, int updates,
                   bool with_naive) {
   GridCell c;
@@ -264,6 +276,15 @@ GridCell gridCell(int objects, int agents, const vantage::EngineOptions& options
     inc.samples.push_back(msSince(t0));
   }
   c.incremental_ms = inc.pct(0.5);
+  // Then an agent walks (its eyes move: every view of it is traced anew), as many updates.
+  Stats walk;
+  for (int u = 1; u <= updates; ++u) {
+    mover.apply(Trace::Walk, *engine);
+    const auto t0 = Clock::now();
+    engine->step(0.1 * (updates + u));
+    walk.samples.push_back(msSince(t0));
+  }
+  c.walk_ms = walk.pct(0.5);
   if (with_naive) {
     const auto t0 = Clock::now();
     (void)vantage::Diagnostics(*engine).recomputeAll(vantage::Diagnostics::Recompute::Naive);

@@ -112,7 +112,7 @@ struct MethodAccuracy {
 
 struct GridCell {
   int objects = 0, agents = 0;
-  double full_ms = 0, incremental_ms = 0, naive_ms = -1, heap_mib = 0;
+  double full_ms = 0, incremental_ms = 0, walk_ms = 0, naive_ms = -1, heap_mib = 0;
   std::size_t facts = 0;
 };
 
@@ -124,6 +124,9 @@ struct ReachResult {
   double solves_per_s = 0;  // IK solves over the time spent in the solver
   std::uint64_t solves = 0;
 };
+
+// The exponent k of the least-squares fit t ~ n^k over @p points (n, t); 0 with fewer than two.
+double fittedExponent(const std::vector<std::pair<double, double>>& points);
 
 // A deployment with the named relations switched off.
 vantage::Deployment without(const std::vector<std::string>& relations);

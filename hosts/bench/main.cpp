@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
   app.add_option("--baseline-every", baseline_every,
                  "time the naive baseline (and compare facts) every Nth update (default: every update; every 10th on the large scene)");
   app.add_flag("--no-grid", no_grid, "skip the grid of sizes (objects 10 to 1000, agents 1 to 10)");
+  bool grid_only = false;
+  app.add_flag("--grid-only", grid_only, "measure the grid of sizes only (and its fitted exponents)");
   app.add_flag("--no-accuracy", no_accuracy, "skip the visibility accuracy comparison");
   app.add_option("--report", report, "write the results as Markdown to this file");
   app.add_option("--plot", plot, "write the scaling curves of the grid as SVG to this file");
@@ -156,6 +158,10 @@ int main(int argc, char** argv) {
       return 2;
     }
     no_grid = true;
+  }
+  if (grid_only) {
+    scenes.clear();
+    no_grid = false;
   }
   if (!only_trace.empty() && only_trace != "one" && only_trace != "several" && only_trace != "gaze" && only_trace != "walk") {
     std::cerr << "vantage-bench: --trace " << only_trace << ": no such trace (one, several, gaze, walk)\n";
@@ -277,7 +283,8 @@ int main(int argc, char** argv) {
           const GridCell c = gridCell(objects, agents, options, seed, 20, objects * agents <= 1000);
           grid.push_back(c);
           std::cout << "grid " << objects << " objects x " << agents << " agents: full " << fmt(c.full_ms, 2)
-                    << " ms, one object moves " << fmt(c.incremental_ms, 3) << " ms (p50 of 20), naive "
+                    << " ms, one object moves " << fmt(c.incremental_ms, 3) << " ms, an agent walks "
+                    << fmt(c.walk_ms, 3) << " ms (p50 of 20 each), naive "
                     << (c.naive_ms >= 0 ? fmt(c.naive_ms, 1) + " ms" : "not run") << ", " << c.facts << " facts, heap "
                     << fmt(c.heap_mib, 1) << " MiB\n";
         }
@@ -359,16 +366,40 @@ int main(int argc, char** argv) {
        << fmt(reach->per_query_us, 1) << " us per engine query, " << fmt(reach->solves_per_s, 0)
        << " IK solves/s; an obvious `false-` " << fmt(reach->obvious_false_us, 2) << " us per engine query.\n";
   md << search_md.str();
+  if (grid_only) md.str("");
   if (!grid.empty()) {
-    md << "\nGrid of sizes (one object moving: p50 of 20 updates; naive run where objects x agents <= 1000):\n\n"
-       << "| objects | agents | facts | engine full (ms) | one object moves (ms) | naive full (ms) | engine heap (MiB) |\n"
-       << "| --- | --- | --- | --- | --- | --- | --- |\n";
+    md << "\nGrid of sizes (one object moving, then an agent walking: p50 of 20 updates each; naive run where objects x agents <= 1000):\n\n"
+       << "| objects | agents | facts | engine full (ms) | one object moves (ms) | an agent walks (ms) | naive full (ms) | engine heap (MiB) |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for (const auto& c : grid)
       md << "| " << c.objects << " | " << c.agents << " | " << c.facts << " | " << fmt(c.full_ms, 2) << " | "
-         << fmt(c.incremental_ms, 3) << " | " << (c.naive_ms >= 0 ? fmt(c.naive_ms, 1) : "-") << " | "
-         << fmt(c.heap_mib, 1) << " |\n";
+         << fmt(c.incremental_ms, 3) << " | " << fmt(c.walk_ms, 3) << " | " << (c.naive_ms >= 0 ? fmt(c.naive_ms, 1) : "-")
+         << " | " << fmt(c.heap_mib, 1) << " |\n";
+    // How each cost grows: t ~ n^k fitted by least squares over the objects at each agent
+    // count, and over the agents at each object count.
+    md << "\nFitted growth (t ~ n^k, least squares on the grid's p50s):\n\n"
+       << "| over | at | full recomputation | one object moves | an agent walks |\n| --- | --- | --- | --- | --- |\n";
+    std::cout << "fitted growth t ~ n^k (full / one object / walk):\n";
+    auto fit = [&](bool over_objects, int at) {
+      std::vector<std::pair<double, double>> full_pts, one_pts, walk_pts;
+      for (const auto& c : grid) {
+        if ((over_objects ? c.agents : c.objects) != at) continue;
+        const double n = over_objects ? c.objects : c.agents;
+        full_pts.emplace_back(n, c.full_ms);
+        one_pts.emplace_back(n, c.incremental_ms);
+        walk_pts.emplace_back(n, c.walk_ms);
+      }
+      const std::string over = over_objects ? "objects" : "agents";
+      const std::string where = std::to_string(at) + (over_objects ? " agents" : " objects");
+      const std::string ks = fmt(fittedExponent(full_pts), 2) + " | " + fmt(fittedExponent(one_pts), 2) + " | " +
+                             fmt(fittedExponent(walk_pts), 2);
+      md << "| " << over << " | " << where << " | " << ks << " |\n";
+      std::cout << "  over " << over << " at " << where << ": " << ks << "\n";
+    };
+    for (int agents : {1, 3, 10}) fit(true, agents);
+    for (int objects : {10, 100, 1000}) fit(false, objects);
   }
-  md << "\nTargets:\n\n" << targets.str();
+  if (!grid_only) md << "\nTargets:\n\n" << targets.str();
   if (!report.empty()) {
     std::ofstream out(report);
     out << "The engine on " << engine_threads << " thread" << (engine_threads == 1 ? "" : "s") << " ("
@@ -388,16 +419,19 @@ int main(int argc, char** argv) {
     Chart memory{"Engine heap against objects", "objects", "MiB", {}};
     for (int agents : {1, 3, 10}) {
       Series f{"full, " + std::to_string(agents) + " agents", {}}, i{"one object moves, " + std::to_string(agents) + " agents", {}},
+          w{"an agent walks, " + std::to_string(agents) + " agents", {}},
           nv{"naive full, " + std::to_string(agents) + " agents", {}}, m{std::to_string(agents) + " agents", {}};
       for (const auto& c : grid) {
         if (c.agents != agents) continue;
         f.points.emplace_back(c.objects, c.full_ms);
         i.points.emplace_back(c.objects, c.incremental_ms);
+        w.points.emplace_back(c.objects, c.walk_ms);
         if (c.naive_ms >= 0) nv.points.emplace_back(c.objects, c.naive_ms);
         m.points.emplace_back(c.objects, std::max(0.01, c.heap_mib));
       }
       latency.series.push_back(f);
       latency.series.push_back(i);
+      latency.series.push_back(w);
       if (agents == 3) latency.series.push_back(nv);
       memory.series.push_back(m);
     }
