@@ -354,3 +354,53 @@ TEST_CASE("a kept view's sums follow its cells as samples change what they met",
   CHECK(view.count_by[0] == 0);
   CHECK(view.cells[3] == core::KeptView::kMissed);
 }
+
+TEST_CASE("a view kept across turns of the eye says what a view traced from scratch says, for fewer rays",
+          "[visibility]") {
+  // The camera stays where it is and turns, left and right, up and down, across targets half
+  // behind an occluder: samples leave the field and come back. After each turn the kept view
+  // (its rays kept, the field moved over them) must say what a view traced anew says.
+  core::Scene scene;
+  core::Geometry kept(scene);
+  scene.add(camera());
+  const std::vector<std::string> targets{"A", "B", "C"};
+  scene.add(object("A", sdk::BoxShape{Vec3(0.3, 0.3, 0.3)}, sdk::testing::poseAt({3, 0.8, 1.0})));
+  scene.add(object("B", sdk::CylinderShape{0.15, 0.4}, sdk::testing::poseAt({2.5, -1.0, 1.2})));
+  scene.add(object("C", sdk::SphereShape{0.2}, sdk::testing::poseAt({4, 0, 0.6})));
+  scene.add(object("OCC", sdk::BoxShape{Vec3(0.1, 0.5, 1.0)}, sdk::testing::poseAt({1.5, 0.3, 1.0})));
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> yaw(-60, 60), pitch(-25, 25);
+  kept.sync();
+  // Turned about its eye, as a gaze or a pan-tilt head turns it: the base swings round the eye.
+  const Vec3 eye = kept.viewpoint("CAM", sdk::ViewKind::Eyes)->pose.translation();
+  const Vec3 base = scene.entity("CAM").pose.translation();
+  std::uint64_t kept_rays = 0, scratch_rays = 0;
+  int partial = 0, compared = 0;
+  for (int step = 0; step < 80; ++step) {
+    scene.setPose("CAM", Pose(Eigen::Translation3d(eye) * Eigen::AngleAxisd(yaw(rng) * M_PI / 180, Vec3::UnitZ()) *
+                              Eigen::AngleAxisd(pitch(rng) * M_PI / 180, Vec3::UnitY()) * Eigen::Translation3d(base - eye)));
+    kept.sync();
+    for (const auto kind : {sdk::ViewKind::Eyes, sdk::ViewKind::Attention}) {
+      const auto view = *kept.viewpoint("CAM", kind);
+      REQUIRE((view.pose.translation() - eye).norm() < 1e-9);
+      for (const auto& id : targets) {
+        std::uint64_t before = kept.rays().raysCast();
+        const auto v = kept.visibility("CAM", view, id, 0.5);
+        kept_rays += kept.rays().raysCast() - before;
+        before = kept.rays().raysCast();
+        const auto want = kept.visibility("CAM", view, id, 0.5, core::QueryMode{false, true});
+        scratch_rays += kept.rays().raysCast() - before;
+        INFO("step " << step << ", " << id << ": kept " << v.ratio << " in field " << v.in_field << ", from scratch "
+                     << want.ratio << " in field " << want.in_field);
+        CHECK(v.status == want.status);
+        CHECK(std::abs(v.ratio - want.ratio) < 0.01);
+        CHECK(std::abs(v.in_field - want.in_field) < 0.01);
+        partial += want.in_field > 0.05 && want.in_field < 0.95;
+        ++compared;
+      }
+    }
+  }
+  CHECK(compared == 480);
+  CHECK(partial > 30);  // targets half in the field, half out: the turns matter
+  CHECK(kept_rays < scratch_rays / 2);
+}

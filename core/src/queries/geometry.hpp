@@ -139,6 +139,15 @@ class Geometry final : public sdk::GeometryQueries {
   // view must be traced anew.
   bool refresh(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
                KeptView& entry) const;
+  // Whether a coarse pass's tally stands without the full grid.
+  bool coarseSuffices(const Tally& tally, bool uniform, double threshold) const;
+  // The coarse pass's samples of @p entry, kept at the full grid (nested in it); nullopt
+  // when the grids are not nested.
+  std::optional<KeptView> coarseOf(const Vec3& eye, const sdk::Aabb& box, const KeptView& entry) const;
+  // Brings @p entry, traced from the same eye in another orientation, to @p from's field:
+  // samples that left it are outside now, those that entered get their scene rays.
+  void turn(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
+            KeptView& entry) const;
   sdk::Visibility naiveVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                                   const sdk::Aabb& box, double threshold) const;
   sdk::Visibility pixelGridVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
@@ -164,6 +173,9 @@ class Geometry final : public sdk::GeometryQueries {
   double refine_within_ = 1.0;
   // Fewer coarse samples of the target than this always go on to the full grid.
   static constexpr int kDecidedSamples = 64;
+  // An eye that turned on itself (a gaze, a camera turned about its own centre) moves by a
+  // rounding error: within this, metres, its kept rays stand.
+  static constexpr double kSameEye = 1e-9;
   int grid_width_ = 0, grid_height_ = 0;
 };
 

@@ -267,12 +267,17 @@ void RayScene::sync(const Scene& scene) {
   // over every entity of a large scene would cost more than the change itself.
   const auto since = synced_revision_ > 0 ? scene.changedSince(synced_revision_) : std::nullopt;
   synced_revision_ = scene.revision();
-  std::vector<EntityId> changed;
+  // Every entity whose revision changed, and of those the ones whose geometry did (a gaze
+  // that turns changes the agent, not what a ray meets).
+  std::vector<EntityId> changed, moved;
   auto gone = [&](const EntityId& id) {
     const bool had = instances_.count(id) || synced_.count(id);
     removeEntity(id);
     synced_.erase(id);
-    if (had) changed.push_back(id);
+    if (had) {
+      changed.push_back(id);
+      moved.push_back(id);
+    }
   };
   std::vector<std::pair<const EntityId*, const Entity*>> present;
   if (since) {
@@ -305,10 +310,16 @@ void RayScene::sync(const Scene& scene) {
     for (std::size_t i = 0; same && i < parts.size(); ++i)
       same = current[i]->part == parts[i].first && current[i]->key == shapeKey(*parts[i].second.first);
     if (same) {
+      bool placed = false;
       for (std::size_t i = 0; i < parts.size(); ++i)
-        if (!current[i]->pose.isApprox(parts[i].second.second, 1e-12)) place(*current[i], parts[i].second.second);
+        if (!current[i]->pose.isApprox(parts[i].second.second, 1e-12)) {
+          place(*current[i], parts[i].second.second);
+          placed = true;
+        }
+      if (placed) moved.push_back(id);
       continue;
     }
+    moved.push_back(id);
     // A new entity, or its parts changed: its instances are made anew.
     removeEntity(id);
     auto& fresh = instances_[id];
@@ -366,8 +377,9 @@ void RayScene::sync(const Scene& scene) {
     freed_geom_ids_.clear();
   }
   if (!changed.empty()) {
-    log_.emplace_back(++epoch_, std::move(changed));
+    log_.emplace_back(++epoch_, std::move(moved));
     if (log_.size() > kLogEpochs) log_.pop_front();
+    last_changed_ = std::move(changed);
   }
 }
 
@@ -385,9 +397,6 @@ std::optional<std::set<EntityId>> RayScene::changedSince(std::uint64_t since, st
   return out;
 }
 
-const std::vector<EntityId>& RayScene::lastChanged() const {
-  static const std::vector<EntityId> kNone;
-  return log_.empty() ? kNone : log_.back().second;
-}
+const std::vector<EntityId>& RayScene::lastChanged() const { return last_changed_; }
 
 }  // namespace vantage::core

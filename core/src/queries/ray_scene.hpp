@@ -57,16 +57,16 @@ class RayScene {
   void hitsAloneBatch(const EntityId& entity, const Vec3& origin, const std::vector<Vec3>& directions,
                       const std::vector<std::uint32_t>& which, std::vector<char>& alone) const;
 
-  // Syncs that changed something each start a new epoch and remember who changed (moved,
-  // reshaped, appeared or went), for the last kLogEpochs epochs.
+  // Syncs that changed something each start a new epoch and remember whose geometry changed
+  // (moved, reshaped, appeared or went: what a ray meets), for the last kLogEpochs epochs.
   static constexpr std::size_t kLogEpochs = 64;
   std::uint64_t epoch() const { return epoch_; }
-  // Who changed after epoch @p since; nullopt when the log no longer reaches back so far, or
+  // Whose geometry changed after epoch @p since; nullopt when the log no longer reaches back so far, or
   // when more than @p most entities changed (testing each would cost more than starting
   // anew).
   std::optional<std::set<EntityId>> changedSince(std::uint64_t since,
                                                  std::size_t most = std::numeric_limits<std::size_t>::max()) const;
-  // Who changed in the latest epoch.
+  // Every entity that changed in the latest epoch, its geometry or not (a turned gaze).
   const std::vector<EntityId>& lastChanged() const;
 
   // Mrays/s of the top-level scene cast one at a time and in packets of 16, on @p threads
@@ -145,6 +145,7 @@ class RayScene {
   std::uint64_t synced_revision_ = 0;         // the scene's
   std::uint64_t epoch_ = 0;
   std::deque<std::pair<std::uint64_t, std::vector<EntityId>>> log_;
+  std::vector<EntityId> last_changed_;
   mutable std::atomic<std::uint64_t> rays_{0};  // queries may run on several threads
 };
 

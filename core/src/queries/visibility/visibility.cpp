@@ -181,6 +181,87 @@ bool Geometry::refresh(const EntityId& viewer, const sdk::Viewpoint& from, const
   return true;
 }
 
+bool Geometry::coarseSuffices(const Tally& tally, bool uniform, double threshold) const {
+  if (uniform && tally.samples >= 8) return true;
+  // Its samples disagree, but the full grid moves the visible share by a few hundredths
+  // (it resolves the coarse grid's boundary cells only): far from the threshold the
+  // decision stands, and the full grid is traced only near it, or to look for what hides a
+  // target the coarse pass saw hidden by nothing.
+  const double share = tally.total > 0 ? tally.visible / tally.total : 0.0;
+  return tally.samples >= kDecidedSamples && std::abs(share - threshold) > refine_within_ &&
+         (share > threshold || !tally.hidden_by.empty());
+}
+
+std::optional<KeptView> Geometry::coarseOf(const Vec3& eye, const sdk::Aabb& box, const KeptView& entry) const {
+  const int coarse = std::max(4, samples_per_axis_ / 2);
+  if (2 * coarse != entry.samples_per_axis) return std::nullopt;
+  const Window window = windowOf(eye, box, coarse, entry.samples_per_axis);
+  if (!window.valid) return std::nullopt;
+  // The coarse grid is nested in the full one: its sample k is the full grid's fineIndex(k),
+  // the same direction, the same weight.
+  KeptView out;
+  out.reset(static_cast<std::size_t>(coarse * coarse));
+  for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(coarse * coarse); ++k) {
+    const std::uint16_t code = entry.cells[window.fineIndex(k)];
+    if (code == KeptView::kMissed) continue;
+    double weight = 0;
+    (void)window.direction(static_cast<int>(k) / coarse, static_cast<int>(k) % coarse, weight);
+    out.set(k, code <= KeptView::kSeen ? code : out.hiddenBy(entry.occluders[code - KeptView::kSeen - 1]), weight);
+  }
+  return out;
+}
+
+void Geometry::turn(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target, const sdk::Aabb& box,
+                    KeptView& entry) const {
+  // Samples of the target leave or enter the field. One leaving keeps what it met, now
+  // outside the field; one entering was met by the target alone (outside the field, only
+  // that was cast), and its scene ray is cast now, as a trace would have.
+  const Vec3 eye = from.pose.translation();
+  const Eigen::Matrix3d to_view = from.pose.linear().transpose();
+  const FieldTest field(from.field);
+  const int n = entry.samples_per_axis;
+  const Window window = windowOf(eye, box, n, entry.full_axis);
+  Sampling sphere;  // only when too close for a window
+  if (!window.valid) sphere = samplingDirections(eye, box, n);
+  std::vector<Vec3> entering;
+  std::vector<std::uint32_t> slots;
+  std::vector<double> weights;
+  std::vector<float> lengths;
+  for (std::uint32_t k = 0; k < entry.cells.size(); ++k) {
+    const std::uint16_t code = entry.cells[k];
+    if (code == KeptView::kMissed) continue;
+    double weight = 1.0;  // the whole sphere's samples weigh the same
+    const Vec3 d = window.valid ? window.direction(static_cast<int>(k) / n, static_cast<int>(k) % n, weight)
+                                : sphere.directions[k];
+    const bool in = field.contains(to_view * d);
+    if (code != KeptView::kOutside) {
+      if (!in) entry.set(k, KeptView::kOutside, weight);
+      continue;
+    }
+    if (!in) continue;
+    const auto inside = clipToBox(eye, d, std::numeric_limits<double>::infinity(), box);
+    entering.push_back(d);
+    slots.push_back(k);
+    weights.push_back(weight);
+    lengths.push_back(inside ? static_cast<float>(inside->second + 1e-4 * (1.0 + inside->second))
+                             : std::numeric_limits<float>::infinity());
+  }
+  if (entering.empty()) return;
+  std::vector<std::uint32_t> all(entering.size());
+  for (std::uint32_t k = 0; k < all.size(); ++k) all[k] = k;
+  std::vector<const EntityId*> hits;
+  std::vector<float> distances;
+  rays_.castBatch(eye, entering, all, viewer, from.ignored_parts, hits, &distances, &lengths);
+  for (std::size_t j = 0; j < entering.size(); ++j) {
+    const std::uint16_t code = !hits[j]                 ? KeptView::kMissed
+                               : *hits[j] == target ||
+                                       supportAtContact(target, box, eye, entering[j], distances[j])
+                                   ? KeptView::kSeen
+                                   : entry.hiddenBy(*hits[j]);
+    entry.set(slots[j], code, weights[j]);
+  }
+}
+
 sdk::Visibility Geometry::naiveVisibility(const EntityId& viewer, const sdk::Viewpoint& from, const EntityId& target,
                                           const sdk::Aabb& box, double threshold) const {
   const Vec3 eye = from.pose.translation();
@@ -230,10 +311,26 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
                                                          from.field.horizontal_deg, from.field.vertical_deg, ignored}));
   KeptView& entry = lease ? **lease : scratch;
   bool uniform = false;
-  if (entry.epoch != 0 && entry.full_axis == samples_per_axis_ && entry.view.matrix() == from.pose.matrix() &&
+  if (entry.epoch != 0 && entry.full_axis == samples_per_axis_ &&
+      (entry.view.translation() - from.pose.translation()).squaredNorm() <= kSameEye * kSameEye &&
       refresh(viewer, from, target, box, entry)) {
+    // The same eye, perhaps turned: its rays are the same, only the field moved over them.
+    if (entry.view.linear() != from.pose.linear()) {
+      turn(viewer, from, target, box, entry);
+      entry.view = from.pose;
+    }
     tally = tallyOf(entry, uniform);
-    if (entry.samples_per_axis == samples_per_axis_ || (uniform && tally.samples >= 8)) return tally.result(threshold);
+    if (entry.samples_per_axis == samples_per_axis_) {
+      // Kept at the full grid: its coarse samples answer first, as a trace from scratch would
+      // (its coarse pass may suffice now that the field or the occluders moved).
+      bool coarse_uniform = false;
+      if (const auto coarse = coarseOf(eye, box, entry)) {
+        const Tally coarse_tally = tallyOf(*coarse, coarse_uniform);
+        if (coarseSuffices(coarse_tally, coarse_uniform, threshold)) return coarse_tally.result(threshold);
+      }
+      return tally.result(threshold);
+    }
+    if (coarseSuffices(tally, uniform, threshold)) return tally.result(threshold);
   }
   entry.epoch = rays_.epoch();
   entry.view = from.pose;
@@ -249,15 +346,7 @@ sdk::Visibility Geometry::visibility(const EntityId& viewer, const sdk::Viewpoin
     const Window window = windowOf(eye, box, coarse, samples_per_axis_);
     traceSamples(viewer, from, target, box, samplingDirections(eye, box, coarse, samples_per_axis_), entry);
     tally = tallyOf(entry, uniform);
-    if (uniform && tally.samples >= 8) return tally.result(threshold);
-    // Its samples disagree, but the full grid moves the visible share by a few hundredths
-    // (it resolves the coarse grid's boundary cells only): far from the threshold the
-    // decision stands, and the full grid is traced only near it, or to look for what hides a
-    // target the coarse pass saw hidden by nothing.
-    const double share = tally.total > 0 ? tally.visible / tally.total : 0.0;
-    if (tally.samples >= kDecidedSamples && std::abs(share - threshold) > refine_within_ &&
-        (share > threshold || !tally.hidden_by.empty()))
-      return tally.result(threshold);
+    if (coarseSuffices(tally, uniform, threshold)) return tally.result(threshold);
     if (window.valid && 2 * coarse == samples_per_axis_) {
       // The coarse samples are samples of the full grid too: what they met stands.
       known.result.assign(static_cast<std::size_t>(samples_per_axis_ * samples_per_axis_), Known::kUnknown);
