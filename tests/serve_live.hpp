@@ -22,6 +22,9 @@ inline serve::ServeOptions loopback() {
   o.bind = "127.0.0.1";
   o.port = 0;
   o.log = [](const std::string&) {};
+  // Every update evaluated whole, so that each update's delta holds all its facts however
+  // slow the build (sanitizers); the frame budget's own tests set one.
+  o.frame_budget = 0.0;
   return o;
 }
 

@@ -6,7 +6,7 @@ goes on. Then the journal is exported as a scenario and `vantage run` replays it
 What it shows: after the restart the scene is back (/health and welcome say so, the next move
 of a known entity is accepted), Sally's false belief survived, and the facts of every update
 are those an uninterrupted session has: the replay of the export gives, update by update, the
-facts the live clients were sent.
+facts the live clients were sent (each update evaluated whole: `frame_budget: 0`).
 
     serve_restart_test.py VANTAGE_BINARY REPOSITORY_ROOT
 """
@@ -32,6 +32,8 @@ beliefs:
   seen_ratio: 0.5
   gone_after: 3
   absence_seen_in: attention
+scheduling:
+  frame_budget: 0
 """
 
 

@@ -20,6 +20,7 @@ Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std:
   impl_->scheduler.setThreads(options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency()));
   const double kept_mib = deployment.kept_views_mib.value_or(Deployment::kDefaultKeptViewsMiB);
   impl_->geometry.keptViews().setLimit(static_cast<std::size_t>(kept_mib * 1024 * 1024));
+  impl_->frame_budget = deployment.frame_budget.value_or(Deployment::kDefaultFrameBudget);
   impl_->openJournal(options);
   // What an exported recording names as its deployment.
   if (impl_->journal && !deployment.file.empty())
@@ -28,7 +29,8 @@ Engine::Engine(const Deployment& deployment, EngineOptions options) : impl_(std:
     impl_->restoreScene(*this);
 }
 
-std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time, bool stepped) {
+std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>& base, double time, bool stepped,
+                                             const FactUpdate* staging) {
   last_time = time;
   auto compute = [&] {
     const std::vector<std::string> agents = scene.ids(true);
@@ -43,7 +45,17 @@ std::vector<FactChange> Engine::Impl::update(const std::vector<core::BaseChange>
     };
     return kb->reconcile(scheduler.currentBase(true), keep, agents, time);
   };
-  return publication->next(time, tag, compute, [&] { return sceneRecord(time, stepped); });
+  return publication->next(time, tag, compute, [&] { return sceneRecord(time, stepped); }, staging);
+}
+
+FactUpdate Engine::Impl::staging(std::uint64_t catches_up) const {
+  FactUpdate s;
+  s.catches_up = catches_up;
+  s.pending = scheduler.owing();
+  // Said only while some relation is behind, or when one catches up: otherwise every
+  // relation is current, as after step().
+  if (!s.pending.empty() || catches_up != 0) s.relations = scheduler.evaluatedLastStep();
+  return s;
 }
 
 std::vector<core::BaseChange> Engine::Impl::evaluateOnDemand(const Query& query, const std::string& model,
@@ -228,7 +240,38 @@ double Engine::lastTime() const { return impl_->last_time; }
 std::vector<FactChange> Engine::step(double time) {
   const core::ChangeSet changes = impl_->scene.takeChanges();
   const auto base = impl_->scheduler.step(changes, time);
-  return impl_->update(base, time);
+  auto out = impl_->update(base, time);
+  impl_->last_perception_update = updateCount();
+  return out;
+}
+
+std::vector<FactChange> Engine::stepWithin(double time) {
+  if (impl_->frame_budget <= 0) return step(time);
+  const core::ChangeSet changes = impl_->scene.takeChanges();
+  const auto base = impl_->scheduler.step(changes, time, impl_->frame_budget);
+  const FactUpdate staging = impl_->staging(0);
+  auto out = impl_->update(base, time, true, &staging);
+  impl_->last_perception_update = updateCount();
+  return out;
+}
+
+std::vector<FactChange> Engine::catchUp() {
+  if (impl_->scheduler.owing().empty()) return {};
+  const double time = impl_->last_time;
+  std::optional<double> budget;
+  if (impl_->frame_budget > 0) budget = impl_->frame_budget;
+  const auto base = impl_->scheduler.catchUp(time, budget);
+  const FactUpdate staging = impl_->staging(impl_->last_perception_update);
+  return impl_->update(base, time, false, &staging);
+}
+
+std::vector<std::string> Engine::pendingRelations() const { return impl_->scheduler.owing(); }
+
+double Engine::frameBudget() const { return impl_->frame_budget; }
+
+void Engine::setFrameBudget(double seconds) {
+  if (!(seconds >= 0) || seconds > 3600) throw UsageError("frame_budget", "expected 0 (no budget) to 3600 seconds");
+  impl_->frame_budget = seconds;
 }
 
 std::vector<FactChange> Engine::query(const std::string& relation, const EntityId& agent, const EntityId& object,
@@ -296,8 +339,11 @@ std::vector<QueryAnswer> Engine::ask(const Query& query, const AskOptions& optio
     // the agents' sightings again (beliefs' gone_after counts updates).
     std::vector<core::BaseChange> base;
     if (!changes.empty()) base = impl_->scheduler.step(changes, time);
+    // What a frame budget left owed is evaluated first: an answer is about the scene now.
+    const bool owed = changes.empty() && !impl_->scheduler.owing().empty();
+    if (owed) base = impl_->scheduler.catchUp(time, std::nullopt);
     auto answers = impl_->evaluateOnDemand(query, options.model, time);
-    if (!changes.empty() || !answers.empty()) {
+    if (!changes.empty() || owed || !answers.empty()) {
       base.insert(base.end(), std::make_move_iterator(answers.begin()), std::make_move_iterator(answers.end()));
       impl_->update(base, time, !changes.empty());
     }

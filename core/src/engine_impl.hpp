@@ -42,6 +42,8 @@ struct Engine::Impl {
   bool reconcile_pending = false;       // the models are restored, not yet matched to the scene
   std::string tag;
   double last_time = 0.0;
+  double frame_budget = Deployment::kDefaultFrameBudget;  // seconds; 0: none
+  std::uint64_t last_perception_update = 0;              // the last update a step applied perception for
   core::PerceptionRecorder recorder;  // the perception since the last update, journaled with it
   bool restoring = false;             // applying the journal's perception again: not recorded anew
   std::optional<SceneRestore> restored;
@@ -53,7 +55,11 @@ struct Engine::Impl {
   // published. While replaying a recovered journal, leaves the restored models alone.
   // @p stepped: the scheduler stepped for it (perception applied, beliefs updated), so its
   // perception is recorded as a step.
-  std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time, bool stepped = true);
+  // @p staging: under a frame budget, the relations evaluated and pending (FactUpdate).
+  std::vector<FactChange> update(const std::vector<core::BaseChange>& base, double time, bool stepped = true,
+                                 const FactUpdate* staging = nullptr);
+  // The staging of an update after a budgeted step or a catch-up of update @p catches_up.
+  FactUpdate staging(std::uint64_t catches_up) const;
   // What the journal records of the scene with an update (SceneRecord).
   SceneRecord sceneRecord(double time, bool stepped);
   // Applies the journal's perception and beliefs again (Resume::Continue).

@@ -523,6 +523,9 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--max-clock-jump", serve.max_clock_jump_seconds,
                         "seconds an update's time may jump ahead of the last one's (more is refused)")
       ->capture_default_str();
+  serve_cmd->add_option("--frame-budget", serve.frame_budget,
+                        "seconds an update may take before moderate and expensive relations' facts follow in later deltas "
+                        "(0: every update whole; default: the deployment's scheduling.frame_budget, 0.033)");
   serve_cmd->add_option("--ring", serve.ring_size, "deltas kept in memory for resuming clients (without a journal)")
       ->capture_default_str();
   serve_cmd->add_option("--frame", serve.frames.world, "name of the world frame in poses")->capture_default_str();

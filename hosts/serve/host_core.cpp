@@ -1,5 +1,7 @@
 #include "host_core.hpp"
 
+#include <boost/asio/post.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -29,6 +31,7 @@ HostCore::HostCore(ServeOptions options, EngineOptions engine_options, std::func
     own_engine_ = std::make_unique<Engine>(d, engine_options);
     engine_ = own_engine_.get();
   }
+  if (options_.frame_budget) engine_->setFrameBudget(*options_.frame_budget);
   for (const auto& p : engine_->loadReport().problems)
     log("plugin " + p.library + ": " + toString(p.failure) + ": " + p.reason);
   for (const auto& n : engine_->notices()) log(n);
@@ -341,7 +344,19 @@ void HostCore::onUpdate(const FactUpdate& u) {
   if (u.replayed) return;
   count(&ServerStats::updates);
   last_update_clock_ = std::chrono::steady_clock::now();  // the scene clock runs on from here
-  if (u.changes.empty()) return;
+  if (u.changes.empty()) {
+    // Nothing changed, but what the last delta said was pending is current now.
+    if (pending_announced_ && u.pending.empty()) {
+      pending_announced_ = false;
+      const Json status{{"op", "status"}, {"level", "info"}, {"code", "caught_up"}, {"seq", u.number},
+                        {"message", "every relation is current as of update " + std::to_string(u.number)}};
+      const auto message = std::make_shared<const std::string>(status.dump());
+      for (auto& [id, c] : clients_)
+        if (c.protocol == Protocol::Vantage) sendTo(c, {nullptr, message, false});
+    }
+    return;
+  }
+  pending_announced_ = !u.pending.empty();
   auto message = std::make_shared<const std::string>(fact_json::delta(u, last_delta_).dump());
   ring_.push_back({last_delta_, std::make_shared<const FactUpdate>(u)});
   while (ring_.size() > options_.ring_size) ring_.pop_front();
@@ -350,6 +365,25 @@ void HostCore::onUpdate(const FactUpdate& u) {
   for (auto& [id, c] : clients_)
     if (c.protocol == Protocol::Vantage && u.number >= c.first_live) sendTo(c, {nullptr, message, false});
   for (const auto& change : u.changes) models_changed_.insert(change.fact.model);
+}
+
+void HostCore::scheduleCatchUp() {
+  if (catch_up_posted_ || engine_->pendingRelations().empty()) return;
+  catch_up_posted_ = true;
+  // Posted behind what the engine's queue holds: perception already waiting goes first, and
+  // what the relations owe for it is evaluated with what they owed before (coalesced).
+  boost::asio::post(engine_context_, [this] {
+    catch_up_posted_ = false;
+    if (stopping) return;
+    try {
+      engine_->catchUp();
+    } catch (const std::exception& e) {
+      log(std::string("catching up failed: ") + e.what());
+      return;
+    }
+    logFailures();
+    afterEngineWork();
+  });
 }
 
 void HostCore::flushMeasurements() {
@@ -396,6 +430,7 @@ void HostCore::flushMeasurements() {
 }
 
 void HostCore::afterEngineWork() {
+  scheduleCatchUp();
   flushMeasurements();
   advertiseModels();
   publishScene();

@@ -149,6 +149,10 @@ class HostCore {
   void onVantage(std::uint64_t id, Client& client, const std::string& data);
   void onFoxglove(std::uint64_t id, Client& client, const std::string& data);
   void onUpdate(const FactUpdate& update);
+  // Under a frame budget: once the engine's queue holds nothing before it, goes on with what
+  // the relations owe (each run within the budget, so new perception waits at most one
+  // budget), until nothing is owed.
+  void scheduleCatchUp();
   void afterEngineWork();
   // Sends each measurement feed that is due and whose answers' measurements changed; arms the
   // timer for those that changed but are not due yet.
@@ -209,6 +213,8 @@ class HostCore {
   std::optional<std::chrono::steady_clock::time_point> last_client_update_;  // of this run
   std::string server_id_;
   std::map<std::string, SourceClock> source_clocks_;
+  bool catch_up_posted_ = false;
+  bool pending_announced_ = false;  // the last delta sent listed pending relations
 
   // The Foxglove bridge.
   FoxgloveScene fox_scene_;

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,10 @@ struct ServeOptions {
   /// becoming the scene's time and refusing every later update as going backwards. So is a
   /// time from 1e12 s on (nanoseconds sent as seconds), at any update.
   double max_clock_jump_seconds = 600.0;
+  /// Seconds of work an update may take before the moderate and expensive relations' facts
+  /// follow in later deltas (Engine::stepWithin); unset: the deployment's
+  /// `scheduling.frame_budget` (default 0.033); 0: every update evaluated whole.
+  std::optional<double> frame_budget;
   /// Deltas kept in memory for clients that resume (without a journal).
   std::size_t ring_size = 4096;
   FrameConvention frames;

@@ -116,7 +116,8 @@ void HostCore::opUpdate(Request& r) {
   const double time = stamp ? sceneTimeOf(source, *stamp, p.time ? "time" : "transforms", clock) : sceneClock();
   engine_->apply(p.update);  // all or nothing
   engine_->setUpdateTag(p.tag.empty() ? "update" : p.tag);
-  const auto changes = engine_->step(time);
+  // Within the frame budget: cheap relations' facts now, the rest in catch-up deltas.
+  const auto changes = engine_->stepWithin(time);
   logFailures();
   last_update_clock_ = std::chrono::steady_clock::now();
   last_client_update_ = last_update_clock_;
@@ -125,6 +126,7 @@ void HostCore::opUpdate(Request& r) {
     engine_seconds_.push_back(std::chrono::duration<double>(last_update_clock_ - started).count());
   }
   Json updated{{"op", "updated"}, {"seq", engine_->updateCount()}, {"time", time}, {"changes", changes.size()}};
+  if (const auto pending = engine_->pendingRelations(); !pending.empty()) updated["pending"] = pending;
   if (stamp) {
     const bool fresh = !source_clocks_.count(source);
     source_clocks_[source] = clock;

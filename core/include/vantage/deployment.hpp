@@ -134,6 +134,11 @@ struct Deployment {
   /// asked for. Default: kDefaultKeptViewsMiB.
   std::optional<double> kept_views_mib;
   static constexpr double kDefaultKeptViewsMiB = 512;
+  /// The frame budget, in seconds (`scheduling.frame_budget`; 0: none): how long the live
+  /// host's update may take before the moderate and expensive relations' facts follow in
+  /// later deltas (Engine::stepWithin). Default: kDefaultFrameBudget, one frame at 30 Hz.
+  std::optional<double> frame_budget;
+  static constexpr double kDefaultFrameBudget = 0.033;
   /// Per-agent beliefs or one shared scene (`beliefs:`); merged key by key.
   std::optional<BeliefSetting> beliefs;
   /// The settings in force: the defaults with `beliefs` over them.

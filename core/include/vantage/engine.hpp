@@ -207,6 +207,27 @@ class Engine {
   /// returns every model's fact changes (removals first). Subscribers see them too.
   std::vector<FactChange> step(double time);
 
+  /// Like step(), within the frame budget (frameBudget(); 0: step() itself), for a host that
+  /// must answer at the rate perception arrives: relations of cost class cheap are brought up
+  /// to date whole; moderate and expensive ones evaluate the pairs they owe, oldest first,
+  /// while the budget lasts, and owe the rest. The update's FactUpdate (subscribeUpdates())
+  /// then lists the relations it evaluated and those pending. catchUp() goes on with them;
+  /// so does the next stepWithin() (within its own budget) or step() (everything): nothing
+  /// is dropped, and once nothing is owed the facts are those step() gives.
+  std::vector<FactChange> stepWithin(double time);
+  /// Goes on evaluating what the relations owe, within the frame budget (at least one batch
+  /// of pairs, so each call makes progress; without a budget, everything), as an update of
+  /// its own at the last update's scene time: FactUpdate::catches_up names the update whose
+  /// perception it evaluates. Nothing owed: nothing happens, and no update is made.
+  std::vector<FactChange> catchUp();
+  /// The relations that owe evaluations (after stepWithin()), sorted; empty when every fact
+  /// is current.
+  std::vector<std::string> pendingRelations() const;
+  /// Seconds of work stepWithin() and catchUp() may take (deployment `scheduling.frame_budget`).
+  double frameBudget() const;
+  /// Sets it; throws UsageError ("frame_budget") outside 0..3600 s.
+  void setFrameBudget(double seconds);
+
   /// Evaluates @p relation for @p agent and @p object now (the order of the relation's
   /// arguments is taken from its descriptor). Throws std::invalid_argument when the
   /// relation is not running or the ids do not fit it.

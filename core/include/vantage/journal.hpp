@@ -38,6 +38,15 @@ struct FactUpdate {
   /// Published again after a restart: the journal committed it, but it may not have reached
   /// the subscribers before the previous process ended.
   bool replayed = false;
+  /// Under a frame budget (Engine::stepWithin, Engine::catchUp), when some relation's facts
+  /// are not current: the relations this update evaluated, and those whose evaluations for
+  /// the scene as it is now are still pending (their facts follow in later updates). Both
+  /// empty when every relation is up to date. Not kept by the journal.
+  std::vector<std::string> relations;
+  std::vector<std::string> pending;
+  /// A catch-up (Engine::catchUp): the number of the update whose perception it goes on
+  /// evaluating; 0 for an update with perception of its own.
+  std::uint64_t catches_up = 0;
 };
 
 /// What an update records of the scene besides its facts: the perception applied before it,

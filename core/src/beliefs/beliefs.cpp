@@ -114,7 +114,8 @@ void Beliefs::perceive(const EntityId& agent, const Entity& object, double time,
   out[agent].objects.insert(object.id);
 }
 
-BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Perception>& perceptions, double time) {
+BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Perception>& perceptions, double time,
+                              Sightings sightings) {
   BeliefChanges out;
   // Objects the scene no longer holds leave every belief: nothing can be said of them.
   for (const auto& id : changes.removed) {
@@ -173,7 +174,9 @@ BeliefChanges Beliefs::update(const ChangeSet& changes, const std::vector<Percep
       const EntityId& id = held.first;
       Belief& b = held.second;
       if (!b.located) continue;
-      if (!perceived.count({agent, id})) {
+      const bool undecided = (sightings.undecided && sightings.undecided->count({id, agent})) ||
+                             (sightings.decided_now && !sightings.decided_now->count({id, agent}));
+      if (!perceived.count({agent, id}) && !undecided) {
         const bool there = b.agrees || scene_.entity(id).world_box.intersects(b.world_box);
         if (there || !placeInView(agent, b)) {
           if (b.misses != 0) recounted_.emplace(agent, id);

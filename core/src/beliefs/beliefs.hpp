@@ -51,6 +51,18 @@ struct Perception {
   double ratio = 0.0;
 };
 
+// How far an update decided what each agent sees (Beliefs::update): under a frame budget
+// the perception relation may owe some of its (object, agent) pairs, as Perception orders them.
+struct Sightings {
+  // Pairs whose sighting is not evaluated yet: an empty believed place does not count
+  // against them until it is.
+  const std::set<std::pair<EntityId, EntityId>>* undecided = nullptr;
+  // A catch-up (no new perception): empty believed places count only for these pairs, those
+  // whose sighting of the last perception update it decided, so that each counts once per
+  // perception update, as without a budget.
+  const std::set<std::pair<EntityId, EntityId>>* decided_now = nullptr;
+};
+
 class Beliefs {
  public:
   Beliefs(const Scene& scene, const Geometry& geometry, BeliefSettings settings);
@@ -95,7 +107,8 @@ class Beliefs {
   // One update, after the scene relations ran: entities gone, agents appeared, informs,
   // perceptions (over the threshold), the scene's changes that make beliefs agree or differ,
   // and believed places seen empty. Returns what changed, per agent.
-  BeliefChanges update(const ChangeSet& changes, const std::vector<Perception>& perceptions, double time);
+  BeliefChanges update(const ChangeSet& changes, const std::vector<Perception>& perceptions, double time,
+                       Sightings sightings = Sightings{});
 
   // Whether @p agent sees the place of @p belief, in its field of attention (or of view) and
   // unoccluded, for more than the threshold's share of it (sample points over the believed box).

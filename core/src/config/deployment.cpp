@@ -59,6 +59,7 @@ void Deployment::merge(const Deployment& over) {
   if (over.ontology) ontology = over.ontology;
   if (over.mirror) mirror = over.mirror;
   if (over.kept_views_mib) kept_views_mib = over.kept_views_mib;
+  if (over.frame_budget) frame_budget = over.frame_budget;
   overlay(meshes, over.meshes, &MeshSetting::formats, &MeshSetting::max_file_bytes, &MeshSetting::max_vertices,
           &MeshSetting::max_triangles, &MeshSetting::max_nesting, &MeshSetting::cpu_seconds, &MeshSetting::memory_bytes,
           &MeshSetting::isolated);
@@ -115,7 +116,8 @@ Deployment parseDeploymentFile(const std::string& path) {
   core::YamlReader reader(path);
   const YAML::Node root = reader.load();
   reader.checkTopLevel(root, "deployment file", {"format", "plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                  "asserted_predicates", "visibility", "beliefs", "meshes", "history"});
+                                  "asserted_predicates", "visibility", "beliefs", "meshes", "history",
+                                  "scheduling"});
   if (root["format"] && reader.str(root["format"], "format") != "vantage-deployment/1")
     reader.fail(root["format"], "format", "expected 'vantage-deployment/1'");
   Deployment d;
@@ -282,6 +284,16 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
       const double mib = r.number(k, "visibility.kept_views_mib");
       if (!(mib >= 0) || mib > 1e6) r.fail(k, "visibility.kept_views_mib", "expected 0 (no bound) to 1000000 MiB");
       d.kept_views_mib = mib;
+    }
+  }
+  if (const YAML::Node v = node["scheduling"]) {
+    r.expectMap(v, "scheduling");
+    r.checkKeys(v, "scheduling", {"frame_budget"});
+    if (const YAML::Node b = v["frame_budget"]) {
+      const double seconds = r.number(b, "scheduling.frame_budget");
+      if (!(seconds >= 0) || seconds > 3600)
+        r.fail(b, "scheduling.frame_budget", "expected 0 (no budget) to 3600 seconds");
+      d.frame_budget = seconds;
     }
   }
   if (const YAML::Node m = node["meshes"]) {

@@ -62,7 +62,7 @@ class ScenarioParser {
     }
     if (const YAML::Node settings = root["settings"]) {
       r_.checkKeys(settings, "settings", {"plugins", "relations", "builtin_rules", "rules", "ontology", "mirror",
-                                              "asserted_predicates", "visibility", "beliefs", "meshes", "history"});
+                                              "asserted_predicates", "visibility", "beliefs", "meshes", "history", "scheduling"});
       Deployment over;
       over.file = r_.file();
       core::parseDeploymentKeys(r_, settings, dir_, over);

@@ -43,6 +43,11 @@ Json delta(const FactUpdate& u, std::uint64_t prev) {
   j["prev"] = prev;
   j["time"] = u.time;
   j["tag"] = u.tag;
+  if (u.catches_up != 0) j["catches_up"] = u.catches_up;
+  if (!u.relations.empty() || !u.pending.empty() || u.catches_up != 0) {
+    j["relations"] = u.relations;
+    j["pending"] = u.pending;
+  }
   j["changes"] = std::move(changes);
   return j;
 }

@@ -18,7 +18,7 @@ void Publication::attach(Journal& journal, Resume resume, std::uint64_t recovere
 
 std::vector<FactChange> Publication::next(double time, const std::string& tag,
                                           const std::function<std::vector<FactChange>()>& compute,
-                                          const std::function<SceneRecord()>& record) {
+                                          const std::function<SceneRecord()>& record, const FactUpdate* staging) {
   const std::uint64_t number = ++count_;
   if (journal_ && resume_ == Resume::Replay && number <= recovered_) {
     record();  // the journal holds this update's records already
@@ -30,6 +30,11 @@ std::vector<FactChange> Publication::next(double time, const std::string& tag,
   u.number = number;
   u.time = time;
   u.tag = tag;
+  if (staging) {
+    u.relations = staging->relations;
+    u.pending = staging->pending;
+    u.catches_up = staging->catches_up;
+  }
   u.changes = compute();
   if (journal_) {
     journal_->append(u, record());  // durable before anyone hears of it

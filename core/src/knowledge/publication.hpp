@@ -39,8 +39,10 @@ class Publication {
   /// is within the recovered updates, neither is called for their result: @p record only to
   /// take what it would record, and the journal's update is delivered again if the previous
   /// run had not. Throws InputError when a replayed update is not the journal's.
+  /// @p staging: what a budgeted update says of the relations it evaluated and those pending
+  /// (FactUpdate::relations, pending, catches_up).
   std::vector<FactChange> next(double time, const std::string& tag, const std::function<std::vector<FactChange>()>& compute,
-                               const std::function<SceneRecord()>& record);
+                               const std::function<SceneRecord()>& record, const FactUpdate* staging = nullptr);
 
  private:
   void replayJournaled(std::uint64_t number, double time, const std::string& tag);

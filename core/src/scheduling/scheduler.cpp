@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <iterator>
 #include <sstream>
 #include <stdexcept>
 
@@ -353,7 +354,10 @@ void Scheduler::evaluateInto(State& s, const Pair& pair, double time, std::vecto
 }
 
 void Scheduler::evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out) {
-  const std::vector<Pair> ordered(pairs.begin(), pairs.end());
+  evaluateAll(s, std::vector<Pair>(pairs.begin(), pairs.end()), time, out);
+}
+
+void Scheduler::evaluateAll(State& s, const std::vector<Pair>& ordered, double time, std::vector<BaseChange>& out) {
   auto outcomes = attemptAll(s, ordered, true, geometry_);
   for (std::size_t i = 0; i < ordered.size(); ++i) record(s, ordered[i], std::move(outcomes[i]), time, out);
 }
@@ -413,11 +417,59 @@ void Scheduler::withdraw(State& s, std::vector<BaseChange>& out) {
   s.touched.clear();
 }
 
-std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
+bool Scheduler::deferrable(const State& s) {
+  return s.slot.descriptor.cost != sdk::CostClass::Cheap && s.slot.trigger != sdk::Trigger::OnDemand;
+}
+
+void Scheduler::owe(State& s, const std::set<Pair>& pairs) {
+  for (const auto& pair : pairs)
+    if (s.owed.insert(pair).second) s.owed_order.push_back(pair);
+}
+
+void Scheduler::payOwed(State& s, std::optional<Clock::time_point> deadline, bool force, double time,
+                        std::vector<BaseChange>& out) {
+  // What a relation reading beliefs states on the scene is shared out to the models later.
+  std::vector<BaseChange> scene_only;
+  std::vector<BaseChange>& into = s.per_agent ? scene_only : out;
+  const auto& d = s.slot.descriptor;
+  // Batches as large as the time left allows at the last batch's rate, at least one pair
+  // per thread: the budget is checked between batches.
+  std::size_t batch = std::max<std::size_t>(2 * threads(), 4);
+  std::vector<Pair> pairs;
+  while (!s.owed_order.empty() && s.stopped.empty()) {
+    if (deadline && !force && Clock::now() >= *deadline) break;
+    force = false;
+    pairs.clear();
+    while (!s.owed_order.empty() && (!deadline || pairs.size() < batch)) {
+      Pair pair = std::move(s.owed_order.front());
+      s.owed_order.pop_front();
+      s.owed.erase(pair);
+      // Owed before its entity went, or changed kind: nothing to evaluate.
+      if (scene_.contains(pair.first) && scene_.contains(pair.second) && validPair(d, pair.first, pair.second))
+        pairs.push_back(std::move(pair));
+    }
+    const auto started = Clock::now();
+    evaluateAll(s, pairs, time, into);
+    if (!deadline || pairs.empty()) continue;
+    const double per_pair = std::chrono::duration<double>(Clock::now() - started).count() / pairs.size();
+    const double left = std::chrono::duration<double>(*deadline - Clock::now()).count();
+    const double fits = per_pair > 0 ? 0.9 * left / per_pair : 1e9;
+    batch = static_cast<std::size_t>(std::clamp(fits, static_cast<double>(threads()), 16384.0));
+  }
+  if (!s.stopped.empty()) {
+    s.owed.clear();
+    s.owed_order.clear();
+    withdraw(s, out);
+  }
+}
+
+std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time, std::optional<double> budget) {
+  const auto started = Clock::now();
   std::vector<BaseChange> out;
   geometry_.sync();
+  for (auto& [name, s] : states_) s.stats.last_step_evaluations = 0;
+  std::vector<State*> deferred;
   for (auto& [name, s] : states_) {
-    s.stats.last_step_evaluations = 0;
     if (!s.stopped.empty()) continue;
     // What a relation reading beliefs states on the scene is shared out to the models below.
     std::vector<BaseChange> scene_only;
@@ -444,37 +496,106 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time) {
       }
     }
 
+    std::set<Pair> pairs;
     switch (s.slot.trigger) {
       case sdk::Trigger::OnDemand: break;
       case sdk::Trigger::OnChange:
-        evaluateAll(s, pairsToEvaluate(s, changes), time, into);
+        pairs = pairsToEvaluate(s, changes);
         break;
       case sdk::Trigger::Periodic:
         if (time - s.last_run >= s.slot.period) {
           s.last_run = time;
-          std::set<Pair> pairs;
           for (auto& p : candidatePairs(s)) pairs.insert(std::move(p));
           for (const auto& [pair, facts] : s.stated) pairs.insert(pair);
-          evaluateAll(s, pairs, time, into);
         }
         break;
     }
+    if (budget && deferrable(s)) {
+      owe(s, pairs);
+      if (!s.owed.empty()) deferred.push_back(&s);
+      continue;
+    }
+    // Unhurried: what an earlier budget left owed goes with this step's pairs.
+    if (!s.owed.empty()) {
+      pairs.insert(s.owed.begin(), s.owed.end());
+      s.owed.clear();
+      s.owed_order.clear();
+    }
+    if (!pairs.empty()) evaluateAll(s, pairs, time, into);
     if (!s.stopped.empty()) withdraw(s, out);
   }
-  if (beliefs_) {
-    const BeliefChanges changed = beliefs_->update(changes, perceptions(), time);
-    for (const auto& [agent, c] : changed) {
-      auto& kept = belief_changes_[agent];
-      kept.everything = kept.everything || c.everything;
-      kept.objects.insert(c.objects.begin(), c.objects.end());
-    }
-    for (auto& [name, s] : states_) {
-      if (!s.per_agent || !s.stopped.empty()) continue;
-      distribute(s, changed, changes, time, out);
-      if (!s.stopped.empty()) withdraw(s, out);
-    }
-    for (auto& [name, s] : states_) s.touched.clear();
+  // The deferred relations in the budget's remainder: moderate ones before expensive ones.
+  std::stable_sort(deferred.begin(), deferred.end(), [](const State* a, const State* b) {
+    return a->slot.descriptor.cost < b->slot.descriptor.cost;
+  });
+  const auto deadline = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(budget.value_or(0.0)));
+  for (State* s : deferred) payOwed(*s, deadline, false, time, out);
+  if (beliefs_) updateBeliefs(changes, time, false, out);
+  return out;
+}
+
+std::vector<BaseChange> Scheduler::catchUp(double time, std::optional<double> budget) {
+  const auto started = Clock::now();
+  std::vector<BaseChange> out;
+  geometry_.sync();
+  for (auto& [name, s] : states_) s.stats.last_step_evaluations = 0;
+  std::vector<State*> owing_states;
+  for (auto& [name, s] : states_)
+    if (!s.owed.empty() && s.stopped.empty()) owing_states.push_back(&s);
+  if (owing_states.empty()) return out;
+  std::stable_sort(owing_states.begin(), owing_states.end(), [](const State* a, const State* b) {
+    return a->slot.descriptor.cost < b->slot.descriptor.cost;
+  });
+  std::optional<Clock::time_point> deadline;
+  if (budget) deadline = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(*budget));
+  bool force = true;
+  for (State* s : owing_states) {
+    payOwed(*s, deadline, force, time, out);
+    force = false;
   }
+  // No new perception: the sightings just evaluated are taken.
+  if (beliefs_) updateBeliefs(ChangeSet{}, time, true, out);
+  return out;
+}
+
+void Scheduler::updateBeliefs(const ChangeSet& changes, double time, bool catching_up, std::vector<BaseChange>& out) {
+  std::set<Pair> undecided = perceptionOwed();
+  std::set<Pair> decided_now;
+  if (catching_up)
+    std::set_difference(perception_undecided_.begin(), perception_undecided_.end(), undecided.begin(), undecided.end(),
+                        std::inserter(decided_now, decided_now.end()));
+  const BeliefChanges changed =
+      beliefs_->update(changes, perceptions(), time, {&undecided, catching_up ? &decided_now : nullptr});
+  perception_undecided_ = std::move(undecided);
+  for (const auto& [agent, c] : changed) {
+    auto& kept = belief_changes_[agent];
+    kept.everything = kept.everything || c.everything;
+    kept.objects.insert(c.objects.begin(), c.objects.end());
+  }
+  for (auto& [name, s] : states_) {
+    if (!s.per_agent || !s.stopped.empty()) continue;
+    distribute(s, changed, changes, time, out);
+    if (!s.stopped.empty()) withdraw(s, out);
+  }
+  for (auto& [name, s] : states_) s.touched.clear();
+}
+
+std::set<Scheduler::Pair> Scheduler::perceptionOwed() const {
+  auto it = states_.find(beliefs_->settings().perception);
+  return it == states_.end() ? std::set<Pair>{} : it->second.owed;
+}
+
+std::vector<std::string> Scheduler::owing() const {
+  std::vector<std::string> out;
+  for (const auto& [name, s] : states_)
+    if (!s.owed.empty()) out.push_back(name);
+  return out;
+}
+
+std::vector<std::string> Scheduler::evaluatedLastStep() const {
+  std::vector<std::string> out;
+  for (const auto& [name, s] : states_)
+    if (s.stats.last_step_evaluations > 0) out.push_back(name);
   return out;
 }
 

@@ -4,6 +4,7 @@
 
 #include <limits>
 #include <algorithm>
+#include <deque>
 #include <map>
 #include <optional>
 #include <memory>
@@ -12,6 +13,7 @@
 #include <tuple>
 #include <utility>
 #include <vector>
+#include <chrono>
 
 #include "beliefs/beliefs.hpp"
 #include "queries/geometry.hpp"
@@ -72,8 +74,20 @@ class Scheduler {
   sdk::Trigger trigger(const std::string& relation) const;
   std::vector<std::string> relationNames() const;
 
-  // Brings every scheduled relation up to date with @p changes (taken from the scene).
-  std::vector<BaseChange> step(const ChangeSet& changes, double time);
+  // Brings every scheduled relation up to date with @p changes (taken from the scene), and
+  // evaluates whatever the relations owe from earlier budgeted steps.
+  std::vector<BaseChange> step(const ChangeSet& changes, double time) { return step(changes, time, std::nullopt); }
+  // The same within @p budget seconds of work from the call: cheap relations are brought up
+  // to date whole; the others (moderate, expensive) owe the pairs this step gives them, and
+  // evaluate what they owe, oldest first, while the budget lasts (the rest stays owed).
+  std::vector<BaseChange> step(const ChangeSet& changes, double time, std::optional<double> budget);
+  // Evaluates what the relations owe, oldest first, within @p budget seconds (at least one
+  // batch, so that every call makes progress; nullopt: everything), at scene time @p time.
+  std::vector<BaseChange> catchUp(double time, std::optional<double> budget);
+  // The relations that owe evaluations, sorted.
+  std::vector<std::string> owing() const;
+  // The relations that evaluated a pair since the last step() or catchUp() began, sorted.
+  std::vector<std::string> evaluatedLastStep() const;
   // Evaluates one pair of an on-demand (or any) relation now.
   std::vector<BaseChange> query(const std::string& relation, const EntityId& subject,
                                 const EntityId& object, double time);
@@ -143,6 +157,10 @@ class Scheduler {
     std::set<Pair> touched;  // pairs evaluated on the scene this step
     std::map<EntityId, std::map<Pair, std::vector<sdk::Fact>>> held;
     std::string stopped;  // why it no longer runs (a crash, an overrun); "" while it does
+    // Under a frame budget, a moderate or expensive relation's pairs not yet evaluated since
+    // a change: oldest first, each once.
+    std::deque<Pair> owed_order;
+    std::set<Pair> owed;
   };
 
   std::vector<EntityId> candidates(sdk::ArgumentKind kind) const;
@@ -192,6 +210,23 @@ class Scheduler {
   // Turns a pair's outcome into fact changes against what it stated last.
   void record(State& s, const Pair& pair, Outcome outcome, double time, std::vector<BaseChange>& out);
   void evaluateAll(State& s, const std::set<Pair>& pairs, double time, std::vector<BaseChange>& out);
+  void evaluateAll(State& s, const std::vector<Pair>& pairs, double time, std::vector<BaseChange>& out);
+  // Whether a budget defers @p s's evaluations (a moderate or expensive relation that runs on
+  // change or periodically).
+  static bool deferrable(const State& s);
+  // Adds @p pairs to what @p s owes (each pair once, where it already stands in line).
+  static void owe(State& s, const std::set<Pair>& pairs);
+  // Evaluates what @p s owes, oldest first, until @p deadline (at least one batch when
+  // @p force; everything without a deadline).
+  using Clock = std::chrono::steady_clock;
+  void payOwed(State& s, std::optional<Clock::time_point> deadline, bool force, double time,
+               std::vector<BaseChange>& out);
+  // Brings the beliefs up to date with this step's perception and shares the relations that
+  // read them out to every model (per-agent beliefs).
+  // @p catching_up: no new perception, only sightings owed since the last update decided.
+  void updateBeliefs(const ChangeSet& changes, double time, bool catching_up, std::vector<BaseChange>& out);
+  // Pairs of the perception relation still owed: their sighting is not decided yet.
+  std::set<Pair> perceptionOwed() const;
   void evaluateInto(State& s, const Pair& pair, double time, std::vector<BaseChange>& out);
 
   // Per-agent beliefs (beliefs.cpp's counterpart here: scheduler_beliefs.cpp).
@@ -229,6 +264,7 @@ class Scheduler {
   std::unique_ptr<WorkerPool> pool_;
   Beliefs* beliefs_ = nullptr;
   BeliefChanges belief_changes_;  // what the last step changed, until takeBeliefChanges()
+  std::set<Pair> perception_undecided_;  // the perception relation's pairs owed at the last belief update
   mutable std::optional<Watchdog> watchdog_;  // reports in-process overruns; made with the first deadline
 };
 

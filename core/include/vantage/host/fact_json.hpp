@@ -31,7 +31,8 @@ Json change(const FactChange& change);
 /// A query answer; bindings named without their `?`.
 Json answer(const QueryAnswer& answer);
 /// The `facts` delta of one update (`op`, `replayed` when FactUpdate::replayed, `seq`, `prev`,
-/// `time`, `tag`, `changes`); @p prev is the seq of the delta before it (0: none).
+/// `time`, `tag`, under a frame budget `catches_up`, `relations` and `pending`, then
+/// `changes`); @p prev is the seq of the delta before it (0: none).
 Json delta(const FactUpdate& update, std::uint64_t prev);
 /// Where an agent's belief and the scene disagree: `agent`, `subject`, `predicate`,
 /// `believed`, `actual`, `subject_located`, `subject_last_perceived` when known, and `text`

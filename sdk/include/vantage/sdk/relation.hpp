@@ -16,9 +16,13 @@
 
 namespace vantage::sdk {
 
-/// How expensive one evaluation is, as the plugin's author judges it: informative, shown by
-/// `vantage plugins` (optional; Cheap unless set). It does not change scheduling: the trigger
-/// does (an expensive relation is made `on_demand`, as reachability is).
+/// How expensive one evaluation is, as the plugin's author judges it (Cheap unless set), shown
+/// by `vantage plugins`. Under a frame budget (deployment `scheduling.frame_budget`, the live
+/// host's default), it orders the work of an update: cheap relations are brought up to date
+/// first and whole; moderate then expensive ones evaluate what they owe in what is left of
+/// the budget, and their facts follow in later updates when it is not enough. Without a
+/// budget (Engine::step) it changes nothing. A relation too expensive to follow every change
+/// is made `on_demand`, as reachability is.
 enum class CostClass { Cheap, Moderate, Expensive };
 
 /// When the scheduler evaluates a relation. A deployment may override it.
