@@ -557,3 +557,62 @@ TEST_CASE("a fact's measurement says when it was taken, and a subscription may f
   CHECK(history["intervals"][0]["fact"]["measured_at"] == 0.0);
   CHECK(history["intervals"][0]["fact"]["measurement"]["bearing"] == bearing0);
 }
+
+TEST_CASE("under a frame budget the cheap facts come at once and catch-up deltas follow until nothing is pending", "[serve]") {
+  serve::ServeOptions hurried_options = loopback();
+  hurried_options.frame_budget = 1e-9;  // nothing but the cheap relations fits
+  Live hurried(hurried_options);
+  Live whole;  // every update evaluated whole
+  WsClient c(hurried.port()), w(whole.port());
+  c.until("welcome");
+  w.until("welcome");
+
+  const Json reply = c.request(tableScene(1.0), 1);
+  w.request(tableScene(1.0), 1);
+  REQUIRE(reply["op"] == "updated");
+  REQUIRE(reply.contains("pending"));
+  CHECK(std::find(reply["pending"].begin(), reply["pending"].end(), "sees") != reply["pending"].end());
+
+  // The update's delta, then catch-ups of it until one says nothing is pending (a delta with
+  // an empty `pending`, or a caught_up status when the last catch-up changed nothing).
+  std::vector<Json> deltas;
+  bool caught_up = false;
+  auto take = [&](const Json& m) {
+    if (m["op"] == "facts") {
+      deltas.push_back(m);
+      caught_up = caught_up || (m.contains("pending") && m["pending"].empty());
+    }
+    if (m["op"] == "status" && m.value("code", "") == "caught_up") caught_up = true;
+  };
+  for (const auto& m : c.skipped()) take(m);
+  for (int i = 0; i < 2000 && !caught_up; ++i) {
+    auto m = c.receive(std::chrono::seconds(10));
+    REQUIRE(m);
+    take(*m);
+  }
+  REQUIRE(caught_up);
+  REQUIRE(deltas.size() >= 2);
+  CHECK(deltas[0]["seq"] == reply["seq"]);
+  CHECK_FALSE(deltas[0].contains("catches_up"));
+  CHECK(std::find(deltas[0]["pending"].begin(), deltas[0]["pending"].end(), "sees") != deltas[0]["pending"].end());
+  // The cheap facts at once, what anyone sees later.
+  auto predicates = [](const Json& delta) {
+    std::set<std::string> out;
+    for (const auto& ch : delta["changes"]) out.insert(ch["predicate"].get<std::string>());
+    return out;
+  };
+  CHECK(predicates(deltas[0]).count("isLocatedAt"));
+  CHECK_FALSE(predicates(deltas[0]).count("isVisible"));
+  bool saw_cup = false;
+  for (std::size_t i = 1; i < deltas.size(); ++i) {
+    INFO("delta " << deltas[i].dump().substr(0, 300));
+    CHECK(deltas[i]["catches_up"] == reply["seq"]);
+    CHECK(deltas[i]["time"] == 1.0);
+    CHECK(deltas[i]["prev"] == deltas[i - 1]["seq"]);  // one chain: a resuming client misses none
+    saw_cup = saw_cup || hasChange(deltas[i], "add", "ACHILE", "CUP", "isVisible", "true");
+  }
+  CHECK(saw_cup);
+  // Caught up, the facts are the unhurried host's.
+  Json a = state(c), b = state(w);
+  CHECK(a["models"] == b["models"]);
+}
