@@ -153,6 +153,10 @@ SceneGeometry Diagnostics::sceneGeometry() const {
   return out;
 }
 
+void Diagnostics::keepDeferredLags() const { engine_.impl_->scheduler.keepOwedLags(true); }
+
+std::vector<double> Diagnostics::takeDeferredLags() const { return engine_.impl_->scheduler.takeOwedLags(); }
+
 std::map<std::string, std::uint64_t> Diagnostics::lastStepEvaluations() const {
   const auto& impl = *engine_.impl_;
   std::map<std::string, std::uint64_t> out;

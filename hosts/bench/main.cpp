@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "budget_bench.hpp"
 #include "engine_bench.hpp"
 #include "plot.hpp"
 #include "mesh_bench.hpp"
@@ -72,6 +73,12 @@ int main(int argc, char** argv) {
   int serve_updates = 300;
   app.add_flag("--serve", serve_only, "measure the live host only (vantage serve over loopback, medium scene)");
   app.add_option("--serve-updates", serve_updates, "updates of the 30 Hz run of --serve");
+  int budget_updates = 0;
+  double budget_seconds = vantage::Deployment::kDefaultFrameBudget;
+  app.add_option("--budget-trace", budget_updates,
+                 "measure the frame budget only: this many perceptions at 30 Hz of an agent walking, on the medium and large "
+                 "scenes (--scene: one), every update whole against within the budget (150 for the report)");
+  app.add_option("--frame-budget", budget_seconds, "the budget of --budget-trace, seconds")->capture_default_str();
   int soak_updates = 0;
   app.add_option("--soak", soak_updates, "measure memory only: this many updates of the table scene (100000 for the report)");
   std::vector<int> scale_sizes;
@@ -96,6 +103,22 @@ int main(int argc, char** argv) {
     if (!report.empty()) {
       std::ofstream out(report);
       out << "## The live host (`vantage-bench --serve`)\n\n" << serve_md.str();
+    }
+    return ok ? 0 : 3;
+  }
+  if (budget_updates > 0) {
+    std::ostringstream budget_md;
+    bool ok = true;
+    bool header = true;
+    for (const SceneSpec& spec : {SceneSpec{"medium", 3, 100, false}, SceneSpec{"large", 10, 1000, true}}) {
+      if (!only.empty() && only != spec.name) continue;
+      ok = vantage::bench::runBudgetBench(buildScene(spec, seed), spec.name, options, seed, budget_updates,
+                                          budget_seconds, budget_md, header) && ok;
+      header = false;
+    }
+    if (!report.empty()) {
+      std::ofstream out(report);
+      out << "## The frame budget (`vantage-bench --budget-trace " << budget_updates << "`)\n\n" << budget_md.str();
     }
     return ok ? 0 : 3;
   }

@@ -70,6 +70,11 @@ class Diagnostics {
   std::vector<sdk::Fact> statedFacts() const;
   /// Pairs evaluated during the last step, per relation.
   std::map<std::string, std::uint64_t> lastStepEvaluations() const;
+  /// From now on, how long each pair a frame budget deferred waited, from the update that owed
+  /// it to its evaluation (Engine::stepWithin, catchUp), is kept until taken.
+  void keepDeferredLags() const;
+  /// Those waits, in seconds, since the last call.
+  std::vector<double> takeDeferredLags() const;
   /// Rays cast by visibility queries since the engine started.
   std::uint64_t raysCast() const;
   /// Inverse-kinematics solves run by reachability since the engine started.

@@ -208,17 +208,22 @@ class Engine {
   std::vector<FactChange> step(double time);
 
   /// Like step(), within the frame budget (frameBudget(); 0: step() itself), for a host that
-  /// must answer at the rate perception arrives: relations of cost class cheap are brought up
-  /// to date whole; moderate and expensive ones evaluate the pairs they owe, oldest first,
-  /// while the budget lasts, and owe the rest. The update's FactUpdate (subscribeUpdates())
-  /// then lists the relations it evaluated and those pending. catchUp() goes on with them;
-  /// so does the next stepWithin() (within its own budget) or step() (everything): nothing
-  /// is dropped, and once nothing is owed the facts are those step() gives.
+  /// must answer at the rate perception arrives. Relations of cost class cheap are brought up
+  /// to date whole; moderate and expensive ones then evaluate the pairs this update gives
+  /// them, and what they owe from before, only if that fits in the rest of the budget at the
+  /// rate of their recent evaluations. If it does not, they owe those pairs, and this update
+  /// holds the cheap relations' facts alone: its FactUpdate (subscribeUpdates()) lists the
+  /// relations it evaluated and those pending. catchUp() goes on with them, and so does the
+  /// next stepWithin() or step() (everything): nothing is dropped, and once nothing is owed
+  /// the facts are those step() gives.
   std::vector<FactChange> stepWithin(double time);
-  /// Goes on evaluating what the relations owe, within the frame budget (at least one batch
-  /// of pairs, so each call makes progress; without a budget, everything), as an update of
-  /// its own at the last update's scene time: FactUpdate::catches_up names the update whose
-  /// perception it evaluates. Nothing owed: nothing happens, and no update is made.
+  /// Goes on evaluating what the relations owe, oldest first, as an update of its own at the
+  /// last update's scene time (FactUpdate::catches_up names the update whose perception it
+  /// evaluates), for the frame budget less what the last stepWithin()'s cheap work took (at
+  /// least a tenth of the budget and one batch of pairs, so each call makes progress): the
+  /// perception that arrives meanwhile waits at most that long, and its cheap facts are then
+  /// within the budget of its arrival. Without a budget, everything. Nothing owed: nothing
+  /// happens, and no update is made.
   std::vector<FactChange> catchUp();
   /// The relations that owe evaluations (after stepWithin()), sorted; empty when every fact
   /// is current.

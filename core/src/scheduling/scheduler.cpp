@@ -358,7 +358,11 @@ void Scheduler::evaluateAll(State& s, const std::set<Pair>& pairs, double time, 
 }
 
 void Scheduler::evaluateAll(State& s, const std::vector<Pair>& ordered, double time, std::vector<BaseChange>& out) {
+  if (ordered.empty()) return;
+  const auto started = Clock::now();
   auto outcomes = attemptAll(s, ordered, true, geometry_);
+  const double per_pair = std::chrono::duration<double>(Clock::now() - started).count() / static_cast<double>(ordered.size());
+  s.seconds_per_pair = s.seconds_per_pair > 0 ? 0.7 * s.seconds_per_pair + 0.3 * per_pair : per_pair;
   for (std::size_t i = 0; i < ordered.size(); ++i) record(s, ordered[i], std::move(outcomes[i]), time, out);
 }
 
@@ -422,8 +426,9 @@ bool Scheduler::deferrable(const State& s) {
 }
 
 void Scheduler::owe(State& s, const std::set<Pair>& pairs) {
+  const auto now = Clock::now();
   for (const auto& pair : pairs)
-    if (s.owed.insert(pair).second) s.owed_order.push_back(pair);
+    if (s.owed.insert(pair).second) s.owed_order.emplace_back(pair, now);
 }
 
 void Scheduler::payOwed(State& s, std::optional<Clock::time_point> deadline, bool force, double time,
@@ -440,15 +445,16 @@ void Scheduler::payOwed(State& s, std::optional<Clock::time_point> deadline, boo
     if (deadline && !force && Clock::now() >= *deadline) break;
     force = false;
     pairs.clear();
+    const auto started = Clock::now();
     while (!s.owed_order.empty() && (!deadline || pairs.size() < batch)) {
-      Pair pair = std::move(s.owed_order.front());
+      auto [pair, owed_at] = std::move(s.owed_order.front());
       s.owed_order.pop_front();
       s.owed.erase(pair);
       // Owed before its entity went, or changed kind: nothing to evaluate.
-      if (scene_.contains(pair.first) && scene_.contains(pair.second) && validPair(d, pair.first, pair.second))
-        pairs.push_back(std::move(pair));
+      if (!scene_.contains(pair.first) || !scene_.contains(pair.second) || !validPair(d, pair.first, pair.second)) continue;
+      if (keep_owed_lags_) owed_lags_.push_back(std::chrono::duration<double>(started - owed_at).count());
+      pairs.push_back(std::move(pair));
     }
-    const auto started = Clock::now();
     evaluateAll(s, pairs, time, into);
     if (!deadline || pairs.empty()) continue;
     const double per_pair = std::chrono::duration<double>(Clock::now() - started).count() / pairs.size();
@@ -528,8 +534,16 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time, s
   std::stable_sort(deferred.begin(), deferred.end(), [](const State* a, const State* b) {
     return a->slot.descriptor.cost < b->slot.descriptor.cost;
   });
-  const auto deadline = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(budget.value_or(0.0)));
-  for (State* s : deferred) payOwed(*s, deadline, false, time, out);
+  if (budget) {
+    // All that is owed now, if it fits in the budget's remainder at its recent rate; else the
+    // cheap relations' facts go out now and the rest in catch-ups.
+    const double cheap = std::chrono::duration<double>(Clock::now() - started).count();
+    last_cheap_seconds_ = cheap;
+    double predicted = 0.0;
+    for (const State* s : deferred) predicted += static_cast<double>(s->owed.size()) * s->seconds_per_pair;
+    if (cheap + predicted <= *budget)
+      for (State* s : deferred) payOwed(*s, std::nullopt, false, time, out);
+  }
   if (beliefs_) updateBeliefs(changes, time, false, out);
   return out;
 }
@@ -547,7 +561,10 @@ std::vector<BaseChange> Scheduler::catchUp(double time, std::optional<double> bu
     return a->slot.descriptor.cost < b->slot.descriptor.cost;
   });
   std::optional<Clock::time_point> deadline;
-  if (budget) deadline = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(*budget));
+  if (budget) {
+    const double slice = std::max(*budget - last_cheap_seconds_, 0.1 * *budget);
+    deadline = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(slice));
+  }
   bool force = true;
   for (State* s : owing_states) {
     payOwed(*s, deadline, force, time, out);

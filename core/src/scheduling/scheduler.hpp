@@ -79,13 +79,20 @@ class Scheduler {
   std::vector<BaseChange> step(const ChangeSet& changes, double time) { return step(changes, time, std::nullopt); }
   // The same within @p budget seconds of work from the call: cheap relations are brought up
   // to date whole; the others (moderate, expensive) owe the pairs this step gives them, and
-  // evaluate what they owe, oldest first, while the budget lasts (the rest stays owed).
+  // evaluate all they owe only when that fits in what is left of the budget, at the rate
+  // their last evaluations took (else everything stays owed, for catchUp()).
   std::vector<BaseChange> step(const ChangeSet& changes, double time, std::optional<double> budget);
-  // Evaluates what the relations owe, oldest first, within @p budget seconds (at least one
-  // batch, so that every call makes progress; nullopt: everything), at scene time @p time.
+  // Evaluates what the relations owe, oldest first, at scene time @p time, for @p budget
+  // seconds less what the last budgeted step's cheap work took (at least a tenth of it, and
+  // at least one batch, so that every call makes progress; nullopt: everything). Perception
+  // arriving meanwhile waits at most that long, and then its cheap work.
   std::vector<BaseChange> catchUp(double time, std::optional<double> budget);
   // The relations that owe evaluations, sorted.
   std::vector<std::string> owing() const;
+  // While on, how long each owed pair waited from the step that owed it to its evaluation,
+  // in seconds (for benches: kept until taken).
+  void keepOwedLags(bool on) { keep_owed_lags_ = on; }
+  std::vector<double> takeOwedLags() { return std::exchange(owed_lags_, {}); }
   // The relations that evaluated a pair since the last step() or catchUp() began, sorted.
   std::vector<std::string> evaluatedLastStep() const;
   // Evaluates one pair of an on-demand (or any) relation now.
@@ -159,8 +166,9 @@ class Scheduler {
     std::string stopped;  // why it no longer runs (a crash, an overrun); "" while it does
     // Under a frame budget, a moderate or expensive relation's pairs not yet evaluated since
     // a change: oldest first, each once.
-    std::deque<Pair> owed_order;
+    std::deque<std::pair<Pair, std::chrono::steady_clock::time_point>> owed_order;  // with when it was owed
     std::set<Pair> owed;
+    double seconds_per_pair = 0.0;  // of its recent evaluations (a moving average): what owed pairs will take
   };
 
   std::vector<EntityId> candidates(sdk::ArgumentKind kind) const;
@@ -264,6 +272,9 @@ class Scheduler {
   std::unique_ptr<WorkerPool> pool_;
   Beliefs* beliefs_ = nullptr;
   BeliefChanges belief_changes_;  // what the last step changed, until takeBeliefChanges()
+  double last_cheap_seconds_ = 0.0;  // the last budgeted step's work before the deferred relations'
+  bool keep_owed_lags_ = false;
+  std::vector<double> owed_lags_;
   std::set<Pair> perception_undecided_;  // the perception relation's pairs owed at the last belief update
   mutable std::optional<Watchdog> watchdog_;  // reports in-process overruns; made with the first deadline
 };
