@@ -1,6 +1,7 @@
 #include "vantage/engine.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <thread>
@@ -247,11 +248,13 @@ std::vector<FactChange> Engine::step(double time) {
 
 std::vector<FactChange> Engine::stepWithin(double time) {
   if (impl_->frame_budget <= 0) return step(time);
+  const auto started = std::chrono::steady_clock::now();
   const core::ChangeSet changes = impl_->scene.takeChanges();
   const auto base = impl_->scheduler.step(changes, time, impl_->frame_budget);
   const FactUpdate staging = impl_->staging(0);
   auto out = impl_->update(base, time, true, &staging);
   impl_->last_perception_update = updateCount();
+  impl_->scheduler.noteBudgetedUpdate(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
   return out;
 }
 

@@ -12,7 +12,7 @@ struct BudgetRun {
   Stats first_facts;  // perception -> its first update's facts published (ms): for the budget, the cheap ones'
   Stats engine;       // the engine's own time of each perception's update (ms)
   Stats deferred;     // budget: how long each deferred pair waited from its update to its evaluation (ms)
-  int catch_ups = 0;
+  Stats catch_ups;    // budget: each catch-up's time (ms)
   double settle_ms = 0;  // from the last perception until nothing is owed
   std::set<std::string> facts;
 };
@@ -45,8 +45,9 @@ BudgetRun run(const BuiltScene& s, const EngineOptions& options, unsigned seed, 
       out.first_facts.samples.push_back(msSince(arrival));
       ++next;
     } else if (!engine->pendingRelations().empty()) {
+      const auto t0 = Clock::now();
       engine->catchUp();
-      ++out.catch_ups;
+      out.catch_ups.samples.push_back(msSince(t0));
     } else if (next > updates) {
       break;
     } else {
@@ -65,7 +66,7 @@ bool runBudgetBench(const BuiltScene& s, const std::string& scene_name, const En
                     int updates, double budget, std::ostream& md, bool header) {
   if (header)
     md << "| scene | agents / objects | engine | perception -> first facts p50 / p99 / max (ms) | its update p50 / p99 / max (ms) "
-          "| deferred pairs' wait p50 / p99 / max (ms) | catch-ups | settled after the last perception (ms) |\n"
+          "| deferred pairs' wait p50 / p99 / max (ms) | catch-ups: count, p50 / p99 / max (ms) | settled after the last perception (ms) |\n"
        << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   const BudgetRun whole = run(s, options, seed, updates, 0.0);
   const BudgetRun hurried = run(s, options, seed, updates, budget);
@@ -78,11 +79,11 @@ bool runBudgetBench(const BuiltScene& s, const std::string& scene_name, const En
               << r->first_facts.triple() << " ms; its update " << r->engine.triple() << " ms";
     if (budgeted)
       std::cout << "; deferred pairs waited " << r->deferred.triple() << " ms (" << r->deferred.samples.size()
-                << " pairs), " << r->catch_ups << " catch-ups";
+                << " pairs), " << r->catch_ups.samples.size() << " catch-ups of " << r->catch_ups.triple() << " ms";
     std::cout << "; settled " << fmt(r->settle_ms, 1) << " ms after the last perception\n";
     md << "| " << scene_name << " | " << size << " | " << how << " | " << r->first_facts.triple() << " | "
        << r->engine.triple() << " | " << (budgeted ? r->deferred.triple() : std::string("-")) << " | "
-       << (budgeted ? std::to_string(r->catch_ups) : std::string("-")) << " | " << fmt(r->settle_ms, 1) << " |\n";
+       << (budgeted ? std::to_string(r->catch_ups.samples.size()) + ", " + r->catch_ups.triple() : std::string("-")) << " | " << fmt(r->settle_ms, 1) << " |\n";
   }
   if (whole.facts != hurried.facts) {
     std::cerr << "vantage-bench: " << scene_name << ": caught up, the budgeted engine's facts differ from the unhurried one's\n";

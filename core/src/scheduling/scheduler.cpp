@@ -431,37 +431,23 @@ void Scheduler::owe(State& s, const std::set<Pair>& pairs) {
     if (s.owed.insert(pair).second) s.owed_order.emplace_back(pair, now);
 }
 
-void Scheduler::payOwed(State& s, std::optional<Clock::time_point> deadline, bool force, double time,
-                        std::vector<BaseChange>& out) {
+void Scheduler::payOwed(State& s, std::size_t most, double time, std::vector<BaseChange>& out) {
   // What a relation reading beliefs states on the scene is shared out to the models later.
   std::vector<BaseChange> scene_only;
   std::vector<BaseChange>& into = s.per_agent ? scene_only : out;
   const auto& d = s.slot.descriptor;
-  // Batches as large as the time left allows at the last batch's rate, at least one pair
-  // per thread: the budget is checked between batches.
-  std::size_t batch = std::max<std::size_t>(2 * threads(), 4);
   std::vector<Pair> pairs;
-  while (!s.owed_order.empty() && s.stopped.empty()) {
-    if (deadline && !force && Clock::now() >= *deadline) break;
-    force = false;
-    pairs.clear();
-    const auto started = Clock::now();
-    while (!s.owed_order.empty() && (!deadline || pairs.size() < batch)) {
-      auto [pair, owed_at] = std::move(s.owed_order.front());
-      s.owed_order.pop_front();
-      s.owed.erase(pair);
-      // Owed before its entity went, or changed kind: nothing to evaluate.
-      if (!scene_.contains(pair.first) || !scene_.contains(pair.second) || !validPair(d, pair.first, pair.second)) continue;
-      if (keep_owed_lags_) owed_lags_.push_back(std::chrono::duration<double>(started - owed_at).count());
-      pairs.push_back(std::move(pair));
-    }
-    evaluateAll(s, pairs, time, into);
-    if (!deadline || pairs.empty()) continue;
-    const double per_pair = std::chrono::duration<double>(Clock::now() - started).count() / pairs.size();
-    const double left = std::chrono::duration<double>(*deadline - Clock::now()).count();
-    const double fits = per_pair > 0 ? 0.9 * left / per_pair : 1e9;
-    batch = static_cast<std::size_t>(std::clamp(fits, static_cast<double>(threads()), 16384.0));
+  const auto started = Clock::now();
+  while (!s.owed_order.empty() && (most == 0 || pairs.size() < most)) {
+    auto [pair, owed_at] = std::move(s.owed_order.front());
+    s.owed_order.pop_front();
+    s.owed.erase(pair);
+    // Owed before its entity went, or changed kind: nothing to evaluate.
+    if (!scene_.contains(pair.first) || !scene_.contains(pair.second) || !validPair(d, pair.first, pair.second)) continue;
+    if (keep_owed_lags_) owed_lags_.push_back(std::chrono::duration<double>(started - owed_at).count());
+    pairs.push_back(std::move(pair));
   }
+  evaluateAll(s, pairs, time, into);
   if (!s.stopped.empty()) {
     s.owed.clear();
     s.owed_order.clear();
@@ -538,11 +524,10 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time, s
     // All that is owed now, if it fits in the budget's remainder at its recent rate; else the
     // cheap relations' facts go out now and the rest in catch-ups.
     const double cheap = std::chrono::duration<double>(Clock::now() - started).count();
-    last_cheap_seconds_ = cheap;
     double predicted = 0.0;
     for (const State* s : deferred) predicted += static_cast<double>(s->owed.size()) * s->seconds_per_pair;
     if (cheap + predicted <= *budget)
-      for (State* s : deferred) payOwed(*s, std::nullopt, false, time, out);
+      for (State* s : deferred) payOwed(*s, 0, time, out);
   }
   if (beliefs_) updateBeliefs(changes, time, false, out);
   return out;
@@ -557,18 +542,33 @@ std::vector<BaseChange> Scheduler::catchUp(double time, std::optional<double> bu
   for (auto& [name, s] : states_)
     if (!s.owed.empty() && s.stopped.empty()) owing_states.push_back(&s);
   if (owing_states.empty()) return out;
-  std::stable_sort(owing_states.begin(), owing_states.end(), [](const State* a, const State* b) {
-    return a->slot.descriptor.cost < b->slot.descriptor.cost;
-  });
   std::optional<Clock::time_point> deadline;
   if (budget) {
-    const double slice = std::max(*budget - last_cheap_seconds_, 0.1 * *budget);
+    const double slice = std::max(*budget - 1.2 * cheap_peak_seconds_, 0.1 * *budget);
     deadline = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(slice));
   }
-  bool force = true;
-  for (State* s : owing_states) {
-    payOwed(*s, deadline, force, time, out);
-    force = false;
+  // Batch after batch, each of the relation whose oldest owed pair waited longest (the
+  // lower cost class when equal), sized to half the time left at its recent rate: a batch
+  // of slow pairs cannot overrun the slice by much. At least one batch.
+  for (bool first = true;; first = false) {
+    State* oldest = nullptr;
+    for (State* s : owing_states) {
+      if (s->owed_order.empty() || !s->stopped.empty()) continue;
+      if (!oldest || s->owed_order.front().second < oldest->owed_order.front().second ||
+          (s->owed_order.front().second == oldest->owed_order.front().second &&
+           s->slot.descriptor.cost < oldest->slot.descriptor.cost))
+        oldest = s;
+    }
+    if (!oldest) break;
+    std::size_t batch = 0;  // all, without a budget
+    if (deadline) {
+      const double left = std::chrono::duration<double>(*deadline - Clock::now()).count();
+      if (!first && left <= 0) break;
+      const double per_pair = oldest->seconds_per_pair;
+      const double fits = per_pair > 0 ? 0.5 * left / per_pair : 4.0 * threads();
+      batch = static_cast<std::size_t>(std::clamp(fits, static_cast<double>(threads()), 16384.0));
+    }
+    payOwed(*oldest, batch, time, out);
   }
   // No new perception: the sightings just evaluated are taken.
   if (beliefs_) updateBeliefs(ChangeSet{}, time, true, out);

@@ -83,10 +83,13 @@ class Scheduler {
   // their last evaluations took (else everything stays owed, for catchUp()).
   std::vector<BaseChange> step(const ChangeSet& changes, double time, std::optional<double> budget);
   // Evaluates what the relations owe, oldest first, at scene time @p time, for @p budget
-  // seconds less what the last budgeted step's cheap work took (at least a tenth of it, and
+  // seconds less what recent budgeted updates took (noteBudgetedUpdate; at least a tenth of it, and
   // at least one batch, so that every call makes progress; nullopt: everything). Perception
   // arriving meanwhile waits at most that long, and then its cheap work.
   std::vector<BaseChange> catchUp(double time, std::optional<double> budget);
+  // How long a budgeted update took whole (this step and what its host did with it: the
+  // knowledge base, the rules): catch-ups leave room for the next one's (a decaying peak).
+  void noteBudgetedUpdate(double seconds) { cheap_peak_seconds_ = std::max(0.9 * cheap_peak_seconds_, seconds); }
   // The relations that owe evaluations, sorted.
   std::vector<std::string> owing() const;
   // While on, how long each owed pair waited from the step that owed it to its evaluation,
@@ -224,11 +227,9 @@ class Scheduler {
   static bool deferrable(const State& s);
   // Adds @p pairs to what @p s owes (each pair once, where it already stands in line).
   static void owe(State& s, const std::set<Pair>& pairs);
-  // Evaluates what @p s owes, oldest first, until @p deadline (at least one batch when
-  // @p force; everything without a deadline).
+  // Evaluates the @p most oldest pairs @p s owes (0: all).
   using Clock = std::chrono::steady_clock;
-  void payOwed(State& s, std::optional<Clock::time_point> deadline, bool force, double time,
-               std::vector<BaseChange>& out);
+  void payOwed(State& s, std::size_t most, double time, std::vector<BaseChange>& out);
   // Brings the beliefs up to date with this step's perception and shares the relations that
   // read them out to every model (per-agent beliefs).
   // @p catching_up: no new perception, only sightings owed since the last update decided.
@@ -272,7 +273,7 @@ class Scheduler {
   std::unique_ptr<WorkerPool> pool_;
   Beliefs* beliefs_ = nullptr;
   BeliefChanges belief_changes_;  // what the last step changed, until takeBeliefChanges()
-  double last_cheap_seconds_ = 0.0;  // the last budgeted step's work before the deferred relations'
+  double cheap_peak_seconds_ = 0.0;  // budgeted steps' work before the deferred relations: a decaying peak
   bool keep_owed_lags_ = false;
   std::vector<double> owed_lags_;
   std::set<Pair> perception_undecided_;  // the perception relation's pairs owed at the last belief update
