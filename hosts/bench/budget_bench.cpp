@@ -17,13 +17,14 @@ struct BudgetRun {
   std::set<std::string> facts;
 };
 
-BudgetRun run(const BuiltScene& s, const EngineOptions& options, unsigned seed, int updates, double budget) {
+BudgetRun run(const BuiltScene& s, const EngineOptions& options, unsigned seed, int updates, double budget, bool shared) {
   BudgetRun out;
   // Shared beliefs: the facts are then a function of the scene now, whatever the order of
-  // work, and the two runs' facts can be compared once caught up.
+  // work, and the two runs' facts can be compared once caught up. Per-agent beliefs (the
+  // default) are built from the sightings evaluated, which coalesced perception changes.
   Deployment d = withoutReachability();
   d.beliefs = BeliefSetting{};
-  d.beliefs->mode = BeliefSetting::Mode::Shared;
+  d.beliefs->mode = shared ? BeliefSetting::Mode::Shared : BeliefSetting::Mode::PerAgent;
   auto engine = makeEngine(s, options, d);
   engine->setFrameBudget(budget);
   engine->step(0.0);
@@ -68,12 +69,14 @@ bool runBudgetBench(const BuiltScene& s, const std::string& scene_name, const En
     md << "| scene | agents / objects | engine | perception -> first facts p50 / p99 / max (ms) | its update p50 / p99 / max (ms) "
           "| deferred pairs' wait p50 / p99 / max (ms) | catch-ups: count, p50 / p99 / max (ms) | settled after the last perception (ms) |\n"
        << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
-  const BudgetRun whole = run(s, options, seed, updates, 0.0);
-  const BudgetRun hurried = run(s, options, seed, updates, budget);
+  const BudgetRun whole = run(s, options, seed, updates, 0.0, true);
+  const BudgetRun hurried = run(s, options, seed, updates, budget, true);
+  const BudgetRun per_agent = run(s, options, seed, updates, budget, false);
   const std::string size = std::to_string(s.agents.size()) + " / " + std::to_string(s.objects.size() + s.furniture.size());
-  for (const auto* r : {&whole, &hurried}) {
-    const bool budgeted = r == &hurried;
-    const std::string how = budgeted ? "frame budget " + fmt(1000 * budget, 0) + " ms" : "every update whole";
+  for (const auto* r : {&whole, &hurried, &per_agent}) {
+    const bool budgeted = r != &whole;
+    const std::string how = (budgeted ? "frame budget " + fmt(1000 * budget, 0) + " ms" : std::string("every update whole")) +
+                            (r == &per_agent ? ", per-agent beliefs" : ", shared beliefs");
     std::cout << scene_name << ", an agent walking at 30 Hz, " << updates << " perceptions, " << how
               << ": perception -> " << (budgeted ? "cheap facts" : "facts") << " p50 / p99 / max "
               << r->first_facts.triple() << " ms; its update " << r->engine.triple() << " ms";

@@ -10,7 +10,8 @@
 
 namespace vantage::bench {
 
-/// Runs @p updates perceptions on @p scene both ways, prints the figures and appends a
+/// Runs @p updates perceptions on @p scene both ways (with shared beliefs, and within the
+/// budget with per-agent beliefs too), prints the figures and appends a
 /// Markdown row per way to @p md (the header first when @p header); false when the budgeted
 /// engine, once caught up, states other facts than the unhurried one.
 bool runBudgetBench(const BuiltScene& scene, const std::string& scene_name, const EngineOptions& options, unsigned seed,
