@@ -154,6 +154,22 @@ TEST_CASE("step, query and ask evaluate what a budget left owed", "[frame_budget
     CHECK(e.pendingRelations().empty());
     CHECK(allFacts(e, false) == allFacts(whole, false));
   }
+  SECTION("step, after an entity with owed pairs went") {
+    Engine e(budgeted(kTinyBudget), oneThread());
+    Engine gone(budgeted(0), oneThread());
+    tabletop(e);
+    tabletop(gone);
+    e.stepWithin(0.0);
+    gone.step(0.0);
+    REQUIRE_FALSE(e.pendingRelations().empty());
+    e.remove("CUP");
+    gone.remove("CUP");
+    e.step(1.0);
+    gone.step(1.0);
+    CHECK(e.pendingRelations().empty());
+    CHECK(e.failures().empty());
+    CHECK(allFacts(e, false) == allFacts(gone, false));
+  }
   SECTION("ask") {
     Engine e(budgeted(kTinyBudget), oneThread());
     tabletop(e);
@@ -283,4 +299,30 @@ TEST_CASE("the frame budget is a deployment setting, checked", "[frame_budget]")
   CHECK_THROWS_AS(e.setFrameBudget(-0.1), UsageError);
   e.setFrameBudget(0.0);
   CHECK(e.frameBudget() == 0.0);
+}
+
+TEST_CASE("catch-ups on several threads state what one unhurried thread does", "[frame_budget]") {
+  EngineOptions three = realPlugins();
+  three.threads = 3;
+  // Shared beliefs: a catch-up left half done is coalesced with the next perception.
+  Engine whole(budgeted(0, true), oneThread());
+  Engine hurried(budgeted(kTinyBudget, true), three);
+  tableWithScreen(whole);
+  tableWithScreen(hurried);
+  whole.step(0.0);
+  hurried.stepWithin(0.0);
+  for (int step = 1; step <= 12; ++step) {
+    for (Engine* e : {&whole, &hurried}) {
+      e->move("CUP", sdk::testing::poseAt({0.05 * step - 0.3, 0.1 * (step % 5) - 0.2, 0.8}));
+      e->move("BOB", sdk::testing::poseAt({0.05 * step, -1.5, 0}, {0, 0, 90}));
+    }
+    whole.step(0.1 * step);
+    hurried.stepWithin(0.1 * step);
+    if (step % 3 == 0) hurried.catchUp();
+    else catchUpAll(hurried);
+    if (step % 3 != 0) {
+      INFO("step " << step);
+      CHECK(allFacts(hurried, false) == allFacts(whole, false));
+    }
+  }
 }

@@ -507,19 +507,19 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time, s
       if (!s.owed.empty()) deferred.push_back(&s);
       continue;
     }
-    // Unhurried: what an earlier budget left owed goes with this step's pairs.
+    // Unhurried: what an earlier budget left owed goes with this step's pairs (but pairs
+    // whose entity went since, or changed kind).
     if (!s.owed.empty()) {
-      pairs.insert(s.owed.begin(), s.owed.end());
+      for (const auto& pair : s.owed)
+        if (scene_.contains(pair.first) && scene_.contains(pair.second) &&
+            validPair(s.slot.descriptor, pair.first, pair.second))
+          pairs.insert(pair);
       s.owed.clear();
       s.owed_order.clear();
     }
     if (!pairs.empty()) evaluateAll(s, pairs, time, into);
     if (!s.stopped.empty()) withdraw(s, out);
   }
-  // The deferred relations in the budget's remainder: moderate ones before expensive ones.
-  std::stable_sort(deferred.begin(), deferred.end(), [](const State* a, const State* b) {
-    return a->slot.descriptor.cost < b->slot.descriptor.cost;
-  });
   if (budget) {
     // All that is owed now, if it fits in the budget's remainder at its recent rate; else the
     // cheap relations' facts go out now and the rest in catch-ups.
