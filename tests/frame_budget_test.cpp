@@ -326,3 +326,26 @@ TEST_CASE("catch-ups on several threads state what one unhurried thread does", "
     }
   }
 }
+
+TEST_CASE("the first update after a journal's recovery is whole: restored facts are not withdrawn and stated again",
+          "[frame_budget]") {
+  TempDir dir;
+  EngineOptions o = oneThread();
+  o.journal_path = dir.file("journal.db");
+  std::set<std::string> before;
+  {
+    Engine e(budgeted(kTinyBudget), o);
+    tabletop(e);
+    e.stepWithin(0.0);
+    catchUpAll(e);
+    before = allFacts(e, false);
+    REQUIRE(hasFact(e.facts("ACHILE"), "CUP", "isVisible", "true"));
+  }
+  Engine again(budgeted(kTinyBudget), o);
+  REQUIRE(again.restoredScene());
+  again.move("PEN", sdk::testing::poseAt({0.12, -0.05, 0.76}));
+  const auto changes = again.stepWithin(1.0);
+  CHECK(again.pendingRelations().empty());
+  CHECK_FALSE(changed(changes, FactChange::Op::Remove, "ACHILE", "CUP", "isVisible", "true"));
+  CHECK(hasFact(again.facts("ACHILE"), "CUP", "isVisible", "true"));
+}

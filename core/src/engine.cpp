@@ -247,7 +247,9 @@ std::vector<FactChange> Engine::step(double time) {
 }
 
 std::vector<FactChange> Engine::stepWithin(double time) {
-  if (impl_->frame_budget <= 0) return step(time);
+  // The first update after a restart matches the restored models with the scene: whole, so
+  // that facts still owed are not withdrawn from them and stated again.
+  if (impl_->frame_budget <= 0 || impl_->reconcile_pending) return step(time);
   const auto started = std::chrono::steady_clock::now();
   const core::ChangeSet changes = impl_->scene.takeChanges();
   const auto base = impl_->scheduler.step(changes, time, impl_->frame_budget);

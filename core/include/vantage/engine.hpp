@@ -215,7 +215,8 @@ class Engine {
   /// holds the cheap relations' facts alone: its FactUpdate (subscribeUpdates()) lists the
   /// relations it evaluated and those pending. catchUp() goes on with them, and so does the
   /// next stepWithin() or step() (everything): nothing is dropped, and once nothing is owed
-  /// the facts are those step() gives.
+  /// the facts are those step() gives. The first update after a journal's recovery is whole:
+  /// it matches the restored models with the scene.
   std::vector<FactChange> stepWithin(double time);
   /// Goes on evaluating what the relations owe, oldest first, as an update of its own at the
   /// last update's scene time (FactUpdate::catches_up names the update whose perception it
