@@ -220,10 +220,10 @@ class Engine {
   std::vector<FactChange> stepWithin(double time);
   /// Goes on evaluating what the relations owe, oldest first, as an update of its own at the
   /// last update's scene time (FactUpdate::catches_up names the update whose perception it
-  /// evaluates), for the frame budget less what the last stepWithin()'s cheap work took (at
-  /// least a tenth of the budget and one batch of pairs, so each call makes progress): the
-  /// perception that arrives meanwhile waits at most that long, and its cheap facts are then
-  /// within the budget of its arrival. Without a budget, everything. Nothing owed: nothing
+  /// evaluates), for the frame budget less what recent stepWithin() updates took (1.2 times
+  /// their decaying peak; at least a tenth of the budget and one batch of pairs, so each call
+  /// makes progress): the perception that arrives meanwhile waits at most about that long,
+  /// and its cheap facts are then within the budget of its arrival. Without a budget, everything. Nothing owed: nothing
   /// happens, and no update is made.
   std::vector<FactChange> catchUp();
   /// The relations that owe evaluations (after stepWithin()), sorted; empty when every fact
