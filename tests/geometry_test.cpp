@@ -32,7 +32,8 @@ class Within final : public sdk::Relation {
 
 double distanceOf(const RelationHarness<Within>& h, const std::string& a, const std::string& b) {
   const auto facts = h.facts();
-  const sdk::Fact* f = facts.find({a, "isWithin", b});
+  const sdk::testing::FactPattern within(a, "isWithin", b);
+  const sdk::Fact* f = facts.find(within);
   REQUIRE(f);
   return std::get<double>(f->measurement.at(0).second);
 }
