@@ -69,18 +69,28 @@ int catchUpAll(Engine& e) {
   return updates;
 }
 
+// The tabletop on an engine that evaluates every update whole and on one within @p budget,
+// stepped once at t = 0, with the budgeted engine's updates kept.
+struct SideBySide {
+  explicit SideBySide(double budget) : whole(budgeted(0), oneThread()), hurried(budgeted(budget), oneThread()) {
+    hurried.subscribeUpdates([this](const FactUpdate& u) { updates.push_back(u); });
+    tabletop(whole);
+    tabletop(hurried);
+    whole.step(0.0);
+    hurried.stepWithin(0.0);
+  }
+  Engine whole, hurried;
+  std::vector<FactUpdate> updates;
+};
+
 }  // namespace
 
 TEST_CASE("under a budget, cheap relations' facts come first and the expensive ones' follow in catch-ups of the same update",
           "[frame_budget]") {
-  Engine whole(budgeted(0), oneThread());
-  Engine hurried(budgeted(kTinyBudget), oneThread());
-  std::vector<FactUpdate> updates;
-  hurried.subscribeUpdates([&](const FactUpdate& u) { updates.push_back(u); });
-  tabletop(whole);
-  tabletop(hurried);
-  whole.step(0.0);
-  hurried.stepWithin(0.0);
+  SideBySide both(kTinyBudget);
+  Engine& whole = both.whole;
+  Engine& hurried = both.hurried;
+  const std::vector<FactUpdate>& updates = both.updates;
 
   REQUIRE(updates.size() == 1);
   const FactUpdate first = updates[0];  // a copy: the catch-ups add to the list
@@ -123,14 +133,10 @@ TEST_CASE("under a budget, cheap relations' facts come first and the expensive o
 TEST_CASE("without a budget stepWithin is step, and a budget large enough leaves nothing pending", "[frame_budget]") {
   for (const double budget : {0.0, 3600.0}) {
     DYNAMIC_SECTION("budget " << budget) {
-      Engine whole(budgeted(0), oneThread());
-      Engine e(budgeted(budget), oneThread());
-      std::vector<FactUpdate> updates;
-      e.subscribeUpdates([&](const FactUpdate& u) { updates.push_back(u); });
-      tabletop(whole);
-      tabletop(e);
-      whole.step(0.0);
-      e.stepWithin(0.0);
+      SideBySide both(budget);
+      const Engine& whole = both.whole;
+      const Engine& e = both.hurried;
+      const std::vector<FactUpdate>& updates = both.updates;
       REQUIRE(updates.size() == 1);
       CHECK(updates[0].pending.empty());
       CHECK(updates[0].relations.empty());  // said only while some relation is behind

@@ -275,7 +275,7 @@ std::vector<std::string> Engine::pendingRelations() const { return impl_->schedu
 double Engine::frameBudget() const { return impl_->frame_budget; }
 
 void Engine::setFrameBudget(double seconds) {
-  if (!(seconds >= 0) || seconds > 3600) throw UsageError("frame_budget", "expected 0 (no budget) to 3600 seconds");
+  if (!(seconds >= 0) || seconds > Deployment::kMaxFrameBudget) throw UsageError("frame_budget", "expected 0 (no budget) to 3600 seconds");
   impl_->frame_budget = seconds;
 }
 

@@ -139,6 +139,7 @@ struct Deployment {
   /// later deltas (Engine::stepWithin). Default: kDefaultFrameBudget, one frame at 30 Hz.
   std::optional<double> frame_budget;
   static constexpr double kDefaultFrameBudget = 0.033;
+  static constexpr double kMaxFrameBudget = 3600;  ///< seconds; 0 to this is accepted
   /// Per-agent beliefs or one shared scene (`beliefs:`); merged key by key.
   std::optional<BeliefSetting> beliefs;
   /// The settings in force: the defaults with `beliefs` over them.

@@ -291,7 +291,7 @@ void parseDeploymentKeys(const YamlReader& r, const YAML::Node& node, const std:
     r.checkKeys(v, "scheduling", {"frame_budget"});
     if (const YAML::Node b = v["frame_budget"]) {
       const double seconds = r.number(b, "scheduling.frame_budget");
-      if (!(seconds >= 0) || seconds > 3600)
+      if (!(seconds >= 0) || seconds > Deployment::kMaxFrameBudget)
         r.fail(b, "scheduling.frame_budget", "expected 0 (no budget) to 3600 seconds");
       d.frame_budget = seconds;
     }

@@ -425,6 +425,10 @@ bool Scheduler::deferrable(const State& s) {
   return s.slot.descriptor.cost != sdk::CostClass::Cheap && s.slot.trigger != sdk::Trigger::OnDemand;
 }
 
+bool Scheduler::stillValid(const sdk::RelationDescriptor& d, const Pair& pair) const {
+  return scene_.contains(pair.first) && scene_.contains(pair.second) && validPair(d, pair.first, pair.second);
+}
+
 void Scheduler::owe(State& s, const std::set<Pair>& pairs) {
   const auto now = Clock::now();
   for (const auto& pair : pairs)
@@ -442,8 +446,7 @@ void Scheduler::payOwed(State& s, std::size_t most, double time, std::vector<Bas
     auto [pair, owed_at] = std::move(s.owed_order.front());
     s.owed_order.pop_front();
     s.owed.erase(pair);
-    // Owed before its entity went, or changed kind: nothing to evaluate.
-    if (!scene_.contains(pair.first) || !scene_.contains(pair.second) || !validPair(d, pair.first, pair.second)) continue;
+    if (!stillValid(d, pair)) continue;
     if (keep_owed_lags_) owed_lags_.push_back(std::chrono::duration<double>(started - owed_at).count());
     pairs.push_back(std::move(pair));
   }
@@ -511,9 +514,7 @@ std::vector<BaseChange> Scheduler::step(const ChangeSet& changes, double time, s
     // whose entity went since, or changed kind).
     if (!s.owed.empty()) {
       for (const auto& pair : s.owed)
-        if (scene_.contains(pair.first) && scene_.contains(pair.second) &&
-            validPair(s.slot.descriptor, pair.first, pair.second))
-          pairs.insert(pair);
+        if (stillValid(s.slot.descriptor, pair)) pairs.insert(pair);
       s.owed.clear();
       s.owed_order.clear();
     }

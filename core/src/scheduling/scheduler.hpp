@@ -225,6 +225,9 @@ class Scheduler {
   // Whether a budget defers @p s's evaluations (a moderate or expensive relation that runs on
   // change or periodically).
   static bool deferrable(const State& s);
+  // Whether an owed pair can still be evaluated: its entities are in the scene and of the
+  // relation's argument kinds (owed before one went, or changed kind: not).
+  bool stillValid(const sdk::RelationDescriptor& d, const Pair& pair) const;
   // Adds @p pairs to what @p s owes (each pair once, where it already stands in line).
   static void owe(State& s, const std::set<Pair>& pairs);
   // Evaluates the @p most oldest pairs @p s owes (0: all).
@@ -273,7 +276,7 @@ class Scheduler {
   std::unique_ptr<WorkerPool> pool_;
   Beliefs* beliefs_ = nullptr;
   BeliefChanges belief_changes_;  // what the last step changed, until takeBeliefChanges()
-  double cheap_peak_seconds_ = 0.0;  // budgeted steps' work before the deferred relations: a decaying peak
+  double cheap_peak_seconds_ = 0.0;  // budgeted updates' whole time (noteBudgetedUpdate): a decaying peak
   bool keep_owed_lags_ = false;
   std::vector<double> owed_lags_;
   std::set<Pair> perception_undecided_;  // the perception relation's pairs owed at the last belief update
